@@ -1,0 +1,157 @@
+"""Kinematics of a robot spec: the Pinocchio model (numeric) and the same chain in CasADi SX.
+
+Frames: ``*_base`` is the mobile base frame (the URDF root), ``*_world`` the world frame with the
+base at pose (x, y, phi): ``p_world = [x, y, 0] + Rz(phi) p_base``, ``R_world = Rz(phi) R_base``.
+
+The CasADi forward kinematics is built by walking the Pinocchio model (joint placements, joint
+types and axes, the end-effector frame placement), because the PyPI ``pin`` wheels ship no
+``pinocchio.casadi``. Where that module exists (conda-forge builds) it is used instead.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from robots.spec import RobotSpec, get_robot
+
+try:  # pragma: no cover - only on conda-forge installs
+    import pinocchio.casadi as cpin  # type: ignore[import-not-found]
+except ImportError:  # the PyPI wheels
+    cpin = None
+
+
+def rot_z(phi: float) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _sx_axis_rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
+    """Rotation by ``angle`` about the unit ``axis`` (Rodrigues), exact for the aligned axes."""
+    c, s = ca.cos(angle), ca.sin(angle)
+    x, y, z = (float(a) for a in axis)
+    if (x, y, z) == (1.0, 0.0, 0.0):
+        return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+    if (x, y, z) == (0.0, 1.0, 0.0):
+        return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+    if (x, y, z) == (0.0, 0.0, 1.0):
+        return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+    K = ca.SX(np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]))
+    return ca.SX.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+_AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]),
+         "Z": np.array([0.0, 0.0, 1.0])}
+
+
+class Kinematics:
+    """Forward kinematics of one robot spec's arm, in the base frame, numeric and symbolic."""
+
+    def __init__(self, spec: RobotSpec) -> None:
+        self.spec = spec
+        self.model = pin.buildModelFromUrdf(str(spec.urdf_path))
+        names = tuple(self.model.names[1:])
+        if names != spec.arm_joints:
+            raise ValueError(f"{spec.name}: URDF joints {names} != spec joints {spec.arm_joints}")
+        if self.model.nq != len(spec.arm_joints):
+            raise ValueError(f"{spec.name}: only one-dof joints are supported (nq={self.model.nq})")
+        if not self.model.existFrame(spec.ee_frame):
+            raise ValueError(f"{spec.name}: URDF has no frame {spec.ee_frame!r}")
+        self.ee_frame_id = self.model.getFrameId(spec.ee_frame)
+        self.data = self.model.createData()
+        q = ca.SX.sym("q", self.model.nq)
+        p, R = self._sx_fk(q)
+        # p_base (3), R_base (3x3), both of the end-effector frame in the base frame.
+        self.fk_base = ca.Function("fk_base", [q], [p, R], ["q"], ["p", "R"])
+
+    # ---- symbolic -------------------------------------------------------------------------
+    def _sx_fk(self, q: ca.SX) -> tuple[ca.SX, ca.SX]:
+        if cpin is not None:  # pragma: no cover - conda-forge only
+            cmodel = cpin.Model(self.model)
+            cdata = cmodel.createData()
+            cpin.framesForwardKinematics(cmodel, cdata, q)
+            oMf = cdata.oMf[self.ee_frame_id]
+            return oMf.translation, oMf.rotation
+        model = self.model
+        rot: list[ca.SX] = [ca.SX.eye(3)]
+        pos: list[ca.SX] = [ca.SX.zeros(3)]
+        for j in range(1, model.njoints):
+            jm = model.joints[j]
+            M = model.jointPlacements[j]
+            parent = model.parents[j]
+            R_pj = rot[parent] @ ca.SX(M.rotation)
+            p_pj = pos[parent] + rot[parent] @ ca.SX(M.translation)
+            qj = q[jm.idx_q]
+            kind = jm.shortname()
+            if kind.startswith("JointModelR") and kind[-1] in _AXES and "Unbounded" not in kind:
+                R_j, t_j = _sx_axis_rotation(_AXES[kind[-1]], qj), ca.SX.zeros(3)
+            elif kind == "JointModelRevoluteUnaligned":
+                R_j, t_j = _sx_axis_rotation(np.asarray(jm.axis).ravel(), qj), ca.SX.zeros(3)
+            elif kind.startswith("JointModelP") and kind[-1] in _AXES:
+                R_j, t_j = ca.SX.eye(3), ca.SX(_AXES[kind[-1]]) * qj
+            elif kind == "JointModelPrismaticUnaligned":
+                R_j, t_j = ca.SX.eye(3), ca.SX(np.asarray(jm.axis).ravel()) * qj
+            else:
+                raise NotImplementedError(f"joint type {kind} is not supported")
+            rot.append(R_pj @ R_j)
+            pos.append(p_pj + R_pj @ t_j)
+        frame = model.frames[self.ee_frame_id]
+        j = frame.parentJoint
+        R = rot[j] @ ca.SX(frame.placement.rotation)
+        p = pos[j] + rot[j] @ ca.SX(frame.placement.translation)
+        return p, R
+
+    # ---- numeric --------------------------------------------------------------------------
+    def ee_base(self, q_rad: np.ndarray) -> pin.SE3:
+        """End-effector placement in the base frame (Pinocchio)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q_rad, dtype=float))
+        pin.updateFramePlacement(self.model, self.data, self.ee_frame_id)
+        return self.data.oMf[self.ee_frame_id].copy()
+
+    def ee_world(self, q_rad: np.ndarray, base_pose_world: np.ndarray) -> tuple[np.ndarray,
+                                                                                 np.ndarray]:
+        """End-effector position (3) and rotation (3x3) in the world, base at (x, y, phi)."""
+        M = self.ee_base(q_rad)
+        x, y, phi = (float(v) for v in base_pose_world)
+        Rz = rot_z(phi)
+        return np.array([x, y, 0.0]) + Rz @ M.translation, Rz @ M.rotation
+
+    def arm_jacobian(self, q_rad: np.ndarray) -> np.ndarray:
+        """6 x n Jacobian of the end-effector frame, base frame axes (LOCAL_WORLD_ALIGNED)."""
+        q = np.asarray(q_rad, dtype=float)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        return pin.getFrameJacobian(self.model, self.data, self.ee_frame_id,
+                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+
+    def manipulability(self, q_rad: np.ndarray) -> float:
+        """Yoshikawa's measure sqrt(det(J J^T)) of the arm Jacobian (frame-independent)."""
+        J = self.arm_jacobian(q_rad)
+        return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+
+    def shoulder_base(self) -> np.ndarray:
+        """Position of the second joint's origin (the shoulder) in the base frame, metres."""
+        pin.forwardKinematics(self.model, self.data, np.zeros(self.model.nq))
+        return self.data.oMi[min(2, self.model.njoints - 1)].translation.copy()
+
+    def reach_bound_m(self) -> float:
+        """An upper bound on the distance from the shoulder to the end effector, metres.
+
+        The sum of the link translations after the shoulder: no configuration reaches further,
+        so a target beyond it is unreachable for every base pose.
+        """
+        model = self.model
+        total = 0.0
+        for j in range(3, model.njoints):
+            total += float(np.linalg.norm(model.jointPlacements[j].translation))
+        total += float(np.linalg.norm(model.frames[self.ee_frame_id].placement.translation))
+        return total
+
+
+@cache
+def kinematics_for(name: str) -> Kinematics:
+    """One :class:`Kinematics` per registered robot and process (building it costs ~10 ms)."""
+    return Kinematics(get_robot(name))

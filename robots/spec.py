@@ -1,0 +1,152 @@
+"""Robot specs and the registry: which URDF, which joints, which end-effector frame, which limits.
+
+Adding a robot is adding a URDF under ``robots/urdf`` and a :class:`RobotSpec` to ``REGISTRY``;
+nothing in ``solver/`` names a robot. All quantities are SI: metres, radians, seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from robots.make_urdf import JOINT_NAMES, MIR100_MOUNT_RPY_RAD, MIR100_MOUNT_XYZ_M
+
+URDF_DIR = Path(__file__).resolve().parent / "urdf"
+
+
+class UnknownRobotError(KeyError):
+    """The requested robot name is not in the registry."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.name = name
+        self.known = sorted(REGISTRY)
+
+    def __str__(self) -> str:
+        return f"unknown robot {self.name!r}; known robots: {', '.join(self.known)}"
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Joint and base limits. Arm arrays are per joint, in the spec's joint order.
+
+    Base speeds are of the unicycle command (v forward along the heading, omega about world z);
+    base accelerations bound the change between successive commands divided by the time
+    between their midpoints.
+    """
+
+    q_min_rad: tuple[float, ...]
+    q_max_rad: tuple[float, ...]
+    qdot_max_rad_s: tuple[float, ...]
+    qddot_max_rad_s2: tuple[float, ...]
+    v_forward_max_m_s: float = 1.5
+    v_backward_max_m_s: float = 1.3
+    omega_max_rad_s: float = 1.5
+    v_accel_max_m_s2: float = 2.0
+    omega_accel_max_rad_s2: float = 2.5
+
+    def override(self, **changes: object) -> Limits:
+        """A copy with the given fields replaced (scalars broadcast to per-joint tuples)."""
+        fixed: dict[str, object] = {}
+        n = len(self.q_min_rad)
+        for key, value in changes.items():
+            if value is None:
+                continue
+            if key in ("q_min_rad", "q_max_rad", "qdot_max_rad_s", "qddot_max_rad_s2"):
+                if isinstance(value, (int, float)):
+                    value = (float(value),) * n
+                value = tuple(float(x) for x in value)  # type: ignore[union-attr]
+                if len(value) != n:
+                    raise ValueError(f"{key} needs {n} values, got {len(value)}")
+            fixed[key] = value
+        return replace(self, **fixed)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A mobile manipulator: an arm (from a URDF rooted at the base frame) on a unicycle base.
+
+    The URDF's root is the base frame: on the floor, at the centre of the wheel axle, x forward,
+    z up. The base pose in the world is (x, y, phi): translation in the floor plane and heading.
+    """
+
+    name: str
+    urdf_file: str
+    arm_joints: tuple[str, ...]
+    ee_frame: str
+    limits: Limits
+    # A comfortable arm configuration used to seed the initial guess (arm reaching to the base's
+    # left side, elbow up, tool horizontal and pointing away from the base).
+    q_nominal_rad: tuple[float, ...]
+    mount_xyz_m: tuple[float, float, float]
+    mount_rpy_rad: tuple[float, float, float]
+    description: str = ""
+    frames: tuple[str, ...] = field(default=())
+
+    @property
+    def urdf_path(self) -> Path:
+        return URDF_DIR / self.urdf_file
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.arm_joints)
+
+
+# Joint acceleration default: pi rad/s^2 (180 deg/s^2). UR publishes no hard joint acceleration
+# limit; URScript's movej default is 1.4 rad/s^2 and the hardware does far more, so pi binds only
+# on aggressive paths while keeping commands gentle on the gearboxes.
+_UR_LIMITS = Limits(
+    q_min_rad=(-math.pi,) * 6,
+    q_max_rad=(math.pi,) * 6,
+    qdot_max_rad_s=(math.pi,) * 6,
+    qddot_max_rad_s2=(math.pi,) * 6,
+)
+_Q_NOMINAL = (math.pi / 2, -2.2, 1.9, 0.3, math.pi / 2, 0.0)
+
+REGISTRY: dict[str, RobotSpec] = {
+    spec.name: spec
+    for spec in (
+        RobotSpec(
+            name="ur5e_mir100",
+            urdf_file="ur5e_mir100.urdf",
+            arm_joints=JOINT_NAMES,
+            ee_frame="tool0",
+            limits=_UR_LIMITS,
+            q_nominal_rad=_Q_NOMINAL,
+            mount_xyz_m=MIR100_MOUNT_XYZ_M,
+            mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
+            description="UR5e on a MiR100 (the seed's robot); end effector tool0 (DH frame 6)",
+        ),
+        RobotSpec(
+            name="ur5e_mir100_tool150",
+            urdf_file="ur5e_mir100_tool150.urdf",
+            arm_joints=JOINT_NAMES,
+            ee_frame="tool_tip",
+            limits=_UR_LIMITS,
+            q_nominal_rad=_Q_NOMINAL,
+            mount_xyz_m=MIR100_MOUNT_XYZ_M,
+            mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
+            description="UR5e on a MiR100 with a 0.15 m tool along tool0 z (a nozzle or brush)",
+        ),
+        RobotSpec(
+            name="ur10e_mir100",
+            urdf_file="ur10e_mir100.urdf",
+            arm_joints=JOINT_NAMES,
+            ee_frame="tool0",
+            limits=replace(_UR_LIMITS, qdot_max_rad_s=(2 * math.pi / 3,) * 2 + (math.pi,) * 4),
+            q_nominal_rad=_Q_NOMINAL,
+            mount_xyz_m=MIR100_MOUNT_XYZ_M,
+            mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
+            description="UR10e on a MiR100 (same mount); base and shoulder joints 120 deg/s",
+        ),
+    )
+}
+
+
+def get_robot(name: str) -> RobotSpec:
+    """The registered spec called ``name``; raises :class:`UnknownRobotError`."""
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise UnknownRobotError(name) from None

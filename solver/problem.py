@@ -1,0 +1,258 @@
+"""The planning problem as plain data: SI units, world frame, no CasADi.
+
+A problem is an end-effector reference sampled at time stamps ``t_s[0] < ... < t_s[N]``:
+positions in the world frame (metres) and, optionally, orientations as unit quaternions in ROS
+order [x, y, z, w]. Everything the planner needs beyond the reference (modes, weights,
+tolerances, limits, a fixed start) has a default a user would expect.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from robots.spec import Limits, get_robot
+
+
+class ProblemError(ValueError):
+    """A problem spec that cannot be planned as given: names the field and why."""
+
+    def __init__(self, field_name: str, reason: str) -> None:
+        super().__init__(f"{field_name}: {reason}")
+        self.field = field_name
+        self.reason = reason
+
+
+class OrientationMode(str, Enum):
+    FULL = "full"  # the whole tool rotation must match
+    TOOL_AXIS = "tool_axis"  # only the tool z axis must match (printing, painting)
+    FREE = "free"  # position only
+
+
+class TrackingMode(str, Enum):
+    EXACT = "exact"  # tracking errors bounded by tolerances, as hard constraints
+    WEIGHTED = "weighted"  # the seed's way: tracking error in the cost, times w3
+
+
+class Boundary(str, Enum):
+    REST = "rest"  # non-cyclic plans start and end with qdot = 0, v = omega = 0
+    FREE = "free"  # boundary velocities are free
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Cost weights. Each term is a time integral, so a weight means the same at any N.
+
+    cost = smoothness * int ||qddot||^2 dt + base_motion * int (v^2 + base_turn_m2 omega^2) dt
+           (+ tracking * int (||e_p||^2 + orientation error) dt in weighted mode)
+    """
+
+    smoothness: float = 1.0  # w1, per (rad/s^2)^2 s
+    base_motion: float = 1.0  # w2, per (m/s)^2 s
+    tracking: float = 1.0e4  # w3, per m^2 s (weighted mode only)
+    base_turn_m2: float = 0.1  # c: turning costs like moving at sqrt(c) m per rad
+
+    def check(self) -> None:
+        for name in ("smoothness", "base_motion", "tracking", "base_turn_m2"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ProblemError(f"weights.{name}", f"must be finite and >= 0, got {value}")
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """How closely the end effector must follow the reference."""
+
+    mode: TrackingMode = TrackingMode.EXACT
+    position_tolerance_m: float = 1.0e-3
+    orientation_tolerance_deg: float = 0.5
+
+    def check(self) -> None:
+        if not (1e-6 <= self.position_tolerance_m <= 1.0):
+            raise ProblemError("tracking.position_tolerance_m",
+                               f"must be in [1e-6, 1] m, got {self.position_tolerance_m}")
+        if not (1e-4 <= self.orientation_tolerance_deg <= 90.0):
+            raise ProblemError("tracking.orientation_tolerance_deg",
+                               f"must be in [1e-4, 90] deg, got {self.orientation_tolerance_deg}")
+
+
+@dataclass(frozen=True)
+class FixedStart:
+    """A start the plan must begin at: base pose [x, y, phi] (m, m, rad) and/or joint angles."""
+
+    base_pose_world: tuple[float, float, float] | None = None
+    q_rad: tuple[float, ...] | None = None
+
+
+@dataclass
+class PlanningProblem:
+    """An end-effector pose trajectory to plan a whole-body motion for.
+
+    ``t_s``: (N+1,) strictly increasing seconds; ``positions_world_m``: (N+1, 3);
+    ``orientations_xyzw``: optional (N+1, 4), normalised here. ``limits``: None means the robot's
+    defaults. ``orientation``: None means ``full`` with orientations and ``free`` without.
+    """
+
+    t_s: np.ndarray
+    positions_world_m: np.ndarray
+    orientations_xyzw: np.ndarray | None = None
+    robot: str = "ur5e_mir100"
+    orientation: OrientationMode | None = None
+    cyclic: bool = False
+    boundary: Boundary = Boundary.REST
+    start: FixedStart | None = None
+    weights: Weights = field(default_factory=Weights)
+    tracking: Tracking = field(default_factory=Tracking)
+    limits: Limits | None = None
+    max_solve_time_s: float = 60.0
+    max_iterations: int = 1000
+
+    def __post_init__(self) -> None:
+        spec = get_robot(self.robot)  # raises UnknownRobotError
+        t = np.asarray(self.t_s, dtype=float).ravel()
+        if t.size < 2:
+            raise ProblemError("trajectory.times", "needs at least 2 time stamps")
+        if not np.all(np.isfinite(t)):
+            raise ProblemError("trajectory.times", "must be finite")
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            k = int(np.argmax(dt <= 0))
+            raise ProblemError("trajectory.times",
+                               f"must be strictly increasing (times[{k + 1}] <= times[{k}])")
+        if np.min(dt) < 1e-4:
+            raise ProblemError("trajectory.times", "samples closer than 0.1 ms apart")
+        self.t_s = t
+        p = np.asarray(self.positions_world_m, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] != t.size:
+            raise ProblemError("trajectory.positions",
+                               f"must be {t.size} rows of 3 (one per time stamp), got "
+                               f"shape {tuple(p.shape)}")
+        if not np.all(np.isfinite(p)):
+            raise ProblemError("trajectory.positions", "must be finite")
+        self.positions_world_m = p
+        if self.orientations_xyzw is not None:
+            o = np.asarray(self.orientations_xyzw, dtype=float)
+            if o.ndim != 2 or o.shape[1] != 4 or o.shape[0] != t.size:
+                raise ProblemError("trajectory.orientations",
+                                   f"must be {t.size} rows of 4 [x, y, z, w], got shape "
+                                   f"{tuple(o.shape)}")
+            if not np.all(np.isfinite(o)):
+                raise ProblemError("trajectory.orientations", "must be finite")
+            norms = np.linalg.norm(o, axis=1)
+            if np.any(norms < 1e-9):
+                k = int(np.argmax(norms < 1e-9))
+                raise ProblemError("trajectory.orientations", f"row {k} has zero norm")
+            self.orientations_xyzw = o / norms[:, None]
+        if self.orientation is None:
+            self.orientation = (OrientationMode.FREE if self.orientations_xyzw is None
+                                else OrientationMode.FULL)
+        self.orientation = OrientationMode(self.orientation)
+        if self.orientation is not OrientationMode.FREE and self.orientations_xyzw is None:
+            raise ProblemError("orientation",
+                               f"mode {self.orientation.value!r} needs trajectory.orientations")
+        self.boundary = Boundary(self.boundary)
+        self.weights.check()
+        self.tracking.check()
+        if self.limits is None:
+            self.limits = spec.limits
+        self._check_limits(spec.n_joints)
+        if self.start is not None:
+            self._check_start(spec.n_joints)
+        if self.cyclic:
+            gap = float(np.linalg.norm(p[-1] - p[0]))
+            if gap > self.tracking.position_tolerance_m:
+                raise ProblemError(
+                    "cyclic", f"a cyclic plan needs a closed path: the last position is "
+                    f"{gap:.4g} m from the first (repeat the first sample at the end)")
+            if self.orientation is not OrientationMode.FREE:
+                R = self.target_rotations()
+                ang = rotation_angle_deg(R[0], R[-1], self.orientation)
+                if ang > self.tracking.orientation_tolerance_deg:
+                    raise ProblemError("cyclic", f"the last orientation is {ang:.3g} deg from "
+                                       "the first; a cyclic plan needs a closed path")
+        if not (0 < self.max_solve_time_s <= 3600):
+            raise ProblemError("max_solve_time_s", "must be in (0, 3600] s")
+
+    def _check_limits(self, n: int) -> None:
+        lim = self.limits
+        assert lim is not None
+        for name in ("q_min_rad", "q_max_rad", "qdot_max_rad_s", "qddot_max_rad_s2"):
+            vals = np.asarray(getattr(lim, name), dtype=float)
+            if vals.shape != (n,) or not np.all(np.isfinite(vals)):
+                raise ProblemError(f"limits.{name}", f"needs {n} finite values")
+        if np.any(np.asarray(lim.q_min_rad) >= np.asarray(lim.q_max_rad)):
+            raise ProblemError("limits", "q_min_rad must be below q_max_rad for every joint")
+        for name in ("qdot_max_rad_s", "qddot_max_rad_s2"):
+            if np.any(np.asarray(getattr(lim, name)) <= 0):
+                raise ProblemError(f"limits.{name}", "must be > 0")
+        for name in ("v_forward_max_m_s", "v_backward_max_m_s", "omega_max_rad_s",
+                     "v_accel_max_m_s2", "omega_accel_max_rad_s2"):
+            value = float(getattr(lim, name))
+            if not math.isfinite(value) or value < 0:
+                raise ProblemError(f"limits.{name}", "must be finite and >= 0")
+
+    def _check_start(self, n: int) -> None:
+        start = self.start
+        assert start is not None and self.limits is not None
+        if start.base_pose_world is not None:
+            b = np.asarray(start.base_pose_world, dtype=float)
+            if b.shape != (3,) or not np.all(np.isfinite(b)):
+                raise ProblemError("start.base", "must be 3 finite numbers [x, y, phi]")
+        if start.q_rad is not None:
+            q = np.asarray(start.q_rad, dtype=float)
+            if q.shape != (n,) or not np.all(np.isfinite(q)):
+                raise ProblemError("start.joints", f"must be {n} finite joint angles")
+            lo, hi = np.asarray(self.limits.q_min_rad), np.asarray(self.limits.q_max_rad)
+            if np.any(q < lo) or np.any(q > hi):
+                raise ProblemError("start.joints", "outside the joint position limits")
+
+    @property
+    def n_intervals(self) -> int:
+        return int(self.t_s.size - 1)
+
+    def target_rotations(self) -> np.ndarray:
+        """(N+1, 3, 3) target rotations in the world frame (identity rows when none given)."""
+        if self.orientations_xyzw is None:
+            return np.repeat(np.eye(3)[None], self.t_s.size, axis=0)
+        return quat_xyzw_to_matrix(self.orientations_xyzw)
+
+
+def quat_xyzw_to_matrix(qs: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) from unit quaternions (..., 4) in [x, y, z, w] order."""
+    q = np.asarray(qs, dtype=float)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - z * w)
+    R[..., 0, 2] = 2 * (x * z + y * w)
+    R[..., 1, 0] = 2 * (x * y + z * w)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - x * w)
+    R[..., 2, 0] = 2 * (x * z - y * w)
+    R[..., 2, 1] = 2 * (y * z + x * w)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) [x, y, z, w] with w >= 0 from rotation matrices (..., 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    Rm = np.asarray(R, dtype=float)
+    quat = Rotation.from_matrix(Rm.reshape(-1, 3, 3)).as_quat()
+    quat *= np.where(quat[:, 3:4] < 0, -1.0, 1.0)
+    return quat.reshape(Rm.shape[:-2] + (4,))
+
+
+def rotation_angle_deg(R_des: np.ndarray, R: np.ndarray, mode: OrientationMode) -> float:
+    """Orientation error in degrees: the rotation angle (full) or the tool-z angle (tool_axis)."""
+    if mode is OrientationMode.TOOL_AXIS:
+        c = float(np.dot(R_des[:, 2], R[:, 2]))
+    elif mode is OrientationMode.FULL:
+        c = (float(np.trace(R_des.T @ R)) - 1.0) / 2.0
+    else:
+        return 0.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
