@@ -92,7 +92,7 @@ def arm_on_mir100_urdf(arm: ArmDH, robot_name: str, tool_offset_z_m: float = 0.0
              "wrist_2_link", "wrist_3_link"]
     parent = "base_link"
     prev_fixed = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    for i, (jname, lname) in enumerate(zip(JOINT_NAMES, links)):
+    for i, (jname, lname) in enumerate(zip(JOINT_NAMES, links, strict=True)):
         parts.append(_link(lname))
         parts.append(
             f'  <joint name="{jname}" type="revolute">\n'

@@ -1,0 +1,286 @@
+"""The initial guess: a base path beside the reference and a batched whole-body IK along it.
+
+Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
+1. Base heading. The base may only drive along its heading, so the heading follows the
+   reference's floor-plane tangent *modulo pi* (driving backwards is allowed, so a path that
+   goes back and forth, like the seed's ellipse, keeps a constant heading). Tangents are
+   averaged as doubled angles weighted by speed squared and smoothed over ~0.5 s; where the
+   reference barely moves in the floor plane the principal direction of the whole path is used.
+   A path small enough for the arm alone parks the base instead.
+2. Side. The nominal arm configuration reaches out to the base's left with the tool pointing
+   away from the base, so of the two headings (theta, theta + pi) we keep the one that puts the
+   arm on the side the tool points to, or, for a vertical or free tool, the one that drives
+   forwards (the forward speed limit is the higher one).
+3. Base position: the target minus the nominal end-effector offset in the base frame, the
+   lateral reach shrinking with the target's height above or below the shoulder.
+4. A fixed start pose (or joints) is blended into that path over the time a turn needs.
+5. Whole-body IK for all samples at once (damped Gauss-Newton over base x, y, phi and the
+   joints, vectorised across samples with one mapped CasADi call per iteration), seeded with
+   the nominal configuration everywhere and pulled towards each sample's neighbours, which
+   keeps one arm branch (elbow, wrist) along the whole path.
+6. Velocities and commands by finite differences, clipped to the limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from robots.kinematics import kinematics_for
+from robots.spec import get_robot
+from solver.problem import OrientationMode, PlanningProblem
+
+_HEADING_SMOOTHING_S = 0.5
+_PARK_RADIUS_M = 0.25
+_ROT_WEIGHT_M = 0.3  # a unit of rotation residual weighs like 0.3 m of position
+
+
+@dataclass
+class Guess:
+    X: np.ndarray  # (N+1, 2n+3): q, qdot, x, y, phi
+    U: np.ndarray  # (N, n+2): qddot, v, omega
+    winding: int  # laps of the heading over a cyclic plan
+    ik_error_m: np.ndarray  # (N+1,) position error of the IK seed per sample
+
+
+def _smooth(values: np.ndarray, t: np.ndarray, sigma_s: float, cyclic: bool) -> np.ndarray:
+    """Gaussian smoothing of rows of ``values`` over time (window capped for long paths)."""
+    n = values.shape[0]
+    dt = float(np.median(np.diff(t)))
+    half = int(min(max(np.ceil(3 * sigma_s / max(dt, 1e-9)), 1), 200, n - 1))
+    out = np.zeros_like(values)
+    total = np.zeros(n)
+    idx = np.arange(n)
+    for j in range(-half, half + 1):
+        wgt = np.exp(-0.5 * (j * dt / sigma_s) ** 2)
+        src = (idx + j) % n if cyclic else np.clip(idx + j, 0, n - 1)
+        out += wgt * values[src]
+        total += wgt
+    return out / total[:, None]
+
+
+def _tangents(xy: np.ndarray, t: np.ndarray, cyclic: bool) -> np.ndarray:
+    if cyclic and xy.shape[0] > 3:
+        # The last sample repeats the first: differentiate over the open loop.
+        loop, tl = xy[:-1], t[:-1]
+        period = t[-1] - t[0]
+        nxt = np.roll(loop, -1, axis=0)
+        prv = np.roll(loop, 1, axis=0)
+        dt = np.roll(tl, -1) - np.roll(tl, 1)
+        dt[0] += period
+        dt[-1] += period
+        d = (nxt - prv) / dt[:, None]
+        return np.vstack([d, d[:1]])
+    return np.gradient(xy, t, axis=0)
+
+
+def _headings(problem: PlanningProblem, forward_side: np.ndarray | None) -> np.ndarray:
+    """Heading per sample (rad, continuous), following the floor-plane tangent modulo pi."""
+    p, t = problem.positions_world_m, problem.t_s
+    xy = p[:, :2]
+    d = _tangents(xy, t, problem.cyclic)
+    speed2 = np.sum(d * d, axis=1)
+    ang2 = 2.0 * np.arctan2(d[:, 1], d[:, 0])
+    dbl = np.column_stack([speed2 * np.cos(ang2), speed2 * np.sin(ang2)])
+    centred = xy - xy.mean(axis=0)
+    cov = centred.T @ centred
+    evals, evecs = np.linalg.eigh(cov)
+    principal = evecs[:, -1]
+    pa = 2.0 * np.arctan2(principal[1], principal[0])
+    smoothed = _smooth(dbl, t, _HEADING_SMOOTHING_S, problem.cyclic)
+    scale = float(np.max(np.linalg.norm(smoothed, axis=1))) + 1e-12
+    smoothed += 1e-3 * scale * np.array([np.cos(pa), np.sin(pa)])
+    theta = 0.5 * np.arctan2(smoothed[:, 1], smoothed[:, 0])
+    # Unwrap with period pi: the heading may flip direction only by driving backwards.
+    theta = np.unwrap(theta, period=np.pi)
+    left = np.column_stack([-np.sin(theta), np.cos(theta)])
+    fwd = np.column_stack([np.cos(theta), np.sin(theta)])
+    side_vote = float(np.sum(left * forward_side)) if forward_side is not None else 0.0
+    drive_vote = float(np.sum(fwd * d))
+    vote = side_vote if abs(side_vote) > 1e-3 * len(t) else drive_vote
+    if vote < 0:
+        theta = theta + np.pi
+    return theta
+
+
+@cache
+def _ik_function(robot: str, mode: OrientationMode, n_samples: int) -> ca.Function:
+    """Mapped residual and Jacobian of the whole-body pose error, z = (x, y, phi, q)."""
+    kin = kinematics_for(robot)
+    n = kin.model.nq
+    z = ca.SX.sym("z", 3 + n)
+    p_ref = ca.SX.sym("p_ref", 3)
+    R_vec = ca.SX.sym("R_ref", 9)
+    R_ref = ca.reshape(R_vec, 3, 3)
+    p_base, R_base = kin.fk_base(z[3:])
+    c, s = ca.cos(z[2]), ca.sin(z[2])
+    Rz = ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+    p = ca.vertcat(z[0], z[1], 0) + Rz @ p_base
+    R = Rz @ R_base
+    res = [p - p_ref]
+    if mode is OrientationMode.FULL:
+        res.append(_ROT_WEIGHT_M * ca.vec(R - R_ref))  # zero only at the target rotation
+    elif mode is OrientationMode.TOOL_AXIS:
+        res.append(_ROT_WEIGHT_M * (R[:, 2] - R_ref[:, 2]))
+    r = ca.vertcat(*res)
+    f = ca.Function("ik_res", [z, p_ref, R_vec], [r, ca.jacobian(r, z)])
+    return f.map(n_samples, "serial")
+
+
+def _nominal_offset_base(robot: str, z_world: np.ndarray) -> np.ndarray:
+    """Where the end effector sits in the base frame (x, y) for targets at heights z."""
+    kin = kinematics_for(robot)
+    shoulder = kin.shoulder_base()
+    comfortable = 0.5 * kin.reach_bound_m()
+    dz = z_world - shoulder[2]
+    lateral = np.sqrt(np.maximum(comfortable ** 2 - dz ** 2, 0.15 ** 2))
+    return np.column_stack([np.full_like(z_world, shoulder[0]), shoulder[1] + lateral])
+
+
+def _rot(phi: np.ndarray, v: np.ndarray) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
+
+
+def initial_guess(problem: PlanningProblem, iterations: int = 25) -> Guess:
+    """A guess of every state and control of ``problem`` (see the module docstring)."""
+    spec = get_robot(problem.robot)
+    lim = problem.limits
+    assert lim is not None and problem.orientation is not None
+    n = spec.n_joints
+    t = problem.t_s
+    N = problem.n_intervals
+    p = problem.positions_world_m
+    R_ref = problem.target_rotations()
+    mode = problem.orientation
+    tool_dir = None
+    if mode is not OrientationMode.FREE:
+        tool_dir = R_ref[:, :2, 2]  # floor-plane part of the tool z axis
+
+    # 1-3: headings and base path.
+    xy = p[:, :2]
+    radius = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))
+    offset = _nominal_offset_base(problem.robot, p[:, 2])
+    if radius <= _PARK_RADIUS_M:
+        if tool_dir is not None and np.linalg.norm(tool_dir.mean(axis=0)) > 1e-3:
+            u = tool_dir.mean(axis=0)
+            phi0 = float(np.arctan2(u[1], u[0]) - np.pi / 2)
+        else:
+            phi0 = 0.0
+        phi = np.full(N + 1, phi0)
+        centre_offset = _rot(phi[:1], offset.mean(axis=0, keepdims=True))[0]
+        base_xy = np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
+    else:
+        phi = _headings(problem, tool_dir)
+        base_xy = xy - _rot(phi, offset)
+
+    # 4: blend a fixed start in.
+    start = problem.start
+    fixed_base = start is not None and start.base_pose_world is not None
+    if fixed_base:
+        sx, sy, sphi = (float(v) for v in start.base_pose_world)  # type: ignore[union-attr]
+        k_turns = np.round((sphi - phi[0]) / np.pi)
+        phi = phi + k_turns * np.pi  # same heading line, nearest branch
+        dphi = abs(sphi - phi[0])
+        t_blend = max(1.0, 2.0 * dphi / max(lim.omega_max_rad_s, 1e-3),
+                      2.0 * float(np.hypot(sx - base_xy[0, 0], sy - base_xy[0, 1]))
+                      / max(lim.v_forward_max_m_s, 1e-3))
+        t_blend = min(t_blend, 0.5 * (t[-1] - t[0]))
+        s = np.clip((t - t[0]) / t_blend, 0.0, 1.0)
+        s = 0.5 - 0.5 * np.cos(np.pi * s)
+        phi = (1 - s) * sphi + s * phi
+        base_xy = (1 - s)[:, None] * np.array([sx, sy]) + s[:, None] * base_xy
+    if problem.cyclic:
+        base_xy[-1] = base_xy[0]
+
+    # 5: batched whole-body IK.
+    Z = np.zeros((N + 1, 3 + n))
+    Z[:, :2] = base_xy
+    Z[:, 2] = phi
+    Z[:, 3:] = spec.q_nominal_rad
+    fixed = np.zeros((N + 1, 3 + n), dtype=bool)
+    if fixed_base:
+        Z[0, :3] = start.base_pose_world  # type: ignore[union-attr]
+        fixed[0, :3] = True
+    if start is not None and start.q_rad is not None:
+        Z[0, 3:] = start.q_rad
+        fixed[0, 3:] = True
+    prior = Z.copy()
+    ik = _ik_function(problem.robot, mode, N + 1)
+    P_in = ca.DM(p.T)
+    R_in = ca.DM(np.stack([Rk.ravel(order="F") for Rk in R_ref], axis=1))
+    lam_base = np.array([0.3, 0.3, 0.3])
+    lam_q = np.full(n, 0.02)
+    lam_smooth = 0.2
+    q_lo = np.asarray(lim.q_min_rad) + 1e-3
+    q_hi = np.asarray(lim.q_max_rad) - 1e-3
+    m = 3 + n
+    reg = np.concatenate([lam_base, lam_q]) ** 2
+    pos_err = np.full(N + 1, np.inf)
+    for it in range(iterations):
+        r_dm, J_dm = ik(ca.DM(Z.T), P_in, R_in)
+        r = np.asarray(r_dm).T  # (N+1, nr)
+        J = np.asarray(J_dm).reshape(r.shape[1], N + 1, m).transpose(1, 0, 2)
+        pos_err = np.linalg.norm(r[:, :3], axis=1)
+        if np.max(pos_err) < 2e-4 and it > 2:
+            break
+        # Neighbour average (cyclic wrap) keeps one arm branch along the path.
+        if problem.cyclic:
+            nb = 0.5 * (np.roll(Z, 1, axis=0) + np.roll(Z, -1, axis=0))
+            nb[0] = nb[-1] = 0.5 * (Z[1] + Z[-2])
+        else:
+            nb = 0.5 * (np.vstack([Z[:1], Z[:-1]]) + np.vstack([Z[1:], Z[-1:]]))
+        JT = J.transpose(0, 2, 1)
+        H = JT @ J + np.diag(reg)[None] + lam_smooth ** 2 * np.eye(m)[None] + 1e-6 * np.eye(m)
+        grad = (JT @ r[:, :, None])[:, :, 0] + reg * (Z - prior) + lam_smooth ** 2 * (Z - nb)
+        dz = -np.linalg.solve(H, grad[:, :, None])[:, :, 0]
+        # Trust region: at most 0.5 rad per joint and 0.3 m per base step.
+        scale = np.maximum(np.max(np.abs(dz[:, 3:]), axis=1) / 0.5,
+                           np.max(np.abs(dz[:, :2]), axis=1) / 0.3)
+        dz /= np.maximum(scale, 1.0)[:, None]
+        dz[fixed] = 0.0
+        Z += dz
+        Z[:, 3:] = np.clip(Z[:, 3:], q_lo, q_hi)
+        # Let the prior follow, so that the base can drift where the arm alone cannot reach.
+        prior[:, :3] = 0.8 * prior[:, :3] + 0.2 * Z[:, :3]
+    if problem.cyclic:
+        Z[-1] = Z[0]
+        Z[-1, 2] = Z[0, 2] + 2 * np.pi * np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
+
+    # 6: velocities and commands.
+    q = Z[:, 3:]
+    base = Z[:, :3]
+    h = np.diff(t)
+    if problem.cyclic and N >= 2:
+        period = t[-1] - t[0]
+        loop = q[:-1]
+        dt2 = np.roll(t[:-1], -1) - np.roll(t[:-1], 1)
+        dt2[0] += period
+        dt2[-1] += period
+        qd_loop = (np.roll(loop, -1, axis=0) - np.roll(loop, 1, axis=0)) / dt2[:, None]
+        qd = np.vstack([qd_loop, qd_loop[:1]])
+    else:
+        qd = np.gradient(q, t, axis=0) if N >= 2 else np.zeros_like(q)
+    if not problem.cyclic and problem.boundary.value == "rest":
+        qd[0] = qd[-1] = 0.0
+    vmax = np.asarray(lim.qdot_max_rad_s)
+    qd = np.clip(qd, -vmax, vmax)
+    qdd = np.diff(qd, axis=0) / h[:, None]
+    amax = np.asarray(lim.qddot_max_rad_s2)
+    qdd = np.clip(qdd, -amax, amax)
+    dxy = np.diff(base[:, :2], axis=0)
+    phim = 0.5 * (base[:-1, 2] + base[1:, 2])
+    v = (dxy[:, 0] * np.cos(phim) + dxy[:, 1] * np.sin(phim)) / h
+    om = np.diff(base[:, 2]) / h
+    v = np.clip(v, -lim.v_backward_max_m_s, lim.v_forward_max_m_s)
+    om = np.clip(om, -lim.omega_max_rad_s, lim.omega_max_rad_s)
+    if not problem.cyclic and problem.boundary.value == "rest":
+        v[[0, -1]] = 0.0
+        om[[0, -1]] = 0.0
+    X = np.column_stack([q, qd, base])
+    U = np.column_stack([qdd, v, om])
+    winding = int(np.round((base[-1, 2] - base[0, 2]) / (2 * np.pi))) if problem.cyclic else 0
+    return Guess(X=X, U=U, winding=winding, ik_error_m=pos_err)

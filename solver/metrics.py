@@ -1,0 +1,213 @@
+"""Quality metrics and constraint checks of a plan, recomputed with Pinocchio (not CasADi).
+
+Inputs are the returned trajectories, so the same functions judge mmplan's plans and the
+baselines'. Frames: world; units: SI (errors in metres and degrees).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from robots.kinematics import kinematics_for
+from solver.problem import OrientationMode, PlanningProblem, matrix_to_quat_xyzw
+from solver.result import Diagnostic, Metrics
+
+
+def unicycle_step(pose: np.ndarray, v: float, omega: float, h: float) -> np.ndarray:
+    """Exact pose after holding (v, omega) for h seconds from ``pose`` = (x, y, phi)."""
+    x, y, phi = (float(c) for c in pose)
+    u = 0.5 * omega * h
+    sinc = 1.0 - u * u / 6.0 if u * u < 1e-8 else math.sin(u) / u
+    chord = v * h * sinc
+    return np.array([x + chord * math.cos(phi + u), y + chord * math.sin(phi + u), phi + 2 * u])
+
+
+def integrate_base_commands(pose0: np.ndarray, base_cmd: np.ndarray, t_s: np.ndarray
+                            ) -> np.ndarray:
+    """Poses (N+1, 3) reached by holding row k of ``base_cmd`` over [t_k, t_k+1)."""
+    poses = [np.asarray(pose0, dtype=float)]
+    for k, h in enumerate(np.diff(t_s)):
+        poses.append(unicycle_step(poses[-1], base_cmd[k, 0], base_cmd[k, 1], float(h)))
+    return np.stack(poses)
+
+
+def ee_poses_world(robot: str, q_rad: np.ndarray, base_pose_world: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """End-effector positions (N+1, 3) and rotations (N+1, 3, 3) in the world (Pinocchio)."""
+    kin = kinematics_for(robot)
+    ps, Rs = [], []
+    for q, b in zip(q_rad, base_pose_world, strict=True):
+        p, R = kin.ee_world(q, b)
+        ps.append(p)
+        Rs.append(R)
+    return np.stack(ps), np.stack(Rs)
+
+
+def orientation_errors_deg(R_des: np.ndarray, R: np.ndarray, mode: OrientationMode
+                           ) -> np.ndarray:
+    """Per-sample orientation error: rotation angle (full) or tool-axis angle (tool_axis)."""
+    if mode is OrientationMode.FREE:
+        return np.zeros(R.shape[0])
+    if mode is OrientationMode.TOOL_AXIS:
+        c = np.einsum("ki,ki->k", R_des[:, :, 2], R[:, :, 2])
+    else:
+        c = (np.einsum("kij,kij->k", R_des, R) - 1.0) / 2.0
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def compute_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarray,
+                    qddot_rad_s2: np.ndarray, base_pose_world: np.ndarray,
+                    ee_position_world_m: np.ndarray | None = None,
+                    ee_rotation_world: np.ndarray | None = None) -> Metrics:
+    """Metrics of a plan on ``problem``'s time stamps (``qddot`` row k held on [t_k, t_k+1))."""
+    assert problem.orientation is not None and problem.limits is not None
+    kin = kinematics_for(problem.robot)
+    t = problem.t_s
+    h = np.diff(t)
+    if ee_position_world_m is None or ee_rotation_world is None:
+        ee_position_world_m, ee_rotation_world = ee_poses_world(problem.robot, q_rad,
+                                                                base_pose_world)
+    e = ee_position_world_m - problem.positions_world_m
+    ori = orientation_errors_deg(problem.target_rotations(), ee_rotation_world,
+                                 problem.orientation)
+    manip = np.array([kin.manipulability(q) for q in q_rad])
+    dxy = np.diff(base_pose_world[:, :2], axis=0)
+    phim = 0.5 * (base_pose_world[:-1, 2] + base_pose_world[1:, 2])
+    lateral = (-dxy[:, 0] * np.sin(phim) + dxy[:, 1] * np.cos(phim)) / h
+    lo, hi = np.asarray(problem.limits.q_min_rad), np.asarray(problem.limits.q_max_rad)
+    violation = float(max(0.0, np.max(q_rad - hi), np.max(lo - q_rad)))
+    cyc = None
+    if problem.cyclic:
+        d_pose = base_pose_world[-1] - base_pose_world[0]
+        d_pose[2] = float(wrap_angle(d_pose[2]))
+        cyc = float(max(np.max(np.abs(q_rad[-1] - q_rad[0])),
+                        np.max(np.abs(qdot_rad_s[-1] - qdot_rad_s[0])),
+                        np.max(np.abs(d_pose))))
+    return Metrics(
+        position_error_mean_m=np.mean(np.abs(e), axis=0).tolist(),
+        position_error_max_m=np.max(np.abs(e), axis=0).tolist(),
+        position_error_rmse_m=np.sqrt(np.mean(e * e, axis=0)).tolist(),
+        position_error_norm_max_m=float(np.max(np.linalg.norm(e, axis=1))),
+        orientation_error_mean_deg=float(np.mean(ori)),
+        orientation_error_max_deg=float(np.max(ori)),
+        smoothness=float(np.sum(np.sum(qddot_rad_s2[:-1] ** 2, axis=1) * h)),
+        peak_qdot_rad_s=np.max(np.abs(qdot_rad_s), axis=0).tolist(),
+        peak_qddot_rad_s2=np.max(np.abs(qddot_rad_s2), axis=0).tolist(),
+        base_path_length_m=float(np.sum(np.linalg.norm(dxy, axis=1))),
+        base_rotation_rad=float(np.sum(np.abs(np.diff(base_pose_world[:, 2])))),
+        manipulability_min=float(np.min(manip)),
+        manipulability_mean=float(np.mean(manip)),
+        cyclic_residual=cyc,
+        max_lateral_velocity_m_s=float(np.max(np.abs(lateral))) if lateral.size else 0.0,
+        joint_limit_violation_rad=violation,
+    )
+
+
+def _times(t: np.ndarray, mask: np.ndarray, cap: int = 50) -> list[float]:
+    return [float(x) for x in t[mask][:cap]]
+
+
+def _span(t: np.ndarray, mask: np.ndarray) -> str:
+    ts = t[mask]
+    if ts.size == 0:
+        return ""
+    if ts.size == 1:
+        return f"t = {ts[0]:.3f} s"
+    return f"t = {ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} samples)"
+
+
+def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarray,
+               qddot_rad_s2: np.ndarray, base_pose_world: np.ndarray, base_cmd: np.ndarray,
+               ee_position_world_m: np.ndarray, ee_rotation_world: np.ndarray,
+               slack: float = 1e-6) -> list[Diagnostic]:
+    """Every constraint a returned plan must satisfy; one :class:`Diagnostic` per violation.
+
+    Tracking (exact mode), joint and base limits, the base commands reproducing the poses,
+    the rest boundary and cyclicity. An empty list means the plan is valid.
+    """
+    assert problem.limits is not None and problem.orientation is not None
+    lim = problem.limits
+    t = problem.t_s
+    h = np.diff(t)
+    out: list[Diagnostic] = []
+    if problem.tracking.mode.value == "exact":
+        tol = problem.tracking.position_tolerance_m
+        err = np.linalg.norm(ee_position_world_m - problem.positions_world_m, axis=1)
+        bad = err > tol * (1 + 1e-3) + slack * 1e-3
+        if np.any(bad):
+            out.append(Diagnostic("position_error", f"position error above {tol * 1e3:.3g} mm "
+                                  f"at {_span(t, bad)}", _times(t, bad), float(err.max()), tol))
+        tol_deg = problem.tracking.orientation_tolerance_deg
+        ori = orientation_errors_deg(problem.target_rotations(), ee_rotation_world,
+                                     problem.orientation)
+        bad = ori > tol_deg * (1 + 1e-3) + 1e-6
+        if np.any(bad):
+            out.append(Diagnostic("orientation_error", f"orientation error above {tol_deg:.3g}"
+                                  f" deg at {_span(t, bad)}", _times(t, bad), float(ori.max()),
+                                  tol_deg))
+
+    def limit(kind: str, values: np.ndarray, lo: np.ndarray | float, hi: np.ndarray | float,
+              tt: np.ndarray) -> None:
+        over = np.maximum(values - hi, lo - values)
+        if over.ndim > 1:
+            over = over.max(axis=1)
+        bad = over > slack
+        if np.any(bad):
+            out.append(Diagnostic(kind, f"{kind.replace('_', ' ')} exceeded by "
+                                  f"{over.max():.3g} at {_span(tt, bad)}", _times(tt, bad),
+                                  float(over.max()), 0.0))
+
+    limit("joint_position_limit", q_rad, np.asarray(lim.q_min_rad), np.asarray(lim.q_max_rad), t)
+    vq = np.asarray(lim.qdot_max_rad_s)
+    limit("joint_speed_limit", qdot_rad_s, -vq, vq, t)
+    aq = np.asarray(lim.qddot_max_rad_s2)
+    limit("joint_acceleration_limit", qddot_rad_s2[:-1], -aq, aq, t[:-1])
+    limit("base_speed_limit", base_cmd[:-1, 0], -lim.v_backward_max_m_s, lim.v_forward_max_m_s,
+          t[:-1])
+    limit("base_turn_rate_limit", base_cmd[:-1, 1], -lim.omega_max_rad_s, lim.omega_max_rad_s,
+          t[:-1])
+    if h.size >= 2:
+        hm = 0.5 * (h[:-1] + h[1:])
+        dv = np.diff(base_cmd[:-1], axis=0) / hm[:, None]
+        limit("base_acceleration_limit", dv[:, 0], -lim.v_accel_max_m_s2, lim.v_accel_max_m_s2,
+              t[1:-1])
+        limit("base_angular_acceleration_limit", dv[:, 1], -lim.omega_accel_max_rad_s2,
+              lim.omega_accel_max_rad_s2, t[1:-1])
+    # The commands, held and integrated exactly, must reproduce the returned poses.
+    replay = integrate_base_commands(base_pose_world[0], base_cmd, t)
+    drift = np.linalg.norm(replay[:, :2] - base_pose_world[:, :2], axis=1)
+    if np.max(drift) > 1e-6:
+        bad = drift > 1e-6
+        out.append(Diagnostic("base_command_mismatch", "integrating the base commands drifts "
+                              f"{drift.max():.3g} m from the poses at {_span(t, bad)}",
+                              _times(t, bad), float(drift.max()), 1e-6))
+    qn = q_rad[:-1] + qdot_rad_s[:-1] * h[:, None] + 0.5 * qddot_rad_s2[:-1] * h[:, None] ** 2
+    jdrift = np.max(np.abs(qn - q_rad[1:]))
+    if jdrift > 1e-6:
+        out.append(Diagnostic("joint_command_mismatch", f"integrating the joint accelerations "
+                              f"drifts {jdrift:.3g} rad from the positions", [], float(jdrift),
+                              1e-6))
+    if problem.cyclic:
+        d_pose = base_pose_world[-1] - base_pose_world[0]
+        d_pose[2] = float(wrap_angle(d_pose[2]))
+        res = max(np.max(np.abs(q_rad[-1] - q_rad[0])),
+                  np.max(np.abs(qdot_rad_s[-1] - qdot_rad_s[0])), np.max(np.abs(d_pose)))
+        if res > 1e-6:
+            out.append(Diagnostic("cyclic_residual", f"last state differs from the first by "
+                                  f"{res:.3g}", [float(t[-1])], float(res), 1e-6))
+    elif problem.boundary.value == "rest":
+        rest = max(np.max(np.abs(qdot_rad_s[[0, -1]])), np.max(np.abs(base_cmd[[0, -2]])))
+        if rest > slack:
+            out.append(Diagnostic("not_at_rest", f"boundary velocity {rest:.3g} instead of 0",
+                                  [float(t[0]), float(t[-1])], float(rest), 0.0))
+    return out
+
+
+def quaternions(R: np.ndarray) -> np.ndarray:
+    return matrix_to_quat_xyzw(R)

@@ -1,0 +1,263 @@
+"""The solve: reachability pre-check, cached NLP, initial guess or warm start, Ipopt, result.
+
+``plan(problem)`` is the entry point; a :class:`Planner` holds the per-process cache of built
+NLPs (one per :class:`StructureKey`), so repeated request shapes skip the build.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+
+import casadi as ca
+import numpy as np
+
+from robots.kinematics import kinematics_for
+from robots.spec import get_robot
+from solver.guess import initial_guess
+from solver.metrics import check_plan, compute_metrics, ee_poses_world
+from solver.problem import PlanningProblem, matrix_to_quat_xyzw
+from solver.result import Diagnostic, PlanResult, Status, WarmStart, status_from_ipopt
+from solver.transcription import StructureKey, Transcription
+
+
+class _Budget(ca.Callback):
+    """Ipopt iteration callback that stops the solve before its wall-time or iteration budget.
+
+    Ipopt's own limits are fixed when the solver is built; budgets differ per request, so the
+    built solver carries this callback and each request sets its deadline. It stops when the
+    next iteration, as long as the last one, would end past the deadline.
+    """
+
+    def __init__(self, nx: int, ng: int, np_: int) -> None:
+        ca.Callback.__init__(self)
+        self._nx, self._ng, self._np = nx, ng, np_
+        self.deadline = float("inf")
+        self.max_iterations = 10**9
+        self.iterations = 0
+        self.last = 0.0
+        self.step_s = 0.0
+        self.reason = ""
+        self.construct("budget", {})
+
+    def arm(self, budget_s: float, max_iterations: int) -> None:
+        now = time.perf_counter()
+        self.deadline = now + budget_s
+        self.max_iterations = max_iterations
+        self.iterations = 0
+        self.last = now
+        self.step_s = 0.0
+        self.reason = ""
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self._nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self._ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg: list) -> list:
+        now = time.perf_counter()
+        self.step_s = now - self.last
+        self.last = now
+        self.iterations += 1
+        if now + self.step_s > self.deadline:
+            self.reason = "time"
+            return [1]
+        if self.iterations >= self.max_iterations:
+            self.reason = "iterations"
+            return [1]
+        return [0]
+
+
+class _Built:
+    def __init__(self, key: StructureKey, warm: bool) -> None:
+        self.tr = Transcription(key, warm=warm, callback_factory=_Budget)
+        assert isinstance(self.tr.callback, _Budget)
+        self.budget: _Budget = self.tr.callback
+        self.build_time_s = self.tr.build_time_s
+
+
+def _reachability(problem: PlanningProblem) -> Diagnostic | None:
+    """Targets out of reach for every base pose (the base only moves in the floor plane)."""
+    kin = kinematics_for(problem.robot)
+    z_sh = float(kin.shoulder_base()[2])
+    reach = kin.reach_bound_m()
+    z = problem.positions_world_m[:, 2]
+    excess = np.abs(z - z_sh) - reach
+    bad = excess > 0
+    if not np.any(bad):
+        return None
+    t = problem.t_s[bad]
+    where = f"t = {t[0]:.3f} s" if t.size == 1 else f"t = {t[0]:.3f} .. {t[-1]:.3f} s"
+    return Diagnostic(
+        "unreachable",
+        f"target out of reach for every base pose at {where} ({t.size} samples): up to "
+        f"{excess.max():.3f} m beyond the arm's reach (reachable heights "
+        f"{max(z_sh - reach, 0.0):.3f} .. {z_sh + reach:.3f} m)",
+        [float(x) for x in t[:50]], float(excess.max()), 0.0)
+
+
+class Planner:
+    """Plans problems, caching one built NLP per structure (robot, sample count, modes)."""
+
+    def __init__(self, cache_size: int = 16) -> None:
+        self._cache: OrderedDict[tuple[StructureKey, bool], _Built] = OrderedDict()
+        self.cache_size = cache_size
+
+    def _get(self, key: StructureKey, warm: bool) -> tuple[_Built, float]:
+        ck = (key, warm)
+        built = self._cache.get(ck)
+        if built is not None:
+            self._cache.move_to_end(ck)
+            return built, 0.0
+        built = _Built(key, warm)
+        self._cache[ck] = built
+        while len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+        return built, built.build_time_s
+
+    def plan(self, problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None
+             ) -> PlanResult:
+        """Plan ``problem``; never raises for a plan that cannot be made (see ``status``)."""
+        spec = get_robot(problem.robot)
+        t_start = time.perf_counter()
+        unreachable = _reachability(problem)
+        if unreachable is not None:
+            return PlanResult(False, Status.UNREACHABLE, unreachable.message, 0, 0.0,
+                              time.perf_counter() - t_start, 0.0, "not_run", problem.t_s,
+                              diagnostics=[unreachable], joint_names=spec.arm_joints)
+        key = StructureKey.of(problem)
+        if isinstance(warm_start, PlanResult):
+            warm_start = warm_start.warm_start
+        if warm_start is not None and warm_start.key != key:
+            warm_start = None  # a plan of another structure cannot seed this one
+        built, build_time = self._get(key, warm_start is not None)
+        t0 = time.perf_counter()
+        tr = built.tr
+        if warm_start is None:
+            guess = initial_guess(problem)
+            x0 = tr.pack(guess.X, guess.U)
+            winding = guess.winding
+            lam_x0, lam_g0 = np.zeros(tr.n_w), np.zeros(tr.n_g)
+            ik_err = guess.ik_error_m
+        else:
+            x0, lam_x0, lam_g0 = warm_start.x, warm_start.lam_x, warm_start.lam_g
+            X_ws, _ = tr.unpack(x0)
+            winding = int(np.round((X_ws[-1, -1] - X_ws[0, -1]) / (2 * np.pi)))
+            ik_err = None
+        guess_time = time.perf_counter() - t0
+        lbx, ubx, lbg, ubg = tr.bounds(problem, winding)
+        x0 = np.clip(x0, lbx, ubx)
+        budget = max(problem.max_solve_time_s - (time.perf_counter() - t_start), 1e-3)
+        built.budget.arm(budget, problem.max_iterations)
+        sol = tr.solver(x0=x0, p=tr.parameters(problem), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
+                        lam_x0=lam_x0, lam_g0=lam_g0)
+        stats = tr.solver.stats()
+        ipopt_status = str(stats.get("return_status", "unknown"))
+        status = status_from_ipopt(ipopt_status)
+        if ipopt_status == "User_Requested_Stop":
+            status = Status.TIME_LIMIT if built.budget.reason == "time" else Status.MAX_ITERATIONS
+        iterations = int(stats.get("iter_count", built.budget.iterations))
+        w = np.asarray(sol["x"]).ravel()
+        result = self._result(problem, tr, w, status, ipopt_status, iterations, build_time,
+                              guess_time, t_start, ik_err)
+        result.objective = float(sol["f"])
+        result.warm_start = WarmStart(key, w, np.asarray(sol["lam_x"]).ravel(),
+                                      np.asarray(sol["lam_g"]).ravel())
+        result.solve_time_s = time.perf_counter() - t_start
+        return result
+
+    def _result(self, problem: PlanningProblem, tr: Transcription, w: np.ndarray,
+                status: Status, ipopt_status: str, iterations: int, build_time: float,
+                guess_time: float, t_start: float, ik_err: np.ndarray | None) -> PlanResult:
+        spec = get_robot(problem.robot)
+        n = tr.n
+        X, U = tr.unpack(w)
+        q, qd, base = X[:, :n], X[:, n:2 * n], X[:, 2 * n:]
+        after = U[0] if problem.cyclic else np.zeros(tr.nu)
+        qdd = np.vstack([U[:, :n], after[:n]])
+        cmd = np.vstack([U[:, n:], after[n:]])
+        p_ee, R_ee = ee_poses_world(problem.robot, q, base)
+        metrics = compute_metrics(problem, q, qd, qdd, base, p_ee, R_ee)
+        problems = check_plan(problem, q, qd, qdd, base, cmd, p_ee, R_ee)
+        solved = status in (Status.SOLVED, Status.SOLVED_ACCEPTABLE)
+        success = solved and not problems
+        if success:
+            message = (f"planned {problem.n_intervals + 1} samples in {iterations} iterations; "
+                       f"max position error {metrics.position_error_norm_max_m * 1e3:.3f} mm, "
+                       f"max orientation error {metrics.orientation_error_max_deg:.3f} deg")
+        else:
+            why = {
+                Status.INFEASIBLE: "no plan satisfies the limits and tolerances",
+                Status.MAX_ITERATIONS: "iteration budget spent",
+                Status.TIME_LIMIT: f"time budget of {problem.max_solve_time_s:g} s spent",
+                Status.NUMERICAL_ERROR: "the solver failed numerically",
+            }.get(status, "the plan fails its checks")
+            problems += self._explain(problem, ik_err)
+            detail = "; ".join(d.message for d in problems[:4])
+            message = f"{why} (Ipopt: {ipopt_status})" + (f": {detail}" if detail else "")
+            if solved:
+                status = Status.NUMERICAL_ERROR
+        return PlanResult(
+            success=success, status=status, message=message, iterations=iterations,
+            build_time_s=build_time, solve_time_s=time.perf_counter() - t_start,
+            guess_time_s=guess_time, ipopt_status=ipopt_status, t_s=problem.t_s, q_rad=q,
+            qdot_rad_s=qd, qddot_rad_s2=qdd, base_pose_world=base, base_cmd=cmd,
+            ee_position_world_m=p_ee, ee_orientation_xyzw=matrix_to_quat_xyzw(R_ee),
+            metrics=metrics, diagnostics=problems, joint_names=spec.arm_joints)
+
+    @staticmethod
+    def _explain(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[Diagnostic]:
+        """Hints at why a solve failed: reference speeds beyond the robot, IK misses."""
+        out: list[Diagnostic] = []
+        t = problem.t_s
+        p = problem.positions_world_m
+        speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
+        lim = problem.limits
+        assert lim is not None
+        # A generous bound on the tool speed the base and arm can reach together.
+        kin = kinematics_for(problem.robot)
+        arm_speed = kin.reach_bound_m() * float(np.max(lim.qdot_max_rad_s)) * 2.0
+        v_cap = max(lim.v_forward_max_m_s, lim.v_backward_max_m_s) + arm_speed
+        bad = speed > 0.5 * v_cap
+        if np.any(bad):
+            k = int(np.argmax(speed))
+            out.append(Diagnostic(
+                "reference_speed", f"the reference moves at up to {speed[k]:.2f} m/s between "
+                f"t = {t[k]:.3f} s and {t[k + 1]:.3f} s, beyond what the joint and base speed "
+                "limits allow", [float(x) for x in t[:-1][bad][:50]], float(speed[k]),
+                float(v_cap)))
+        if ik_err is not None:
+            miss = ik_err > 0.02
+            if np.any(miss):
+                ts = t[miss]
+                out.append(Diagnostic(
+                    "hard_to_reach", f"the whole-body IK seed missed the target by up to "
+                    f"{ik_err.max():.3f} m at t = {ts[0]:.3f} .. {ts[-1]:.3f} s",
+                    [float(x) for x in ts[:50]], float(ik_err.max()), 0.02))
+        return out
+
+
+_DEFAULT = Planner()
+
+
+def plan(problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None
+         ) -> PlanResult:
+    """Plan ``problem`` with this process' shared :class:`Planner` (and its NLP cache)."""
+    return _DEFAULT.plan(problem, warm_start)

@@ -1,0 +1,286 @@
+"""Direct transcription of a planning problem into a CasADi NLP (built once per structure).
+
+Decision vector, ordered stage by stage so the KKT matrix is banded (which keeps MUMPS' fill
+linear in N): ``[X_0, U_0, X_1, U_1, ..., U_{N-1}, X_N]`` with
+``X_k = (q (n), qdot (n), x, y, phi)`` at ``t_k`` and ``U_k = (qddot (n), v, omega)`` held
+constant on ``[t_k, t_{k+1})``.
+
+Steps are exact for the zero-order-hold controls, so integrating the returned commands from the
+first state reproduces every returned state (to the equality tolerance of the solve):
+- arm: double integrator ``q+ = q + qdot h + qddot h^2 / 2``, ``qdot+ = qdot + qddot h``;
+- base: the unicycle arc for constant (v, omega), written with ``sinc(omega h / 2)`` so it is
+  smooth through omega = 0: the chord has length ``v h sinc(omega h / 2)`` along the mean
+  heading ``phi + omega h / 2``. The nonholonomic constraint holds by construction.
+
+Everything that varies between requests of one structure is a parameter (step lengths,
+reference poses, weights) or a bound (limits, tolerances, a fixed start, the winding number of a
+cyclic heading), so one built solver serves every request with the same sample count and modes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from robots.kinematics import kinematics_for
+from solver.problem import OrientationMode, PlanningProblem, TrackingMode
+
+INF = float("inf")
+
+
+@dataclass(frozen=True)
+class StructureKey:
+    """What decides the NLP's structure; requests that share it share one built solver."""
+
+    robot: str
+    n_intervals: int
+    orientation: OrientationMode
+    tracking: TrackingMode
+    cyclic: bool
+
+    @staticmethod
+    def of(problem: PlanningProblem) -> StructureKey:
+        assert problem.orientation is not None
+        return StructureKey(problem.robot, problem.n_intervals, problem.orientation,
+                            problem.tracking.mode, bool(problem.cyclic))
+
+
+def _sinc(u: ca.SX) -> ca.SX:
+    """sin(u)/u with a Taylor branch near 0 (both branches are finite everywhere)."""
+    small = u * u < 1e-8
+    u_safe = ca.if_else(small, 1.0, u)
+    return ca.if_else(small, 1.0 - u * u / 6.0, ca.sin(u) / u_safe)
+
+
+class Transcription:
+    """The NLP of one :class:`StructureKey`, with index maps to fill bounds and read results."""
+
+    def __init__(self, key: StructureKey, warm: bool = False,
+                 callback_factory: Callable[[int, int, int], ca.Callback] | None = None) -> None:
+        t0 = time.perf_counter()
+        self.key = key
+        kin = kinematics_for(key.robot)
+        n = kin.model.nq
+        N = key.n_intervals
+        self.n = n
+        self.nx = 2 * n + 3
+        self.nu = n + 2
+        self.N = N
+        stride = self.nx + self.nu
+        self.n_w = (N + 1) * self.nx + N * self.nu
+        self._x_start = np.arange(N + 1) * stride
+        self._u_start = np.arange(N) * stride + self.nx
+
+        # ---- stage functions (SX), inlined at every stage -----------------------------------
+        xs = ca.SX.sym("x", self.nx)
+        us = ca.SX.sym("u", self.nu)
+        hs = ca.SX.sym("h")
+        q, qd, pose = xs[:n], xs[n:2 * n], xs[2 * n:]
+        qdd, v, om = us[:n], us[n], us[n + 1]
+        half = 0.5 * om * hs
+        chord = v * hs * _sinc(half)
+        x_next = ca.vertcat(
+            q + qd * hs + 0.5 * qdd * hs * hs,
+            qd + qdd * hs,
+            pose[0] + chord * ca.cos(pose[2] + half),
+            pose[1] + chord * ca.sin(pose[2] + half),
+            pose[2] + 2 * half,
+        )
+        step = ca.Function("step", [xs, us, hs], [x_next])
+
+        p_base, R_base = kin.fk_base(q)
+        c, s = ca.cos(pose[2]), ca.sin(pose[2])
+        Rz = ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+        p_world = ca.vertcat(pose[0], pose[1], 0) + Rz @ p_base
+        R_world = Rz @ R_base
+        p_ref = ca.SX.sym("p_ref", 3)
+        R_ref = ca.SX.sym("R_ref", 3, 3)
+        e_pos = p_world - p_ref
+        if key.orientation is OrientationMode.FULL:
+            # 3 - tr(Rd^T R) = 2 (1 - cos angle): zero only at the target, no 180-degree twin.
+            e_ori = 3.0 - ca.sum1(ca.sum2(R_ref * R_world))
+        elif key.orientation is OrientationMode.TOOL_AXIS:
+            e_ori = 1.0 - ca.dot(R_ref[:, 2], R_world[:, 2])
+        else:
+            e_ori = ca.SX(0)
+        track = ca.Function("track", [xs, p_ref, R_ref], [e_pos, e_ori])
+
+        # ---- decision vector and parameters -----------------------------------------------
+        w = ca.SX.sym("w", self.n_w)
+        X = [w[i:i + self.nx] for i in self._x_start]
+        U = [w[i:i + self.nu] for i in self._u_start]
+        h = ca.SX.sym("h", N)
+        P_ref = ca.SX.sym("P_ref", 3, N + 1)
+        has_ori = key.orientation is not OrientationMode.FREE
+        R_refs = ca.SX.sym("R_ref", 9, N + 1) if has_ori else None
+        wts = ca.SX.sym("weights", 4)  # w1, w2, w3, c
+        node_wt = ca.SX.sym("node_wt", N + 1)  # trapezoid weights of the nodes, seconds
+        ori_scale = ca.SX.sym("ori_scale")  # m^2 per unit of e_ori in the weighted cost
+        p = ca.vertcat(h, ca.vec(P_ref), ca.vec(R_refs) if has_ori else ca.SX(0, 1), wts,
+                       node_wt, ori_scale)
+
+        # ---- constraints, stage by stage ----------------------------------------------------
+        g: list[ca.SX] = []
+        rows = 0
+        self.g_dyn = np.zeros((N, self.nx), dtype=int)
+        self.g_pos = np.zeros((N + 1, 3), dtype=int) - 1
+        self.g_ori = np.zeros(N + 1, dtype=int) - 1
+        self.g_acc = np.zeros((max(N - 1, 0), 2), dtype=int)
+        cost = 0
+        exact = key.tracking is TrackingMode.EXACT
+        for k in range(N + 1):
+            Rk = ca.reshape(R_refs[:, k], 3, 3) if has_ori else ca.SX.eye(3)
+            ep, eo = track(X[k], P_ref[:, k], Rk)
+            if exact:
+                g.append(ep)
+                self.g_pos[k] = np.arange(rows, rows + 3)
+                rows += 3
+                if has_ori:
+                    g.append(eo)
+                    self.g_ori[k] = rows
+                    rows += 1
+            else:
+                cost += wts[2] * node_wt[k] * (ca.sumsqr(ep) + ori_scale * eo)
+            if k < N:
+                g.append(X[k + 1] - step(X[k], U[k], h[k]))
+                self.g_dyn[k] = np.arange(rows, rows + self.nx)
+                rows += self.nx
+                if k >= 1:
+                    # Base accelerations on successive commands (bounds scale with time).
+                    g.append(U[k][n:] - U[k - 1][n:])
+                    self.g_acc[k - 1] = np.arange(rows, rows + 2)
+                    rows += 2
+                Uk = U[k]
+                cost += h[k] * (wts[0] * ca.sumsqr(Uk[:n])
+                                + wts[1] * (Uk[n] ** 2 + wts[3] * Uk[n + 1] ** 2))
+        self.g_cyc = np.zeros(0, dtype=int)
+        self.g_acc_wrap = np.zeros(0, dtype=int)
+        if key.cyclic:
+            g.append(X[N] - X[0])
+            self.g_cyc = np.arange(rows, rows + self.nx)
+            rows += self.nx
+            g.append(U[0][n:] - U[N - 1][n:])
+            self.g_acc_wrap = np.arange(rows, rows + 2)
+            rows += 2
+        self.n_g = rows
+        nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}
+        opts: dict[str, object] = {
+            "print_time": False,
+            "error_on_fail": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.linear_solver": "mumps",
+            "ipopt.tol": 1e-8,
+            "ipopt.acceptable_tol": 1e-6,
+            "ipopt.acceptable_iter": 5,
+        }
+        if warm:
+            opts.update({"ipopt.warm_start_init_point": "yes",
+                         "ipopt.warm_start_bound_push": 1e-9,
+                         "ipopt.warm_start_mult_bound_push": 1e-9,
+                         "ipopt.mu_init": 1e-6})
+        self.n_p = int(p.shape[0])
+        self.callback = None
+        if callback_factory is not None:
+            self.callback = callback_factory(self.n_w, self.n_g, self.n_p)
+            opts.update({"iteration_callback": self.callback, "iteration_callback_step": 1})
+        self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
+        self.has_ori = has_ori
+        self.build_time_s = time.perf_counter() - t0
+
+    # ---- packing -----------------------------------------------------------------------------
+    def pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Decision vector from states (N+1, nx) and controls (N, nu)."""
+        w = np.empty(self.n_w)
+        for k, i in enumerate(self._x_start):
+            w[i:i + self.nx] = X[k]
+        for k, i in enumerate(self._u_start):
+            w[i:i + self.nu] = U[k]
+        return w
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w = np.asarray(w).ravel()
+        X = np.stack([w[i:i + self.nx] for i in self._x_start])
+        U = np.stack([w[i:i + self.nu] for i in self._u_start])
+        return X, U
+
+    # ---- per-request numbers -----------------------------------------------------------------
+    def parameters(self, problem: PlanningProblem) -> np.ndarray:
+        t = problem.t_s
+        h = np.diff(t)
+        node_wt = np.zeros(t.size)
+        node_wt[:-1] += 0.5 * h
+        node_wt[1:] += 0.5 * h
+        wt = problem.weights
+        tol_rad = np.radians(problem.tracking.orientation_tolerance_deg)
+        ori_scale = (problem.tracking.position_tolerance_m / tol_rad) ** 2
+        parts = [h, problem.positions_world_m.T.ravel(order="F")]
+        if self.has_ori:
+            R = problem.target_rotations()  # (N+1, 3, 3); column-major vec per node
+            parts.append(np.stack([Rk.ravel(order="F") for Rk in R], axis=1).ravel(order="F"))
+        parts += [np.array([wt.smoothness, wt.base_motion, wt.tracking, wt.base_turn_m2]),
+                  node_wt, np.array([ori_scale])]
+        return np.concatenate(parts)
+
+    def bounds(self, problem: PlanningProblem, winding: int
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """lbx, ubx, lbg, ubg for one request (limits, tolerances, start, boundary, winding)."""
+        n, N = self.n, self.N
+        lim = problem.limits
+        assert lim is not None
+        h = np.diff(problem.t_s)
+        x_lo = np.concatenate([lim.q_min_rad, -np.asarray(lim.qdot_max_rad_s), [-INF] * 3])
+        x_hi = np.concatenate([lim.q_max_rad, lim.qdot_max_rad_s, [INF] * 3])
+        u_lo = np.concatenate([-np.asarray(lim.qddot_max_rad_s2),
+                               [-lim.v_backward_max_m_s, -lim.omega_max_rad_s]])
+        u_hi = np.concatenate([lim.qddot_max_rad_s2, [lim.v_forward_max_m_s, lim.omega_max_rad_s]])
+        X_lo = np.tile(x_lo, (N + 1, 1))
+        X_hi = np.tile(x_hi, (N + 1, 1))
+        U_lo = np.tile(u_lo, (N, 1))
+        U_hi = np.tile(u_hi, (N, 1))
+        if not problem.cyclic and problem.boundary.value == "rest":
+            for k in (0, N):
+                X_lo[k, n:2 * n] = 0.0
+                X_hi[k, n:2 * n] = 0.0
+            for k in (0, N - 1):
+                U_lo[k, n:] = 0.0
+                U_hi[k, n:] = 0.0
+        if problem.start is not None:
+            if problem.start.q_rad is not None:
+                X_lo[0, :n] = X_hi[0, :n] = problem.start.q_rad
+            if problem.start.base_pose_world is not None:
+                X_lo[0, 2 * n:] = X_hi[0, 2 * n:] = problem.start.base_pose_world
+        lbx, ubx = self.pack(X_lo, U_lo), self.pack(X_hi, U_hi)
+
+        lbg = np.zeros(self.n_g)
+        ubg = np.zeros(self.n_g)
+        if self.key.tracking is TrackingMode.EXACT:
+            # A box inside the tolerance ball converges far better than the ball itself.
+            box = problem.tracking.position_tolerance_m / np.sqrt(3.0)
+            lbg[self.g_pos.ravel()] = -box
+            ubg[self.g_pos.ravel()] = box
+            if self.has_ori:
+                tol = np.radians(problem.tracking.orientation_tolerance_deg)
+                bound = (2.0 * (1.0 - np.cos(tol)) if self.key.orientation is OrientationMode.FULL
+                         else 1.0 - np.cos(tol))
+                lbg[self.g_ori] = -INF
+                ubg[self.g_ori] = bound
+        if N >= 2:
+            h_mid = 0.5 * (h[:-1] + h[1:])
+            a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
+            lbg[self.g_acc] = -(h_mid[:, None] * a)
+            ubg[self.g_acc] = h_mid[:, None] * a
+        if self.key.cyclic:
+            offset = np.zeros(self.nx)
+            offset[-1] = 2.0 * np.pi * winding
+            lbg[self.g_cyc] = offset
+            ubg[self.g_cyc] = offset
+            a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
+            hw = 0.5 * (h[0] + h[-1])
+            lbg[self.g_acc_wrap] = -hw * a
+            ubg[self.g_acc_wrap] = hw * a
+        return lbx, ubx, lbg, ubg
