@@ -1,0 +1,343 @@
+"""A pool of long-lived solver processes, so that CPU-bound solves never run on the event loop.
+
+Each worker is a process started with 'spawn' (or 'forkserver'): a fresh interpreter that
+imports the core once and keeps its cache of built NLPs for the life of the process, so a
+repeated request shape does not pay the build again. The pool
+
+- admits at most ``size + queue_size`` jobs at once and refuses more (:class:`PoolBusyError`, the
+  service's 503 with Retry-After);
+- hands each admitted job to the next idle worker over a pipe; a thread of the pool waits for
+  the answer, so the event loop only awaits a future;
+- kills and replaces a worker that has not answered within the job's timeout
+  (:class:`WorkerTimeoutError`) and replaces a worker that died (:class:`WorkerDiedError`);
+  the job that was running gets the error, the next job gets a fresh worker.
+
+Jobs are module-level functions (picklable by reference) with picklable arguments.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import multiprocessing as mp
+import os
+import queue
+import signal
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+log = logging.getLogger("mmplan.workers")
+
+
+class PoolBusyError(Exception):
+    """Every worker is busy and the queue is full."""
+
+
+class PoolClosedError(Exception):
+    """The pool was shut down."""
+
+
+class WorkerTimeoutError(Exception):
+    """The worker did not answer in time; it was killed and replaced."""
+
+    def __init__(self, timeout_s: float, pid: int | None) -> None:
+        super().__init__(f"solver worker (pid {pid}) gave no answer within {timeout_s:.1f} s; "
+                         "it was killed and replaced")
+        self.timeout_s = timeout_s
+        self.pid = pid
+
+
+class WorkerDiedError(Exception):
+    """The worker process exited while running the job; it was replaced."""
+
+    def __init__(self, pid: int | None, exitcode: int | None) -> None:
+        how = (f"killed by signal {signal.Signals(-exitcode).name}"
+               if exitcode is not None and exitcode < 0 and -exitcode in signal.valid_signals()
+               else f"exit code {exitcode}")
+        super().__init__(f"solver worker (pid {pid}) died while solving ({how}); "
+                         "it was replaced")
+        self.pid = pid
+        self.exitcode = exitcode
+
+
+class JobFailedError(Exception):
+    """The job raised inside the worker; ``remote_traceback`` is its traceback text."""
+
+    def __init__(self, summary: str, remote_traceback: str) -> None:
+        super().__init__(summary)
+        self.remote_traceback = remote_traceback
+
+
+def _warm_up() -> None:
+    """Pay the core's imports (CasADi, Pinocchio) when the worker starts, not on a request."""
+    with contextlib.suppress(Exception):
+        import solver.solve  # noqa: F401
+
+
+def _worker_main(conn: Any, warm: bool) -> None:
+    # The server handles Ctrl-C and stops the pool; a worker must not die of the terminal's
+    # SIGINT in the middle of a solve.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if warm:
+        _warm_up()
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        fn, args = msg
+        try:
+            reply = ("ok", fn(*args))
+        except BaseException as exc:  # noqa: BLE001 - everything goes back to the caller
+            reply = ("error", f"{type(exc).__name__}: {exc}", traceback.format_exc())
+        try:
+            conn.send(reply)
+        except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
+            conn.send(("error", f"could not send the result back: {exc!r}",
+                       traceback.format_exc()))
+
+
+class _Worker:
+    def __init__(self, ctx: Any, index: int, warm: bool) -> None:
+        parent, child = ctx.Pipe(duplex=True)
+        self.process = ctx.Process(target=_worker_main, args=(child, warm),
+                                   name=f"mmplan-solver-{index}", daemon=True)
+        self.process.start()
+        child.close()
+        self.conn = parent
+        self.index = index
+        self.started = time.monotonic()
+
+    @property
+    def pid(self) -> int | None:
+        return self.process.pid
+
+    def alive(self) -> bool:
+        return self.process.is_alive()
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        with contextlib.suppress(Exception):
+            if self.alive():
+                self.conn.send(None)
+        self.process.join(timeout_s)
+        self.kill()
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(5.0)
+        with contextlib.suppress(Exception):
+            self.conn.close()
+
+
+class WorkerPool:
+    """``size`` solver processes and room for ``queue_size`` waiting jobs."""
+
+    def __init__(self, size: int, queue_size: int, start_method: str = "spawn",
+                 warm: bool = True) -> None:
+        if size < 1:
+            raise ValueError("a pool needs at least one worker")
+        self.size = size
+        self.queue_size = queue_size
+        self.capacity = size + queue_size
+        self._ctx = mp.get_context(start_method)
+        self._warm = warm
+        self._lock = threading.Lock()
+        self._inflight = 0
+        self._running = 0
+        self._idle: queue.Queue[_Worker] = queue.Queue()
+        self._workers: list[_Worker] = []
+        self._next_index = 0
+        self._closed = True
+        self._executor: ThreadPoolExecutor | None = None
+        self.replaced = 0
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def start(self) -> WorkerPool:
+        with self._lock:
+            if not self._closed:
+                return self
+            self._closed = False
+            self._executor = ThreadPoolExecutor(max_workers=self.capacity,
+                                                thread_name_prefix="mmplan-pool")
+            for _ in range(self.size):
+                worker = self._spawn()
+                self._idle.put(worker)
+        log.info("event=pool_started workers=%d queue_size=%d start_method=%s pids=%s",
+                 self.size, self.queue_size, self._ctx.get_start_method(),
+                 ",".join(str(p) for p in self.pids()))
+        return self
+
+    def stop(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            workers = list(self._workers)
+            self._workers.clear()
+        for worker in workers:
+            worker.stop()
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+        log.info("event=pool_stopped")
+
+    def __enter__(self) -> WorkerPool:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def _spawn(self) -> _Worker:
+        worker = _Worker(self._ctx, self._next_index, self._warm)
+        self._next_index += 1
+        self._workers.append(worker)
+        return worker
+
+    def _replace(self, worker: _Worker) -> _Worker | None:
+        worker.kill()
+        with self._lock:
+            if worker in self._workers:
+                self._workers.remove(worker)
+            if self._closed:
+                return None
+            self.replaced += 1
+            new = self._spawn()
+        log.warning("event=worker_replaced old_pid=%s exitcode=%s new_pid=%s", worker.pid,
+                    worker.process.exitcode, new.pid)
+        return new
+
+    # ------------------------------------------------------------------ state
+
+    def pids(self) -> list[int]:
+        with self._lock:
+            return [w.pid for w in self._workers if w.pid is not None]
+
+    def stats(self) -> dict[str, int]:
+        with self._lock:
+            alive = sum(1 for w in self._workers if w.alive())
+            return {"workers": self.size, "workers_alive": alive, "busy": self._running,
+                    "queued": self._inflight - self._running, "capacity": self.capacity}
+
+    # ------------------------------------------------------------------ jobs
+
+    async def run(self, fn: Callable[..., Any], *args: Any, timeout_s: float) -> Any:
+        """Run ``fn(*args)`` in a worker; raises PoolBusyError at once when the pool is full."""
+        self._admit()
+        assert self._executor is not None
+        loop = asyncio.get_running_loop()
+        try:
+            fut = loop.run_in_executor(self._executor, self._execute, fn, args, timeout_s)
+        except BaseException:
+            self._release()
+            raise
+        return await fut
+
+    def run_sync(self, fn: Callable[..., Any], *args: Any, timeout_s: float) -> Any:
+        """The blocking form of :meth:`run` (for the CLI and tests)."""
+        self._admit()
+        return self._execute(fn, args, timeout_s)
+
+    def _admit(self) -> None:
+        with self._lock:
+            if self._closed:
+                raise PoolClosedError("the solver pool is not running")
+            if self._inflight >= self.capacity:
+                raise PoolBusyError(f"all {self.size} solver workers are busy and "
+                               f"{self.queue_size} requests are waiting")
+            self._inflight += 1
+
+    def _release(self) -> None:
+        with self._lock:
+            self._inflight -= 1
+
+    def _take_idle(self) -> _Worker:
+        while True:
+            if self._closed:
+                raise PoolClosedError("the solver pool was stopped")
+            try:
+                return self._idle.get(timeout=0.5)
+            except queue.Empty:
+                continue
+
+    def _execute(self, fn: Callable[..., Any], args: tuple[Any, ...], timeout_s: float) -> Any:
+        try:
+            worker = self._take_idle()
+            with self._lock:
+                self._running += 1
+            try:
+                reply = self._on_worker(worker, fn, args, timeout_s)
+            finally:
+                with self._lock:
+                    self._running -= 1
+        finally:
+            self._release()
+        if reply[0] == "ok":
+            return reply[1]
+        raise JobFailedError(reply[1], reply[2])
+
+    def _give_back(self, worker: _Worker | None) -> None:
+        if worker is not None and not self._closed:
+            self._idle.put(worker)
+
+    def _on_worker(self, worker: _Worker, fn: Callable[..., Any], args: tuple[Any, ...],
+                   timeout_s: float) -> tuple[Any, ...]:
+        """Run one job on ``worker``, which this call owns until it gives it (or its
+        replacement) back to the idle queue."""
+        try:
+            if not worker.alive():  # died while idle
+                worker = self._replace_or_raise(worker)
+            try:
+                worker.conn.send((fn, args))
+            except (BrokenPipeError, EOFError, OSError):
+                worker = self._replace_or_raise(worker)
+                worker.conn.send((fn, args))
+            pid = worker.pid
+            if not worker.conn.poll(timeout_s):
+                self._give_back(self._replace(worker))
+                raise WorkerTimeoutError(timeout_s, pid)
+            try:
+                reply = worker.conn.recv()
+            except (EOFError, OSError):
+                worker.process.join(2.0)
+                exitcode = worker.process.exitcode
+                self._give_back(self._replace(worker))
+                raise WorkerDiedError(pid, exitcode) from None
+        except (WorkerTimeoutError, WorkerDiedError, PoolClosedError):
+            raise
+        except BaseException:
+            # Anything else (an unpicklable job, a broken replacement): never leak a worker.
+            self._give_back(self._replace(worker))
+            raise
+        self._give_back(worker)
+        return reply
+
+    def _replace_or_raise(self, worker: _Worker) -> _Worker:
+        new = self._replace(worker)
+        if new is None:
+            raise PoolClosedError("the solver pool was stopped")
+        return new
+
+
+# ---------------------------------------------------------------------- test-only job functions
+# Not reachable over HTTP: the fault tests use them to make a worker slow, hang or die.
+
+
+def sleep_job(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def crash_job() -> None:
+    os._exit(3)
+
+
+def pid_job() -> int:
+    return os.getpid()
