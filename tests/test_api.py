@@ -139,7 +139,7 @@ def test_plan_ellipse_200_layout_and_cache(client):
     assert jt["joint_names"] == body["joint_names"] and len(jt["points"]) == n
     stamps = [p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"]
               for p in jt["points"]]
-    assert stamps[0] == 0 and all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert stamps[0] == 0 and all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
     assert stamps[-1] == pytest.approx(20.0)
     assert all(0 <= p["time_from_start"]["nanosec"] < 10**9 for p in jt["points"])
     assert jt["points"][5]["positions"] == pytest.approx(body["joints"]["positions"][5])
