@@ -79,6 +79,8 @@ class RobotSpec:
     # A comfortable arm configuration used to seed the initial guess (arm reaching to the base's
     # left side, elbow up, tool horizontal and pointing away from the base).
     q_nominal_rad: tuple[float, ...]
+    # Further IK seeds for the initial guess, tried when the nominal one misses targets.
+    ik_seeds_rad: tuple[tuple[float, ...], ...]
     mount_xyz_m: tuple[float, float, float]
     mount_rpy_rad: tuple[float, float, float]
     description: str = ""
@@ -103,6 +105,9 @@ _UR_LIMITS = Limits(
     qddot_max_rad_s2=(math.pi,) * 6,
 )
 _Q_NOMINAL = (math.pi / 2, -2.2, 1.9, 0.3, math.pi / 2, 0.0)
+# Near the top of the UR's reach with a horizontal tool only wrist_2 ~ 0 postures exist, which
+# the nominal posture (wrist_2 = pi/2) cannot reach by local IK steps.
+_UR_SEEDS = ((1.5, -1.6, 0.3, 0.3, 0.3, 0.0), (1.5, -1.6, 0.3, 0.3, -0.3, 0.0))
 
 REGISTRY: dict[str, RobotSpec] = {
     spec.name: spec
@@ -114,6 +119,7 @@ REGISTRY: dict[str, RobotSpec] = {
             ee_frame="tool0",
             limits=_UR_LIMITS,
             q_nominal_rad=_Q_NOMINAL,
+            ik_seeds_rad=_UR_SEEDS,
             mount_xyz_m=MIR100_MOUNT_XYZ_M,
             mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
             description="UR5e on a MiR100 (the seed's robot); end effector tool0 (DH frame 6)",
@@ -125,6 +131,7 @@ REGISTRY: dict[str, RobotSpec] = {
             ee_frame="tool_tip",
             limits=_UR_LIMITS,
             q_nominal_rad=_Q_NOMINAL,
+            ik_seeds_rad=_UR_SEEDS,
             mount_xyz_m=MIR100_MOUNT_XYZ_M,
             mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
             description="UR5e on a MiR100 with a 0.15 m tool along tool0 z (a nozzle or brush)",
@@ -136,6 +143,7 @@ REGISTRY: dict[str, RobotSpec] = {
             ee_frame="tool0",
             limits=replace(_UR_LIMITS, qdot_max_rad_s=(2 * math.pi / 3,) * 2 + (math.pi,) * 4),
             q_nominal_rad=_Q_NOMINAL,
+            ik_seeds_rad=_UR_SEEDS,
             mount_xyz_m=MIR100_MOUNT_XYZ_M,
             mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
             description="UR10e on a MiR100 (same mount); base and shoulder joints 120 deg/s",

@@ -34,7 +34,9 @@ from robots.spec import get_robot
 from solver.problem import OrientationMode, PlanningProblem
 
 _HEADING_SMOOTHING_S = 0.5
+_IK_GOOD_M = 2e-3  # a seed whose IK misses no target by more than this is kept
 _PARK_RADIUS_M = 0.25
+_ORIENTATION_RAMP_ITERS = 8
 _ROT_WEIGHT_M = 0.3  # a unit of rotation residual weighs like 0.3 m of position
 
 
@@ -145,6 +147,69 @@ def _rot(phi: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
 
 
+def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iterations: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Damped Gauss-Newton on z = (x, y, phi, q) for every sample at once.
+
+    Returns the poses (N+1, 3+n) and each sample's remaining position error (m).
+    """
+    lim = problem.limits
+    assert lim is not None and problem.orientation is not None
+    N = problem.n_intervals
+    n = Z.shape[1] - 3
+    p = problem.positions_world_m
+    R_ref = problem.target_rotations()
+    prior = Z.copy()
+    ik = _ik_function(problem.robot, problem.orientation, N + 1)
+    P_in = ca.DM(p.T)
+    R_in = ca.DM(np.stack([Rk.ravel(order="F") for Rk in R_ref], axis=1))
+    lam_base = np.array([0.3, 0.3, 0.3])
+    lam_q = np.full(n, 0.02)
+    lam_smooth = 0.2
+    q_lo = np.asarray(lim.q_min_rad) + 1e-3
+    q_hi = np.asarray(lim.q_max_rad) - 1e-3
+    m = 3 + n
+    reg = np.concatenate([lam_base, lam_q]) ** 2
+    pos_err = np.full(N + 1, np.inf)
+    for it in range(iterations):
+        r_dm, J_dm = ik(ca.DM(Z.T), P_in, R_in)
+        r = np.asarray(r_dm).T  # (N+1, nr)
+        J = np.asarray(J_dm).reshape(r.shape[1], N + 1, m).transpose(1, 0, 2)
+        pos_err = np.linalg.norm(r[:, :3], axis=1)
+        # Continuation: reach the positions first, then bring the orientation in; straight
+        # from the nominal posture the least squares stalls in local minima near the
+        # workspace boundary (the seed's 1.8 m high targets).
+        ramp = min(1.0, it / _ORIENTATION_RAMP_ITERS)
+        r[:, 3:] *= ramp
+        J[:, 3:, :] *= ramp
+        if np.max(pos_err) < 2e-4 and it > 2:
+            break
+        # Neighbour average (cyclic wrap) keeps one arm branch along the path.
+        if problem.cyclic:
+            nb = 0.5 * (np.roll(Z, 1, axis=0) + np.roll(Z, -1, axis=0))
+            nb[0] = nb[-1] = 0.5 * (Z[1] + Z[-2])
+        else:
+            nb = 0.5 * (np.vstack([Z[:1], Z[:-1]]) + np.vstack([Z[1:], Z[-1:]]))
+        JT = J.transpose(0, 2, 1)
+        # The priors fade (Levenberg-Marquardt style) so that the task wins in the end.
+        fade = max(0.6 ** it, 1e-3)
+        H = (JT @ J + fade * (np.diag(reg)[None] + lam_smooth ** 2 * np.eye(m)[None])
+             + 1e-6 * np.eye(m))
+        grad = (JT @ r[:, :, None])[:, :, 0] + fade * (reg * (Z - prior)
+                                                       + lam_smooth ** 2 * (Z - nb))
+        dz = -np.linalg.solve(H, grad[:, :, None])[:, :, 0]
+        # Trust region: at most 0.5 rad per joint and 0.3 m per base step.
+        scale = np.maximum(np.max(np.abs(dz[:, 3:]), axis=1) / 0.5,
+                           np.max(np.abs(dz[:, :2]), axis=1) / 0.3)
+        dz /= np.maximum(scale, 1.0)[:, None]
+        dz[fixed] = 0.0
+        Z += dz
+        Z[:, 3:] = np.clip(Z[:, 3:], q_lo, q_hi)
+        # Let the prior follow, so that the base can drift where the arm alone cannot reach.
+        prior[:, :3] = 0.8 * prior[:, :3] + 0.2 * Z[:, :3]
+    return Z, pos_err
+
+
 def initial_guess(problem: PlanningProblem, iterations: int = 25) -> Guess:
     """A guess of every state and control of ``problem`` (see the module docstring)."""
     spec = get_robot(problem.robot)
@@ -196,56 +261,29 @@ def initial_guess(problem: PlanningProblem, iterations: int = 25) -> Guess:
     if problem.cyclic:
         base_xy[-1] = base_xy[0]
 
-    # 5: batched whole-body IK.
-    Z = np.zeros((N + 1, 3 + n))
-    Z[:, :2] = base_xy
-    Z[:, 2] = phi
-    Z[:, 3:] = spec.q_nominal_rad
+    # 5: batched whole-body IK, from the nominal posture and, if it misses, from other seeds.
+    Z0 = np.zeros((N + 1, 3 + n))
+    Z0[:, :2] = base_xy
+    Z0[:, 2] = phi
     fixed = np.zeros((N + 1, 3 + n), dtype=bool)
     if fixed_base:
-        Z[0, :3] = start.base_pose_world  # type: ignore[union-attr]
+        Z0[0, :3] = start.base_pose_world  # type: ignore[union-attr]
         fixed[0, :3] = True
-    if start is not None and start.q_rad is not None:
-        Z[0, 3:] = start.q_rad
-        fixed[0, 3:] = True
-    prior = Z.copy()
-    ik = _ik_function(problem.robot, mode, N + 1)
-    P_in = ca.DM(p.T)
-    R_in = ca.DM(np.stack([Rk.ravel(order="F") for Rk in R_ref], axis=1))
-    lam_base = np.array([0.3, 0.3, 0.3])
-    lam_q = np.full(n, 0.02)
-    lam_smooth = 0.2
-    q_lo = np.asarray(lim.q_min_rad) + 1e-3
-    q_hi = np.asarray(lim.q_max_rad) - 1e-3
-    m = 3 + n
-    reg = np.concatenate([lam_base, lam_q]) ** 2
-    pos_err = np.full(N + 1, np.inf)
-    for it in range(iterations):
-        r_dm, J_dm = ik(ca.DM(Z.T), P_in, R_in)
-        r = np.asarray(r_dm).T  # (N+1, nr)
-        J = np.asarray(J_dm).reshape(r.shape[1], N + 1, m).transpose(1, 0, 2)
-        pos_err = np.linalg.norm(r[:, :3], axis=1)
-        if np.max(pos_err) < 2e-4 and it > 2:
+    best: tuple[float, np.ndarray, np.ndarray] | None = None
+    for seed in (spec.q_nominal_rad, *spec.ik_seeds_rad):
+        Zs = Z0.copy()
+        Zs[:, 3:] = seed
+        if start is not None and start.q_rad is not None:
+            Zs[0, 3:] = start.q_rad
+            fixed[0, 3:] = True
+        Zs, err = _batched_ik(problem, Zs, fixed, iterations)
+        score = float(np.max(err))
+        if best is None or score < best[0] - 1e-4:
+            best = (score, Zs, err)
+        if score < _IK_GOOD_M:
             break
-        # Neighbour average (cyclic wrap) keeps one arm branch along the path.
-        if problem.cyclic:
-            nb = 0.5 * (np.roll(Z, 1, axis=0) + np.roll(Z, -1, axis=0))
-            nb[0] = nb[-1] = 0.5 * (Z[1] + Z[-2])
-        else:
-            nb = 0.5 * (np.vstack([Z[:1], Z[:-1]]) + np.vstack([Z[1:], Z[-1:]]))
-        JT = J.transpose(0, 2, 1)
-        H = JT @ J + np.diag(reg)[None] + lam_smooth ** 2 * np.eye(m)[None] + 1e-6 * np.eye(m)
-        grad = (JT @ r[:, :, None])[:, :, 0] + reg * (Z - prior) + lam_smooth ** 2 * (Z - nb)
-        dz = -np.linalg.solve(H, grad[:, :, None])[:, :, 0]
-        # Trust region: at most 0.5 rad per joint and 0.3 m per base step.
-        scale = np.maximum(np.max(np.abs(dz[:, 3:]), axis=1) / 0.5,
-                           np.max(np.abs(dz[:, :2]), axis=1) / 0.3)
-        dz /= np.maximum(scale, 1.0)[:, None]
-        dz[fixed] = 0.0
-        Z += dz
-        Z[:, 3:] = np.clip(Z[:, 3:], q_lo, q_hi)
-        # Let the prior follow, so that the base can drift where the arm alone cannot reach.
-        prior[:, :3] = 0.8 * prior[:, :3] + 0.2 * Z[:, :3]
+    assert best is not None
+    _, Z, pos_err = best
     if problem.cyclic:
         Z[-1] = Z[0]
         Z[-1, 2] = Z[0, 2] + 2 * np.pi * np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))

@@ -54,9 +54,12 @@ class Weights:
     base_motion: float = 1.0  # w2, per (m/s)^2 s
     tracking: float = 1.0e4  # w3, per m^2 s (weighted mode only)
     base_turn_m2: float = 0.1  # c: turning costs like moving at sqrt(c) m per rad
+    # Pull towards the initial guess' arm posture, per rad^2 s. Small, but it keeps the arm on
+    # the guess' branch and halves Ipopt's iterations on the seed's paths.
+    posture: float = 0.01
 
     def check(self) -> None:
-        for name in ("smoothness", "base_motion", "tracking", "base_turn_m2"):
+        for name in ("smoothness", "base_motion", "tracking", "base_turn_m2", "posture"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ProblemError(f"weights.{name}", f"must be finite and >= 0, got {value}")

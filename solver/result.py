@@ -88,6 +88,7 @@ class WarmStart:
     x: np.ndarray
     lam_x: np.ndarray
     lam_g: np.ndarray
+    q_posture: np.ndarray  # the posture reference the solve used
 
 
 @dataclass

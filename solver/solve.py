@@ -110,7 +110,10 @@ def _reachability(problem: PlanningProblem) -> Diagnostic | None:
         f"target out of reach for every base pose at {where} ({t.size} samples): up to "
         f"{excess.max():.3f} m beyond the arm's reach (reachable heights "
         f"{max(z_sh - reach, 0.0):.3f} .. {z_sh + reach:.3f} m)",
-        [float(x) for x in t[:50]], float(excess.max()), 0.0)
+        [float(x) for x in t[:50]],
+        float(excess.max()),
+        0.0,
+    )
 
 
 class Planner:
@@ -132,16 +135,27 @@ class Planner:
             self._cache.popitem(last=False)
         return built, built.build_time_s
 
-    def plan(self, problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None
-             ) -> PlanResult:
+    def plan(
+        self, problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None
+    ) -> PlanResult:
         """Plan ``problem``; never raises for a plan that cannot be made (see ``status``)."""
         spec = get_robot(problem.robot)
         t_start = time.perf_counter()
         unreachable = _reachability(problem)
         if unreachable is not None:
-            return PlanResult(False, Status.UNREACHABLE, unreachable.message, 0, 0.0,
-                              time.perf_counter() - t_start, 0.0, "not_run", problem.t_s,
-                              diagnostics=[unreachable], joint_names=spec.arm_joints)
+            return PlanResult(
+                False,
+                Status.UNREACHABLE,
+                unreachable.message,
+                0,
+                0.0,
+                time.perf_counter() - t_start,
+                0.0,
+                "not_run",
+                problem.t_s,
+                diagnostics=[unreachable],
+                joint_names=spec.arm_joints,
+            )
         key = StructureKey.of(problem)
         if isinstance(warm_start, PlanResult):
             warm_start = warm_start.warm_start
@@ -156,18 +170,28 @@ class Planner:
             winding = guess.winding
             lam_x0, lam_g0 = np.zeros(tr.n_w), np.zeros(tr.n_g)
             ik_err = guess.ik_error_m
+            q_posture = guess.X[:, : tr.n]
         else:
             x0, lam_x0, lam_g0 = warm_start.x, warm_start.lam_x, warm_start.lam_g
             X_ws, _ = tr.unpack(x0)
             winding = int(np.round((X_ws[-1, -1] - X_ws[0, -1]) / (2 * np.pi)))
             ik_err = None
+            q_posture = warm_start.q_posture
         guess_time = time.perf_counter() - t0
         lbx, ubx, lbg, ubg = tr.bounds(problem, winding)
         x0 = np.clip(x0, lbx, ubx)
         budget = max(problem.max_solve_time_s - (time.perf_counter() - t_start), 1e-3)
         built.budget.arm(budget, problem.max_iterations)
-        sol = tr.solver(x0=x0, p=tr.parameters(problem), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
-                        lam_x0=lam_x0, lam_g0=lam_g0)
+        sol = tr.solver(
+            x0=x0,
+            p=tr.parameters(problem, q_posture),
+            lbx=lbx,
+            ubx=ubx,
+            lbg=lbg,
+            ubg=ubg,
+            lam_x0=lam_x0,
+            lam_g0=lam_g0,
+        )
         stats = tr.solver.stats()
         ipopt_status = str(stats.get("return_status", "unknown"))
         status = status_from_ipopt(ipopt_status)
@@ -175,21 +199,42 @@ class Planner:
             status = Status.TIME_LIMIT if built.budget.reason == "time" else Status.MAX_ITERATIONS
         iterations = int(stats.get("iter_count", built.budget.iterations))
         w = np.asarray(sol["x"]).ravel()
-        result = self._result(problem, tr, w, status, ipopt_status, iterations, build_time,
-                              guess_time, t_start, ik_err)
+        result = self._result(
+            problem,
+            tr,
+            w,
+            status,
+            ipopt_status,
+            iterations,
+            build_time,
+            guess_time,
+            t_start,
+            ik_err,
+        )
         result.objective = float(sol["f"])
-        result.warm_start = WarmStart(key, w, np.asarray(sol["lam_x"]).ravel(),
-                                      np.asarray(sol["lam_g"]).ravel())
+        result.warm_start = WarmStart(
+            key, w, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel(), q_posture
+        )
         result.solve_time_s = time.perf_counter() - t_start
         return result
 
-    def _result(self, problem: PlanningProblem, tr: Transcription, w: np.ndarray,
-                status: Status, ipopt_status: str, iterations: int, build_time: float,
-                guess_time: float, t_start: float, ik_err: np.ndarray | None) -> PlanResult:
+    def _result(
+        self,
+        problem: PlanningProblem,
+        tr: Transcription,
+        w: np.ndarray,
+        status: Status,
+        ipopt_status: str,
+        iterations: int,
+        build_time: float,
+        guess_time: float,
+        t_start: float,
+        ik_err: np.ndarray | None,
+    ) -> PlanResult:
         spec = get_robot(problem.robot)
         n = tr.n
         X, U = tr.unpack(w)
-        q, qd, base = X[:, :n], X[:, n:2 * n], X[:, 2 * n:]
+        q, qd, base = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
         after = U[0] if problem.cyclic else np.zeros(tr.nu)
         qdd = np.vstack([U[:, :n], after[:n]])
         cmd = np.vstack([U[:, n:], after[n:]])
@@ -199,9 +244,11 @@ class Planner:
         solved = status in (Status.SOLVED, Status.SOLVED_ACCEPTABLE)
         success = solved and not problems
         if success:
-            message = (f"planned {problem.n_intervals + 1} samples in {iterations} iterations; "
-                       f"max position error {metrics.position_error_norm_max_m * 1e3:.3f} mm, "
-                       f"max orientation error {metrics.orientation_error_max_deg:.3f} deg")
+            message = (
+                f"planned {problem.n_intervals + 1} samples in {iterations} iterations; "
+                f"max position error {metrics.position_error_norm_max_m * 1e3:.3f} mm, "
+                f"max orientation error {metrics.orientation_error_max_deg:.3f} deg"
+            )
         else:
             why = {
                 Status.INFEASIBLE: "no plan satisfies the limits and tolerances",
@@ -215,12 +262,26 @@ class Planner:
             if solved:
                 status = Status.NUMERICAL_ERROR
         return PlanResult(
-            success=success, status=status, message=message, iterations=iterations,
-            build_time_s=build_time, solve_time_s=time.perf_counter() - t_start,
-            guess_time_s=guess_time, ipopt_status=ipopt_status, t_s=problem.t_s, q_rad=q,
-            qdot_rad_s=qd, qddot_rad_s2=qdd, base_pose_world=base, base_cmd=cmd,
-            ee_position_world_m=p_ee, ee_orientation_xyzw=matrix_to_quat_xyzw(R_ee),
-            metrics=metrics, diagnostics=problems, joint_names=spec.arm_joints)
+            success=success,
+            status=status,
+            message=message,
+            iterations=iterations,
+            build_time_s=build_time,
+            solve_time_s=time.perf_counter() - t_start,
+            guess_time_s=guess_time,
+            ipopt_status=ipopt_status,
+            t_s=problem.t_s,
+            q_rad=q,
+            qdot_rad_s=qd,
+            qddot_rad_s2=qdd,
+            base_pose_world=base,
+            base_cmd=cmd,
+            ee_position_world_m=p_ee,
+            ee_orientation_xyzw=matrix_to_quat_xyzw(R_ee),
+            metrics=metrics,
+            diagnostics=problems,
+            joint_names=spec.arm_joints,
+        )
 
     @staticmethod
     def _explain(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[Diagnostic]:
@@ -238,26 +299,37 @@ class Planner:
         bad = speed > 0.5 * v_cap
         if np.any(bad):
             k = int(np.argmax(speed))
-            out.append(Diagnostic(
-                "reference_speed", f"the reference moves at up to {speed[k]:.2f} m/s between "
-                f"t = {t[k]:.3f} s and {t[k + 1]:.3f} s, beyond what the joint and base speed "
-                "limits allow", [float(x) for x in t[:-1][bad][:50]], float(speed[k]),
-                float(v_cap)))
+            out.append(
+                Diagnostic(
+                    "reference_speed",
+                    f"the reference moves at up to {speed[k]:.2f} m/s between "
+                    f"t = {t[k]:.3f} s and {t[k + 1]:.3f} s, beyond what the joint and base speed "
+                    "limits allow",
+                    [float(x) for x in t[:-1][bad][:50]],
+                    float(speed[k]),
+                    float(v_cap),
+                )
+            )
         if ik_err is not None:
             miss = ik_err > 0.02
             if np.any(miss):
                 ts = t[miss]
-                out.append(Diagnostic(
-                    "hard_to_reach", f"the whole-body IK seed missed the target by up to "
-                    f"{ik_err.max():.3f} m at t = {ts[0]:.3f} .. {ts[-1]:.3f} s",
-                    [float(x) for x in ts[:50]], float(ik_err.max()), 0.02))
+                out.append(
+                    Diagnostic(
+                        "hard_to_reach",
+                        f"the whole-body IK seed missed the target by up to "
+                        f"{ik_err.max():.3f} m at t = {ts[0]:.3f} .. {ts[-1]:.3f} s",
+                        [float(x) for x in ts[:50]],
+                        float(ik_err.max()),
+                        0.02,
+                    )
+                )
         return out
 
 
 _DEFAULT = Planner()
 
 
-def plan(problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None
-         ) -> PlanResult:
+def plan(problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None) -> PlanResult:
     """Plan ``problem`` with this process' shared :class:`Planner` (and its NLP cache)."""
     return _DEFAULT.plan(problem, warm_start)

@@ -117,11 +117,12 @@ class Transcription:
         P_ref = ca.SX.sym("P_ref", 3, N + 1)
         has_ori = key.orientation is not OrientationMode.FREE
         R_refs = ca.SX.sym("R_ref", 9, N + 1) if has_ori else None
-        wts = ca.SX.sym("weights", 4)  # w1, w2, w3, c
+        wts = ca.SX.sym("weights", 5)  # w1, w2, w3, c, posture
+        Q_ref = ca.SX.sym("Q_ref", n, N + 1)  # posture reference per node
         node_wt = ca.SX.sym("node_wt", N + 1)  # trapezoid weights of the nodes, seconds
         ori_scale = ca.SX.sym("ori_scale")  # m^2 per unit of e_ori in the weighted cost
         p = ca.vertcat(h, ca.vec(P_ref), ca.vec(R_refs) if has_ori else ca.SX(0, 1), wts,
-                       node_wt, ori_scale)
+                       node_wt, ori_scale, ca.vec(Q_ref))
 
         # ---- constraints, stage by stage ----------------------------------------------------
         g: list[ca.SX] = []
@@ -145,6 +146,7 @@ class Transcription:
                     rows += 1
             else:
                 cost += wts[2] * node_wt[k] * (ca.sumsqr(ep) + ori_scale * eo)
+            cost += wts[4] * node_wt[k] * ca.sumsqr(X[k][:n] - Q_ref[:, k])
             if k < N:
                 g.append(X[k + 1] - step(X[k], U[k], h[k]))
                 self.g_dyn[k] = np.arange(rows, rows + self.nx)
@@ -209,7 +211,8 @@ class Transcription:
         return X, U
 
     # ---- per-request numbers -----------------------------------------------------------------
-    def parameters(self, problem: PlanningProblem) -> np.ndarray:
+    def parameters(self, problem: PlanningProblem, q_posture: np.ndarray) -> np.ndarray:
+        """Parameter vector; ``q_posture`` (N+1, n) is the posture the cost pulls towards."""
         t = problem.t_s
         h = np.diff(t)
         node_wt = np.zeros(t.size)
@@ -222,8 +225,9 @@ class Transcription:
         if self.has_ori:
             R = problem.target_rotations()  # (N+1, 3, 3); column-major vec per node
             parts.append(np.stack([Rk.ravel(order="F") for Rk in R], axis=1).ravel(order="F"))
-        parts += [np.array([wt.smoothness, wt.base_motion, wt.tracking, wt.base_turn_m2]),
-                  node_wt, np.array([ori_scale])]
+        parts += [np.array([wt.smoothness, wt.base_motion, wt.tracking, wt.base_turn_m2,
+                            wt.posture]),
+                  node_wt, np.array([ori_scale]), np.asarray(q_posture, dtype=float).ravel()]
         return np.concatenate(parts)
 
     def bounds(self, problem: PlanningProblem, winding: int
