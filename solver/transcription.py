@@ -268,7 +268,9 @@ class Transcription:
             lbg[self.g_pos.ravel()] = -box
             ubg[self.g_pos.ravel()] = box
             if self.has_ori:
-                tol = np.radians(problem.tracking.orientation_tolerance_deg)
+                # 0.5 % inside the user's tolerance so Ipopt's own tolerances (1e-8 on the
+                # cosine, ~1e-4 relative in angle near 0.5 deg) never push it over.
+                tol = 0.995 * np.radians(problem.tracking.orientation_tolerance_deg)
                 bound = (2.0 * (1.0 - np.cos(tol)) if self.key.orientation is OrientationMode.FULL
                          else 1.0 - np.cos(tol))
                 lbg[self.g_ori] = -INF

@@ -1,0 +1,130 @@
+"""An independent re-check of a returned plan: Pinocchio FK, limits, command replay, cycles.
+
+Deliberately shares no code with ``solver.metrics``: it recomputes everything from the
+returned arrays with Pinocchio and numpy, so a bug in the planner's own checks cannot hide.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from robots.spec import get_robot
+from solver.problem import OrientationMode, PlanningProblem, quat_xyzw_to_matrix
+from solver.result import PlanResult
+
+_MODELS: dict[str, tuple[pin.Model, pin.Data, int]] = {}
+
+
+def _model(robot: str) -> tuple[pin.Model, pin.Data, int]:
+    if robot not in _MODELS:
+        spec = get_robot(robot)
+        model = pin.buildModelFromUrdf(str(spec.urdf_path))
+        _MODELS[robot] = (model, model.createData(), model.getFrameId(spec.ee_frame))
+    return _MODELS[robot]
+
+
+def world_ee(robot: str, q: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    model, data, fid = _model(robot)
+    pin.framesForwardKinematics(model, data, q)
+    M = data.oMf[fid]
+    c, s = math.cos(base[2]), math.sin(base[2])
+    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    return np.array([base[0], base[1], 0.0]) + Rz @ M.translation, Rz @ M.rotation
+
+
+def replay_base(pose0: np.ndarray, cmd: np.ndarray, t: np.ndarray, substeps: int = 2000
+                ) -> np.ndarray:
+    """Integrate (v, omega) held per interval with many small Euler-midpoint steps."""
+    poses = [np.array(pose0, dtype=float)]
+    for k in range(t.size - 1):
+        x, y, phi = poses[-1]
+        dt = (t[k + 1] - t[k]) / substeps
+        v, om = cmd[k]
+        for _ in range(substeps):
+            mid = phi + 0.5 * om * dt
+            x += v * dt * math.cos(mid)
+            y += v * dt * math.sin(mid)
+            phi += om * dt
+        poses.append(np.array([x, y, phi]))
+    return np.stack(poses)
+
+
+def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | None = None,
+                    ori_tol_deg: float | None = None) -> list[str]:
+    """Everything wrong with ``r`` as a plan for ``problem``; empty when it is valid."""
+    out: list[str] = []
+    lim = problem.limits
+    assert lim is not None and r.q_rad is not None
+    t = problem.t_s
+    h = np.diff(t)
+    q, qd, qdd, base, cmd = r.q_rad, r.qdot_rad_s, r.qddot_rad_s2, r.base_pose_world, r.base_cmd
+    n = q.shape[1]
+    assert q.shape == (t.size, n) and cmd.shape == (t.size, 2) and base.shape == (t.size, 3)
+    pos_tol = problem.tracking.position_tolerance_m if pos_tol is None else pos_tol
+    ori_tol = problem.tracking.orientation_tolerance_deg if ori_tol_deg is None else ori_tol_deg
+    R_des = (quat_xyzw_to_matrix(problem.orientations_xyzw)
+             if problem.orientations_xyzw is not None else None)
+    worst_p, worst_o = 0.0, 0.0
+    for k in range(t.size):
+        p, R = world_ee(problem.robot, q[k], base[k])
+        worst_p = max(worst_p, float(np.linalg.norm(p - problem.positions_world_m[k])))
+        if R_des is not None and problem.orientation is OrientationMode.FULL:
+            c = (np.trace(R_des[k].T @ R) - 1) / 2
+            worst_o = max(worst_o, math.degrees(math.acos(min(1.0, max(-1.0, c)))))
+        elif R_des is not None and problem.orientation is OrientationMode.TOOL_AXIS:
+            c = float(R_des[k][:, 2] @ R[:, 2])
+            worst_o = max(worst_o, math.degrees(math.acos(min(1.0, max(-1.0, c)))))
+    if worst_p > pos_tol * (1 + 1e-4):
+        out.append(f"position error {worst_p:.3e} m > {pos_tol}")
+    if worst_o > ori_tol * (1 + 1e-4):
+        out.append(f"orientation error {worst_o:.3f} deg > {ori_tol}")
+    eps = 1e-6
+    if np.any(q < np.array(lim.q_min_rad) - eps) or np.any(q > np.array(lim.q_max_rad) + eps):
+        out.append("joint position limit")
+    if np.any(np.abs(qd) > np.array(lim.qdot_max_rad_s) + eps):
+        out.append("joint speed limit")
+    if np.any(np.abs(qdd[:-1]) > np.array(lim.qddot_max_rad_s2) + eps):
+        out.append("joint acceleration limit")
+    if np.any(cmd[:-1, 0] > lim.v_forward_max_m_s + eps) or np.any(
+            cmd[:-1, 0] < -lim.v_backward_max_m_s - eps):
+        out.append("base speed limit")
+    if np.any(np.abs(cmd[:-1, 1]) > lim.omega_max_rad_s + eps):
+        out.append("base turn rate limit")
+    if t.size > 2:
+        hm = 0.5 * (h[:-1] + h[1:])
+        acc = np.diff(cmd[:-1], axis=0) / hm[:, None]
+        if np.any(np.abs(acc[:, 0]) > lim.v_accel_max_m_s2 + 1e-5):
+            out.append("base acceleration limit")
+        if np.any(np.abs(acc[:, 1]) > lim.omega_accel_max_rad_s2 + 1e-5):
+            out.append("base angular acceleration limit")
+    # The arm: each interval is the double integrator of its held acceleration.
+    q_next = q[:-1] + qd[:-1] * h[:, None] + 0.5 * qdd[:-1] * h[:, None] ** 2
+    qd_next = qd[:-1] + qdd[:-1] * h[:, None]
+    if np.max(np.abs(q_next - q[1:])) > 1e-6 or np.max(np.abs(qd_next - qd[1:])) > 1e-6:
+        out.append("joint accelerations do not reproduce positions/velocities")
+    replay = replay_base(base[0], cmd, t, substeps=200)
+    drift = float(np.max(np.linalg.norm(replay[:, :2] - base[:, :2], axis=1)))
+    if drift > 1e-6:
+        out.append(f"base commands drift {drift:.2e} m from the poses")
+    if problem.cyclic:
+        dphi = (base[-1, 2] - base[0, 2] + math.pi) % (2 * math.pi) - math.pi
+        res = max(np.max(np.abs(q[-1] - q[0])), np.max(np.abs(qd[-1] - qd[0])),
+                  np.max(np.abs(base[-1, :2] - base[0, :2])), abs(dphi))
+        if res > 1e-6:
+            out.append(f"cyclic residual {res:.2e}")
+        if np.max(np.abs(cmd[-1] - cmd[0])) > 0 or np.max(np.abs(qdd[-1] - qdd[0])) > 0:
+            out.append("cyclic: command after the last sample is not the first command")
+    elif problem.boundary.value == "rest":
+        if np.max(np.abs(qd[[0, -1]])) > 1e-9 or np.max(np.abs(cmd[[0, -2, -1]])) > 1e-9:
+            out.append("not at rest at the boundaries")
+    if problem.start is not None:
+        if problem.start.base_pose_world is not None and np.max(
+                np.abs(base[0] - np.array(problem.start.base_pose_world))) > 1e-9:
+            out.append("fixed start base pose not held")
+        if problem.start.q_rad is not None and np.max(
+                np.abs(q[0] - np.array(problem.start.q_rad))) > 1e-9:
+            out.append("fixed start joints not held")
+    return out

@@ -1,0 +1,203 @@
+"""The planner core on the seed's trajectories and on the harder cases the issue names."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from solver import (
+    Boundary,
+    FixedStart,
+    OrientationMode,
+    PlanningProblem,
+    ProblemError,
+    Status,
+    Tracking,
+    TrackingMode,
+    Weights,
+    plan,
+)
+from solver.solve import Planner
+from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
+from tests.plan_checks import plan_violations
+
+
+@pytest.fixture(scope="module", params=sorted(SEED_TRAJECTORIES))
+def seed_plan(request: pytest.FixtureRequest):
+    t, p, o = SEED_TRAJECTORIES[request.param]()
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    return request.param, problem, plan(problem)
+
+
+def test_seed_trajectory_plans_exactly_and_cyclically(seed_plan) -> None:
+    name, problem, r = seed_plan
+    assert r.success, f"{name}: {r.message}"
+    assert r.status is Status.SOLVED
+    assert plan_violations(problem, r) == []
+    assert r.metrics is not None
+    assert r.metrics.position_error_norm_max_m <= 1e-3 * (1 + 1e-4)
+    assert r.metrics.orientation_error_max_deg <= 0.5 * (1 + 1e-4)
+    assert r.metrics.cyclic_residual is not None and r.metrics.cyclic_residual <= 1e-6
+    assert r.metrics.max_lateral_velocity_m_s < 1e-6
+
+
+def test_seed_plan_beats_the_seed_planned_errors_and_keeps_the_tool_orientation(seed_plan
+                                                                              ) -> None:
+    name, _, r = seed_plan
+    seed_max_m = {"ellipse": 0.3e-3, "infinity": 20.9e-3, "triangle": 35.5e-3}[name]
+    assert r.metrics.position_error_norm_max_m <= max(seed_max_m, 1e-3)
+    assert r.metrics.orientation_error_max_deg < 17.0 / 10
+
+
+def test_seed_plan_result_rows_follow_the_zero_order_hold_contract(seed_plan) -> None:
+    _, problem, r = seed_plan
+    n = problem.t_s.size
+    for arr, cols in ((r.q_rad, 6), (r.qdot_rad_s, 6), (r.qddot_rad_s2, 6),
+                      (r.base_pose_world, 3), (r.base_cmd, 2), (r.ee_position_world_m, 3),
+                      (r.ee_orientation_xyzw, 4)):
+        assert arr.shape == (n, cols)
+    # Cyclic: the command after the last sample is the first one (replay lap after lap).
+    assert np.array_equal(r.base_cmd[-1], r.base_cmd[0])
+    assert np.allclose(np.linalg.norm(r.ee_orientation_xyzw, axis=1), 1.0)
+    assert r.joint_names[0] == "shoulder_pan_joint"
+
+
+def test_line_at_45_degrees_to_a_fixed_start_heading_turns_the_base() -> None:
+    d = np.array([math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0])
+    a = np.array([-0.3, 0.55, 1.2])
+    t, p, o = line(tuple(a), tuple(a + 2.5 * d), 20.0, 101)
+    problem = PlanningProblem(t, p, o, start=FixedStart(base_pose_world=(0.0, 0.0, 0.0)))
+    r = plan(problem)
+    assert r.success, r.message
+    assert plan_violations(problem, r) == []
+    # The base drives (the line is 2.5 m, beyond the arm's reach) and turns off its start.
+    assert r.metrics.base_path_length_m > 1.0
+    assert np.max(np.abs(r.base_pose_world[:, 2])) > 0.2
+
+
+def test_horizontal_circle_in_tool_axis_mode_holds_every_constraint() -> None:
+    t, p, o = horizontal_circle(center_m=(0.0, 0.0, 0.5), radius_m=0.8)
+    problem = PlanningProblem(t, p, o, orientation=OrientationMode.TOOL_AXIS, cyclic=True)
+    r = plan(problem)
+    assert r.success, r.message
+    assert plan_violations(problem, r) == []
+
+
+def test_raising_the_base_weight_shortens_the_base_path() -> None:
+    t, p, o = ellipse()
+    lengths = []
+    for w2 in (0.1, 1.0, 10.0, 100.0):
+        problem = PlanningProblem(t, p, o, cyclic=True, weights=Weights(base_motion=w2),
+                                  tracking=Tracking(mode=TrackingMode.WEIGHTED))
+        r = plan(problem)
+        assert r.success, r.message
+        lengths.append(r.metrics.base_path_length_m)
+    assert all(a > b for a, b in zip(lengths, lengths[1:], strict=False)), lengths
+    assert lengths[0] > 2 * lengths[-1]
+
+
+def test_a_target_4m_above_the_floor_fails_naming_the_unreachable_time_stamps() -> None:
+    t, p, o = ellipse()
+    p = p.copy()
+    p[40:43, 2] = 4.0
+    r = plan(PlanningProblem(t, p, o))
+    assert not r.success
+    assert r.status is Status.UNREACHABLE
+    (diag,) = r.diagnostics
+    assert diag.kind == "unreachable"
+    assert diag.t_s == pytest.approx(list(t[40:43]))
+    assert f"{t[40]:.3f}" in r.message
+
+
+def test_non_cyclic_plan_starts_and_ends_at_rest() -> None:
+    t, p, o = line((0.3, 0.6, 1.1), (0.9, 0.6, 1.3), 8.0, 41)
+    problem = PlanningProblem(t, p, o)
+    r = plan(problem)
+    assert r.success, r.message
+    assert plan_violations(problem, r) == []
+    assert np.all(r.qdot_rad_s[[0, -1]] == 0.0)
+    assert np.all(r.base_cmd[[0, -2, -1]] == 0.0)
+
+
+def test_free_boundary_lets_the_plan_start_moving() -> None:
+    t, p, o = line((0.3, 0.6, 1.1), (0.9, 0.6, 1.3), 8.0, 41)
+    p = p + np.outer(t, [0.05, 0, 0])  # already moving at t = 0
+    problem = PlanningProblem(t, p, o, boundary=Boundary.FREE)
+    r = plan(problem)
+    assert r.success, r.message
+    assert plan_violations(problem, r) == []
+    assert np.max(np.abs(r.qdot_rad_s[0])) > 1e-3 or abs(r.base_cmd[0, 0]) > 1e-3
+
+
+def test_fixed_start_joints_are_held() -> None:
+    t, p, o = ellipse(n_samples=61)
+    first = plan(PlanningProblem(t, p, o, cyclic=True))
+    q0 = tuple(first.q_rad[0] + 0.0)
+    base0 = tuple(first.base_pose_world[0])
+    problem = PlanningProblem(t, p, o, start=FixedStart(base_pose_world=base0, q_rad=q0))
+    r = plan(problem)
+    assert r.success, r.message
+    assert plan_violations(problem, r) == []
+
+
+def test_a_repeated_structure_reuses_the_built_nlp_and_a_warm_start_saves_iterations() -> None:
+    planner = Planner()
+    t, p, o = ellipse(n_samples=81)
+    cold = planner.plan(PlanningProblem(t, p, o, cyclic=True))
+    assert cold.success and cold.build_time_s > 0
+    moved = PlanningProblem(t, p + np.array([0.02, 0.0, 0.0]), o, cyclic=True)
+    again = planner.plan(moved)
+    assert again.success and again.build_time_s == 0.0
+    warm = planner.plan(moved, warm_start=cold)
+    assert warm.success, warm.message
+    assert warm.iterations < again.iterations
+    assert plan_violations(moved, warm) == []
+
+
+def test_time_budget_stops_the_solve_and_says_so() -> None:
+    t, p, o = ellipse()
+    r = plan(PlanningProblem(t, p, o, cyclic=True, max_solve_time_s=0.05))
+    assert not r.success
+    assert r.status is Status.TIME_LIMIT
+    assert "time budget" in r.message
+    assert r.solve_time_s < 0.05 * 1.1 + 0.15  # guess and result overhead on top
+
+
+def test_iteration_budget_says_so() -> None:
+    t, p, o = ellipse()
+    r = plan(PlanningProblem(t, p, o, cyclic=True, max_iterations=3))
+    assert r.status is Status.MAX_ITERATIONS and not r.success
+    assert "iteration" in r.message
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"t_s": [0.0, 1.0, 1.0]}, "trajectory.times"),
+        ({"t_s": [0.0, float("nan"), 2.0]}, "trajectory.times"),
+        ({"positions_world_m": np.zeros((3, 2))}, "trajectory.positions"),
+        ({"orientations_xyzw": np.zeros((3, 4))}, "trajectory.orientations"),
+        ({"orientation": OrientationMode.FULL, "orientations_xyzw": None}, "orientation"),
+        ({"cyclic": True, "positions_world_m": np.array([[0, 0, 1.0], [0.1, 0, 1], [0.5, 0, 1]])},
+         "cyclic"),
+        ({"weights": Weights(smoothness=-1.0)}, "weights.smoothness"),
+        ({"tracking": Tracking(position_tolerance_m=0.0)}, "tracking.position_tolerance_m"),
+        ({"start": FixedStart(q_rad=(0.0,) * 5)}, "start.joints"),
+    ],
+)
+def test_invalid_problems_name_the_field(kwargs: dict, field: str) -> None:
+    base = {"t_s": [0.0, 1.0, 2.0], "positions_world_m": np.array([[0.5, 0.5, 1.0]] * 3),
+            "orientations_xyzw": np.array([[0, 0, 0, 1.0]] * 3)}
+    base.update(kwargs)
+    with pytest.raises(ProblemError) as err:
+        PlanningProblem(**base)
+    assert err.value.field == field
+
+
+def test_quaternions_are_normalised_on_input() -> None:
+    problem = PlanningProblem([0.0, 1.0], np.array([[0.5, 0.5, 1.0]] * 2),
+                              np.array([[0, 0, 0, 2.0]] * 2))
+    assert np.allclose(problem.orientations_xyzw, [[0, 0, 0, 1.0]] * 2)
+    assert problem.orientation is OrientationMode.FULL
