@@ -91,6 +91,13 @@ _PLAN_BODY = Body(openapi_examples={
                 "description": examples.DESCRIPTIONS["ellipse"],
                 "value": examples.example("ellipse")}})
 
+# The docs pages load everything from this service. ReDoc's bundle also shows a "by Redocly"
+# logo from a CDN; this policy stops the browser from ever fetching it (the page is unchanged).
+DOCS_CSP = ("default-src 'self'; script-src 'self' 'unsafe-inline'; "
+            "style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; font-src 'self' data:; "
+            "worker-src 'self' blob:; connect-src 'self'")
+DOCS_PATHS = ("/docs", "/redoc")
+
 _REQUEST_ID = re.compile(r"^[A-Za-z0-9._-]{1,64}$")
 
 
@@ -126,7 +133,10 @@ class RequestContext:
             if message["type"] == "http.response.start":
                 sent_status.append(message["status"])
                 message.setdefault("headers", [])
-                message["headers"] = [*message["headers"], (b"x-request-id", rid.encode())]
+                extra_headers = [(b"x-request-id", rid.encode())]
+                if scope.get("path") in DOCS_PATHS:
+                    extra_headers.append((b"content-security-policy", DOCS_CSP.encode()))
+                message["headers"] = [*message["headers"], *extra_headers]
             await send(message)
 
         try:

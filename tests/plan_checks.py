@@ -117,9 +117,9 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
             out.append(f"cyclic residual {res:.2e}")
         if np.max(np.abs(cmd[-1] - cmd[0])) > 0 or np.max(np.abs(qdd[-1] - qdd[0])) > 0:
             out.append("cyclic: command after the last sample is not the first command")
-    elif problem.boundary.value == "rest":
-        if np.max(np.abs(qd[[0, -1]])) > 1e-9 or np.max(np.abs(cmd[[0, -2, -1]])) > 1e-9:
-            out.append("not at rest at the boundaries")
+    elif problem.boundary.value == "rest" and (
+            np.max(np.abs(qd[[0, -1]])) > 1e-9 or np.max(np.abs(cmd[[0, -2, -1]])) > 1e-9):
+        out.append("not at rest at the boundaries")
     if problem.start is not None:
         if problem.start.base_pose_world is not None and np.max(
                 np.abs(base[0] - np.array(problem.start.base_pose_world))) > 1e-9:
