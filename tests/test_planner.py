@@ -21,7 +21,7 @@ from solver import (
 )
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
-from tests.plan_checks import plan_violations
+from solver.recheck import plan_violations
 
 
 @pytest.fixture(scope="module", params=sorted(SEED_TRAJECTORIES))
