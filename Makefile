@@ -30,3 +30,6 @@ openapi: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info
+
+report: $(STAMP)
+	$(BIN)/python -m solver.report --out docs/report
