@@ -34,6 +34,9 @@ from typing import Any
 log = logging.getLogger("mmplan.workers")
 
 
+WORKER_NICENESS = 5
+
+
 class PoolBusyError(Exception):
     """Every worker is busy and the queue is full."""
 
@@ -83,6 +86,10 @@ def _worker_main(conn: Any, warm: bool) -> None:
     # The server handles Ctrl-C and stops the pool; a worker must not die of the terminal's
     # SIGINT in the middle of a solve.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Solves yield the CPU to the HTTP process: /health and admission stay quick even when
+    # every core is busy solving.
+    with contextlib.suppress(OSError):
+        os.nice(WORKER_NICENESS)
     if warm:
         _warm_up()
     while True:
