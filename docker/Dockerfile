@@ -1,0 +1,27 @@
+# mmplan's HTTP service. Build from the repository root:
+#   docker build -f docker/Dockerfile -t mmplan .
+# (untested here: the development machines have no container engine)
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    MMPLAN_HOST=0.0.0.0 \
+    MMPLAN_PORT=8000
+
+RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin mmplan
+WORKDIR /opt/mmplan
+
+# Dependencies first (cached while only the code changes), then the package itself.
+COPY pyproject.toml README.md ./
+COPY robots robots
+COPY solver solver
+COPY app app
+RUN pip install .
+
+USER mmplan
+EXPOSE 8000
+HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
+    CMD ["python", "-c", "import sys, urllib.request; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/health', timeout=4).status != 200)"]
+CMD ["mmplan", "serve"]
