@@ -79,8 +79,14 @@ def _tangents(xy: np.ndarray, t: np.ndarray, cyclic: bool) -> np.ndarray:
     return np.gradient(xy, t, axis=0)
 
 
-def _headings(problem: PlanningProblem, forward_side: np.ndarray | None) -> np.ndarray:
-    """Heading per sample (rad, continuous), following the floor-plane tangent modulo pi."""
+def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
+              offset_base: np.ndarray) -> np.ndarray:
+    """Heading per sample (rad, continuous), following the floor-plane tangent modulo pi.
+
+    Of the two headings on that line, the one that puts the arm (on the base's left) on the
+    side the tool points to; for a vertical or free tool, the one with the shorter base path
+    (the base inside a loop rather than round it), and on a tie the one driving forwards.
+    """
     p, t = problem.positions_world_m, problem.t_s
     xy = p[:, :2]
     d = _tangents(xy, t, problem.cyclic)
@@ -101,8 +107,13 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None) -> np.n
     left = np.column_stack([-np.sin(theta), np.cos(theta)])
     fwd = np.column_stack([np.cos(theta), np.sin(theta)])
     side_vote = float(np.sum(left * forward_side)) if forward_side is not None else 0.0
-    drive_vote = float(np.sum(fwd * d))
-    vote = side_vote if abs(side_vote) > 1e-3 * len(t) else drive_vote
+    if abs(side_vote) > 1e-3 * len(t):
+        vote = side_vote
+    else:
+        lengths = [float(np.sum(np.linalg.norm(np.diff(xy - _rot(th, offset_base), axis=0),
+                                               axis=1))) for th in (theta, theta + np.pi)]
+        drive_vote = float(np.sum(fwd * d))
+        vote = lengths[1] - lengths[0] if abs(lengths[1] - lengths[0]) > 0.05 else drive_vote
     if vote < 0:
         theta = theta + np.pi
     return theta
@@ -186,8 +197,12 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
             break
         # Neighbour average (cyclic wrap) keeps one arm branch along the path.
         if problem.cyclic:
+            # Across the wrap the heading differs by the laps it winds over the path.
+            lap = np.zeros(m)
+            lap[2] = 2 * np.pi * np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
             nb = 0.5 * (np.roll(Z, 1, axis=0) + np.roll(Z, -1, axis=0))
-            nb[0] = nb[-1] = 0.5 * (Z[1] + Z[-2])
+            nb[0] = 0.5 * (Z[1] + Z[-2] - lap)
+            nb[-1] = nb[0] + lap
         else:
             nb = 0.5 * (np.vstack([Z[:1], Z[:-1]]) + np.vstack([Z[1:], Z[-1:]]))
         JT = J.transpose(0, 2, 1)
@@ -239,7 +254,7 @@ def initial_guess(problem: PlanningProblem, iterations: int = 25) -> Guess:
         centre_offset = _rot(phi[:1], offset.mean(axis=0, keepdims=True))[0]
         base_xy = np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
     else:
-        phi = _headings(problem, tool_dir)
+        phi = _headings(problem, tool_dir, offset)
         base_xy = xy - _rot(phi, offset)
 
     # 4: blend a fixed start in.
@@ -285,8 +300,10 @@ def initial_guess(problem: PlanningProblem, iterations: int = 25) -> Guess:
     assert best is not None
     _, Z, pos_err = best
     if problem.cyclic:
+        # Close the loop exactly, keeping the laps the heading winds over the path.
+        laps = np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
         Z[-1] = Z[0]
-        Z[-1, 2] = Z[0, 2] + 2 * np.pi * np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
+        Z[-1, 2] = Z[0, 2] + 2 * np.pi * laps
 
     # 6: velocities and commands.
     q = Z[:, 3:]

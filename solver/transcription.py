@@ -31,6 +31,21 @@ from solver.problem import OrientationMode, PlanningProblem, TrackingMode
 
 INF = float("inf")
 
+# Ipopt settings. Feasibility is demanded tightly (the dynamics must replay to 1e-9), while
+# optimality only to 1e-5: the last digits of the cost are not worth ~10 iterations.
+IPOPT_OPTIONS: dict[str, object] = {
+    "print_time": False,
+    "error_on_fail": False,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "ipopt.linear_solver": "mumps",
+    "ipopt.tol": 1e-5,
+    "ipopt.constr_viol_tol": 1e-9,
+    "ipopt.acceptable_tol": 1e-4,
+    "ipopt.acceptable_constr_viol_tol": 1e-8,
+    "ipopt.acceptable_iter": 10,
+}
+
 
 @dataclass(frozen=True)
 class StructureKey:
@@ -170,16 +185,7 @@ class Transcription:
             rows += 2
         self.n_g = rows
         nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}
-        opts: dict[str, object] = {
-            "print_time": False,
-            "error_on_fail": False,
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "ipopt.linear_solver": "mumps",
-            "ipopt.tol": 1e-8,
-            "ipopt.acceptable_tol": 1e-6,
-            "ipopt.acceptable_iter": 5,
-        }
+        opts: dict[str, object] = dict(IPOPT_OPTIONS)
         if warm:
             opts.update({"ipopt.warm_start_init_point": "yes",
                          "ipopt.warm_start_bound_push": 1e-9,
