@@ -216,7 +216,15 @@ def plan_job(problem: PlanningProblem) -> PlanOutcome:
     """Run the core on ``problem`` and pack the answer; runs inside a solver worker process."""
     from solver.solve import plan  # imported here: workers pay the CasADi import, not the server
 
-    result = plan(problem)
+    try:
+        result = plan(problem)
+    except ProblemError as exc:  # a check only the core can make (it names the field)
+        body = {"status": "invalid_request", "message": f"{exc.field}: {exc.reason}",
+                "detail": [{"loc": field_loc(exc.field), "msg": exc.reason,
+                            "type": "value_error"}],
+                "diagnostics": None, "solver": None, "known_robots": None}
+        return PlanOutcome(http_status=422, body=dumps(body), status="invalid_request",
+                           iterations=0, build_time_s=0.0, solve_time_s=0.0)
     code, body = result_to_body(result, problem)
     return PlanOutcome(http_status=code, body=dumps(body), status=_status_value(result.status),
                        iterations=int(result.iterations),

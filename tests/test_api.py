@@ -363,3 +363,16 @@ def test_hung_worker_is_replaced_422_time_limit_then_next_works(client, pool):
     assert pid not in pool.pids()
     r = client.post("/plan", json=line_request())
     assert r.status_code == 200, r.text
+
+
+def test_cors_is_off_by_default_and_on_for_listed_origins(client, pool):
+    r = client.get("/health", headers={"Origin": "http://robot-pc:3000"})
+    assert "access-control-allow-origin" not in r.headers
+    cors = SETTINGS.model_copy(update={"cors_origins": ["http://robot-pc:3000"]})
+    with TestClient(create_app(cors, pool=pool)) as c:
+        r = c.options("/plan", headers={"Origin": "http://robot-pc:3000",
+                                        "Access-Control-Request-Method": "POST"})
+        assert r.status_code == 200
+        assert r.headers["access-control-allow-origin"] == "http://robot-pc:3000"
+        r = c.get("/health", headers={"Origin": "http://elsewhere"})
+        assert "access-control-allow-origin" not in r.headers
