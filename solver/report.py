@@ -558,14 +558,14 @@ def findings(report: dict) -> list[str]:
         sl = entry["thesis_slsqp"]
         if sl.get("max_orientation_error_deg") is not None:
             out.append(f"{name}, thesis_slsqp: max orientation error "
-                       f"{sl['max_orientation_error_deg']:.1f} deg although its cost converged: "
-                       "the trace/skew residual vanishes for every 180-degree rotation, and the "
+                       f"{sl['max_orientation_error_deg']:.1f} deg ({sl['status']}): the "
+                       "trace/skew residual vanishes for every 180-degree rotation, and the "
                        "seed's target is one.")
         mm = entry["mmplan"]
         if mm["min_manipulability"] is not None and mm["min_manipulability"] < 1e-3:
             out.append(f"{name}, mmplan: min manipulability {mm['min_manipulability']:.1e}: "
-                       "the path's top (z = 1.8 m) needs the arm almost stretched, next to the "
-                       "elbow singularity, and the plan keeps wrist 2 near 0.")
+                       "the top of the seed's path (z 1.8 m) needs the arm almost stretched, "
+                       "next to the elbow singularity, and the plan keeps wrist 2 near 0.")
     return out
 
 
