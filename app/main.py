@@ -247,7 +247,8 @@ def create_app(settings: Settings | None = None, pool: WorkerPool | None = None)
 
     @app.exception_handler(StarletteHTTPException)
     async def on_http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
-        status = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "http_error")
+        status = {400: "malformed_json", 404: "not_found",
+                  405: "method_not_allowed"}.get(exc.status_code, "http_error")
         return error(exc.status_code, status, str(exc.detail),
                      headers=getattr(exc, "headers", None))
 

@@ -197,6 +197,10 @@ def test_malformed_json_400(client):
                                                                    "application/json"})
     assert r.status_code == 400
     assert r.json()["status"] == "malformed_json"
+    deep = b"[" * 100_000 + b"]" * 100_000  # too deep for the JSON reader
+    r = client.post("/plan", content=deep, headers={"content-type": "application/json"})
+    assert r.status_code == 400
+    assert r.json()["status"] == "malformed_json"
 
 
 def _invalid(client, body=None, raw: bytes | None = None) -> dict:
