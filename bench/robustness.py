@@ -1,0 +1,231 @@
+"""Robustness benchmark: plan seeded random cases, re-check every returned plan, write JSON.
+
+    python -m bench.robustness --cases 200 --out bench/results/robustness.json
+    python -m bench.robustness --quick            # 12 small cases, a couple of minutes
+    python -m bench.robustness --only 017,045     # re-run some cases of the suite
+
+Cases come from ``solver.generate.generate_cases(n, seed)`` (reachable ones in exact tracking
+mode with the default tolerances, plus ~5 % that are truly unreachable). Each case is planned
+with ``solver.plan``; a returned plan (``success``) is re-checked independently with
+``solver.recheck.plan_violations``. A reachable case counts as solved when the plan succeeds
+and passes the re-check; an unreachable case counts as correct when it comes back as
+``Status.UNREACHABLE`` naming exactly its offending time stamps. Every failure must carry a
+reason (a message and at least one diagnostic). Rows are appended to ``<out>.jsonl`` as they
+finish, so a long run can be watched and a crash loses nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+import traceback
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from solver import Status, plan
+from solver.generate import Case, generate_case, generate_cases
+from solver.recheck import plan_violations
+
+BUCKETS = ((50, 100), (101, 300), (301, 1000), (1001, 3000))
+
+
+def _bucket(n: int) -> str:
+    for lo, hi in BUCKETS:
+        if lo <= n <= hi:
+            return f"{lo}-{hi}"
+    return f"<{BUCKETS[0][0]}" if n < BUCKETS[0][0] else f">{BUCKETS[-1][1]}"
+
+
+def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
+    """Plan one case and re-check the plan; a dict row for the report (never raises)."""
+    row: dict = case.summary()
+    row["bucket"] = _bucket(case.n_samples)
+    t0 = time.perf_counter()
+    try:
+        problem = case.problem(max_solve_time_s=max_solve_time_s)
+        r = plan(problem)
+    except Exception as exc:  # a crash is a finding, not the end of the run
+        row.update(success=False, solved=False, status="exception", iterations=0,
+                   solve_time_s=time.perf_counter() - t0, build_time_s=0.0,
+                   message=f"{type(exc).__name__}: {exc}", diagnostics=[],
+                   traceback=traceback.format_exc(limit=8), recheck=None,
+                   failure_reason="exception")
+        return row
+    row.update(
+        success=bool(r.success), status=r.status.value, ipopt_status=r.ipopt_status,
+        iterations=int(r.iterations), solve_time_s=round(float(r.solve_time_s), 4),
+        build_time_s=round(float(r.build_time_s), 4),
+        guess_time_s=round(float(r.guess_time_s), 4), message=r.message,
+        diagnostics=[d.as_dict() for d in r.diagnostics])
+    if r.metrics is not None:
+        row["max_position_error_m"] = float(r.metrics.position_error_norm_max_m)
+        row["max_orientation_error_deg"] = float(r.metrics.orientation_error_max_deg)
+        row["base_path_length_m"] = float(r.metrics.base_path_length_m)
+        row["base_rotation_rad"] = float(r.metrics.base_rotation_rad)
+    violations: list[str] | None = None
+    if r.success:
+        try:
+            violations = plan_violations(problem, r)
+        except Exception as exc:
+            violations = [f"re-check raised {type(exc).__name__}: {exc}"]
+    row["recheck"] = violations
+    row["recheck_passed"] = None if violations is None else not violations
+    if case.expect == "reachable":
+        row["solved"] = bool(r.success and not violations)
+        if r.success and violations:
+            row["failure_reason"] = "recheck: " + "; ".join(violations)
+        elif not r.success:
+            kinds = sorted({d.kind for d in r.diagnostics})
+            row["failure_reason"] = r.status.value + (f" ({', '.join(kinds)})" if kinds else "")
+    else:
+        diag = next((d for d in r.diagnostics if d.kind == "unreachable"), None)
+        expected = case.unreachable_t_s[:50]
+        stamps_ok = diag is not None and len(diag.t_s) == len(expected) and bool(
+            np.allclose(diag.t_s, expected, atol=1e-9))
+        row["unreachable_reported"] = r.status is Status.UNREACHABLE
+        row["unreachable_stamps_match"] = stamps_ok
+        row["solved"] = bool(r.status is Status.UNREACHABLE and stamps_ok)
+        if not row["solved"]:
+            row["failure_reason"] = (f"expected unreachable, got {r.status.value}"
+                                     + ("" if stamps_ok else " (time stamps differ)"))
+    row["has_reason"] = bool(r.success or (r.message and r.diagnostics))
+    return row
+
+
+def summarise(rows: list[dict]) -> dict:
+    reach = [r for r in rows if r["expect"] == "reachable"]
+    bad = [r for r in rows if r["expect"] == "unreachable"]
+    returned = [r for r in rows if r.get("success")]
+    passed = [r for r in returned if r.get("recheck_passed")]
+    failures = [r for r in rows if not r.get("solved")]
+    by_bucket: dict[str, dict] = {}
+    for lo, hi in BUCKETS:
+        key = f"{lo}-{hi}"
+        sel = [r for r in reach if r["bucket"] == key and r["status"] != "exception"]
+        times = [r["solve_time_s"] for r in sel]
+        ok_times = [r["solve_time_s"] for r in sel if r["solved"]]
+        by_bucket[key] = {
+            "cases": len(sel),
+            "solved": sum(r["solved"] for r in sel),
+            "median_solve_time_s": round(statistics.median(times), 3) if times else None,
+            "median_solve_time_solved_s": (round(statistics.median(ok_times), 3)
+                                           if ok_times else None),
+            "max_solve_time_s": round(max(times), 3) if times else None,
+            "median_iterations": (statistics.median([r["iterations"] for r in sel])
+                                  if sel else None),
+            "median_build_time_s": (round(statistics.median([r["build_time_s"] for r in sel]), 3)
+                                    if sel else None),
+        }
+    by_kind: dict[str, dict] = {}
+    for r in reach:
+        k = by_kind.setdefault(r["kind"], {"cases": 0, "solved": 0})
+        k["cases"] += 1
+        k["solved"] += int(r["solved"])
+    by_mode: dict[str, dict] = {}
+    for r in reach:
+        k = by_mode.setdefault(r["orientation"], {"cases": 0, "solved": 0})
+        k["cases"] += 1
+        k["solved"] += int(r["solved"])
+    return {
+        "cases": len(rows),
+        "reachable_cases": len(reach),
+        "reachable_solved": sum(r["solved"] for r in reach),
+        "success_rate_exact": round(sum(r["solved"] for r in reach) / len(reach), 4)
+        if reach else None,
+        "returned_plans": len(returned),
+        "recheck_passed": len(passed),
+        "recheck_pass_rate": round(len(passed) / len(returned), 4) if returned else None,
+        "unreachable_cases": len(bad),
+        "unreachable_reported_with_stamps": sum(r["solved"] for r in bad),
+        "failures_with_reason": sum(r["has_reason"] for r in failures) if failures else 0,
+        "failures": len(failures),
+        "failure_reasons": dict(Counter(r.get("failure_reason", "?") for r in failures)),
+        "failed_cases": [r["case_id"] for r in failures],
+        "by_sample_bucket": by_bucket,
+        "by_kind": by_kind,
+        "by_orientation_mode": by_mode,
+        "total_solve_time_s": round(sum(r["solve_time_s"] for r in rows), 1),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="bench/results/robustness.json")
+    ap.add_argument("--quick", action="store_true",
+                    help="12 small cases (<= 150 samples, <= 20 s), for a smoke run")
+    ap.add_argument("--only", default="", help="comma-separated case ids or index prefixes")
+    ap.add_argument("--max-solve-time", type=float, default=60.0)
+    ap.add_argument("--save-failures", default="",
+                    help="directory to save failing cases as JSON (e.g. bench/cases)")
+    args = ap.parse_args(argv)
+
+    if args.quick:
+        kinds = ("wall_ellipse", "floor_polygon", "wall_raster", "floor_spline", "helix",
+                 "floor_fourier", "wall_polygon", "floor_raster", "wall_spline",
+                 "floor_ellipse")
+        cases = [generate_case(args.seed * 1_000_003 + i, kind=k,
+                               n_samples=int(np.random.default_rng(i).integers(50, 151)),
+                               duration_s=float(np.random.default_rng(i + 99).uniform(8, 20)),
+                               orientation=("full", "tool_axis", "free")[i % 3],
+                               case_id=f"q{i:02d}-{k}") for i, k in enumerate(kinds)]
+        cases += [generate_case(args.seed + 500 + i, kind=k, n_samples=80, case_id=f"q{10+i}-{k}")
+                  for i, k in enumerate(("unreachable_above", "unreachable_below"))]
+    else:
+        cases = generate_cases(args.cases, seed=args.seed)
+    if args.only:
+        want = [w.strip() for w in args.only.split(",") if w.strip()]
+        cases = [c for c in cases if any(c.case_id.startswith(w) for w in want)]
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    progress = out.with_suffix(".jsonl")
+    progress.write_text("")
+    rows = []
+    t_run = time.perf_counter()
+    for i, case in enumerate(cases):
+        row = run_case(case, args.max_solve_time)
+        rows.append(row)
+        with progress.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        flag = "ok " if row["solved"] else "BAD"
+        print(f"[{i + 1:3d}/{len(cases)}] {flag} {row['case_id']:<28} n={row['n_samples']:<5} "
+              f"{row['orientation']:<9} {row['status']:<18} it={row['iterations']:<5} "
+              f"{row['solve_time_s']:7.2f} s" + ("" if row["solved"] else
+                                                 f"  {row.get('failure_reason')}"),
+              flush=True)
+        if args.save_failures and not row["solved"]:
+            d = Path(args.save_failures)
+            d.mkdir(parents=True, exist_ok=True)
+            case.save(d / f"{case.case_id}.json")
+    report = {
+        "benchmark": "robustness",
+        "command": " ".join([Path(sys.executable).name, "-m", "bench.robustness"]
+                            + (argv if argv is not None else sys.argv[1:])),
+        "seed": args.seed,
+        "quick": args.quick,
+        "max_solve_time_s": args.max_solve_time,
+        "tracking": "exact, position tolerance 1 mm, orientation tolerance 0.5 deg",
+        "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                    "cpus": os.cpu_count()},
+        "wall_time_s": round(time.perf_counter() - t_run, 1),
+        "summary": summarise(rows),
+        "cases": rows,
+    }
+    out.write_text(json.dumps(report, indent=1))
+    s = report["summary"]
+    print(json.dumps({k: s[k] for k in ("success_rate_exact", "recheck_pass_rate",
+                                        "unreachable_reported_with_stamps", "unreachable_cases",
+                                        "failure_reasons")}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

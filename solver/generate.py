@@ -1,0 +1,751 @@
+"""Seeded random end-effector trajectories for robustness tests and benchmarks.
+
+``generate_case(seed)`` returns a :class:`Case`: a reference (time stamps, positions,
+orientations), the planning options to use with it (orientation mode, cyclic, boundary, fixed
+start) and what the case expects (``reachable`` or ``unreachable`` with the offending time
+stamps). The same seed always gives the same case, bit for bit; ``generate_cases(n, seed)`` gives
+a reproducible suite.
+
+Families (all biased towards realistic printing and painting passes):
+
+* ``wall_*``: a path in a vertical plane (a wall), tool horizontal and pointing into the wall
+  (tilted by at most a few degrees); ellipse, closed Fourier curve, polygon, vertical raster
+  strokes, open spline. Heights 0.3 .. 1.8 m.
+* ``floor_*``: a path in a horizontal plane at 0.3 .. 1.2 m (a floor or a table), with a gentle
+  height undulation, tool pointing down (tilted by at most 15 deg); ellipse, Fourier blob,
+  polygon, raster infill, open spline.
+* ``helix``: round a pillar, tool horizontal and pointing at its axis, climbing 0.4 .. 1.7 m.
+* ``unreachable_*``: a reachable case with a few samples moved out of reach of every base pose
+  (above the arm's reach, or below the floor), or a whole path above the reach.
+
+Closed paths are planned cyclically or from rest to rest, open ones from rest to rest or with
+free boundary velocities. Paths span 0.3 .. 6 m horizontally (so the base drives and turns),
+last 5 .. 60 s and have 50 .. 3000 samples.
+
+How reachability is ensured (the planner is not consulted; everything below is geometry):
+
+1. Heights. The reachable tool heights depend only on the tool axis' elevation, since the base
+   can stand anywhere and face any way. Sampling the UR5e's forward kinematics on the MiR100
+   (shoulder at 1.0045 m) gives, for tool0: tool pointing down 0.10 .. 1.72 m, tool horizontal
+   0.12 .. 1.93 m, nothing above 1.963 m. The generator keeps the tool-down families within
+   0.3 .. 1.2 m and the horizontal ones within 0.3 .. 1.8 m (1.7 m if tilted downwards), so
+   every target sits at least 0.13 m inside the envelope.
+2. Orientations that the joints can follow. Where the base has to turn round a closed loop, a
+   world-fixed tool orientation would need a wrist turn of a whole lap, beyond the joints'
+   +-pi. So on turning floor paths the full orientation's yaw follows the path tangent (a knife or
+   a flat nozzle), and at polygon corners the tool stops and turns in place; wall paths keep a
+   constant orientation (the base need not turn); the helix' tool turns with the pillar's
+   radial direction.
+3. Speeds and accelerations. The timing is a velocity profile along a combined path length
+   ``d sigma^2 = ds^2 + (lambda d theta)^2`` (position and rotation): speed at most v_max (0.15 ..
+   0.45 m/s of tool speed, v_max / lambda <= 0.6 rad/s of tool rotation), normal acceleration
+   ``sigma_dot^2 kappa`` and tangential acceleration at most a_max (0.3 .. 0.8 m/s^2), found by the
+   usual forward and backward passes; corners of polylines have unbounded curvature, so the
+   tool slows almost to a stop there. Rest-to-rest paths start and end at zero speed, cyclic ones
+   use a periodic profile. The fastest profile is then slowed down to the drawn duration; a path
+   whose fastest profile needs more than 60 s is shrunk. The peak speed, acceleration and
+   rotation rate are kept in ``Case.params``.
+4. Fixed starts. A fixed start base pose is drawn near the first target (at most 0.8 m away
+   horizontally) and kept only if an independent damped least-squares IK (Pinocchio, seeded
+   with the robot's nominal postures) reaches the first target from it, away from the joint
+   limits; the IK's joint angles are given as the fixed start joints for half of those.
+
+Truly unreachable samples are put at least 0.35 m above the highest reachable tool height
+(above 2.3 m) or below the floor (the planner's own reach bound, shoulder height + 1.15 m =
+2.154 m, is looser than the true 1.963 m; ``unreachable_band`` cases sit between the two to
+probe that gap and are not part of the default suite).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation, Slerp
+
+from robots.spec import get_robot
+from solver.problem import (
+    Boundary,
+    FixedStart,
+    OrientationMode,
+    PlanningProblem,
+    matrix_to_quat_xyzw,
+)
+
+ROBOT = "ur5e_mir100"
+SAMPLES_RANGE = (50, 3000)
+DURATION_RANGE_S = (5.0, 60.0)
+ACROSS_RANGE_M = (0.3, 6.0)
+WALL_HEIGHTS_M = (0.3, 1.8)  # tool horizontal
+WALL_HEIGHTS_TILTED_DOWN_M = (0.3, 1.7)
+FLOOR_HEIGHTS_M = (0.3, 1.2)  # tool down
+HELIX_HEIGHTS_M = (0.4, 1.7)
+TRUE_REACH_TOP_M = 1.963  # highest tool0 height of any configuration (FK sampling, see above)
+UNREACHABLE_ABOVE_M = 2.3
+TOOL_SPEED_RANGE = (0.15, 0.45)  # m/s
+TOOL_ACCEL_RANGE = (0.3, 0.8)  # m/s^2
+TOOL_ROTATION_RATE_MAX = 0.6  # rad/s
+DENSE_POINTS = 6000
+
+TOOL_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+# Tool z along world +y, tool y up (the seed's rotation); Rz(a) of it points the tool at angle
+# a + pi/2 in the floor plane.
+TOOL_ALONG_Y = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+
+REACHABLE_KINDS = (
+    "wall_ellipse", "wall_fourier", "wall_polygon", "wall_raster", "wall_spline",
+    "floor_ellipse", "floor_fourier", "floor_polygon", "floor_raster", "floor_spline",
+    "helix",
+)
+KIND_WEIGHTS = (1.0, 0.8, 1.0, 1.0, 1.0, 1.0, 0.8, 1.0, 1.0, 1.0, 0.6)
+UNREACHABLE_KINDS = ("unreachable_above", "unreachable_below", "unreachable_ceiling")
+CLOSED_KINDS = {"wall_ellipse", "wall_fourier", "wall_polygon", "floor_ellipse",
+                "floor_fourier", "floor_polygon"}
+CORNER_KINDS = {"wall_polygon", "wall_raster", "floor_polygon", "floor_raster"}
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass
+class Case:
+    """One generated planning case and what it should come back as."""
+
+    case_id: str
+    seed: int
+    kind: str
+    closed: bool
+    corners: bool
+    t_s: np.ndarray
+    positions_world_m: np.ndarray
+    orientations_xyzw: np.ndarray | None
+    orientation: OrientationMode
+    cyclic: bool
+    boundary: Boundary
+    start: FixedStart | None = None
+    expect: str = "reachable"  # or "unreachable"
+    unreachable_t_s: list[float] = field(default_factory=list)
+    params: dict = field(default_factory=dict)
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.t_s.size)
+
+    def problem(self, **overrides: object) -> PlanningProblem:
+        """The :class:`PlanningProblem` of this case (keyword arguments override options)."""
+        kwargs: dict = dict(
+            t_s=self.t_s, positions_world_m=self.positions_world_m,
+            orientations_xyzw=self.orientations_xyzw, robot=ROBOT,
+            orientation=self.orientation, cyclic=self.cyclic, boundary=self.boundary,
+            start=self.start)
+        kwargs.update(overrides)
+        return PlanningProblem(**kwargs)
+
+    def summary(self) -> dict:
+        """The case without its arrays: what a benchmark row reports about it."""
+        return {
+            "case_id": self.case_id, "seed": self.seed, "kind": self.kind,
+            "closed": self.closed, "corners": self.corners, "n_samples": self.n_samples,
+            "duration_s": float(self.t_s[-1] - self.t_s[0]),
+            "orientation": self.orientation.value, "cyclic": self.cyclic,
+            "boundary": self.boundary.value, "fixed_start": self.start is not None,
+            "fixed_start_joints": self.start is not None and self.start.q_rad is not None,
+            "expect": self.expect, "params": self.params,
+        }
+
+    def to_json(self) -> dict:
+        out = self.summary()
+        out.update(
+            t_s=self.t_s.tolist(), positions_world_m=self.positions_world_m.tolist(),
+            orientations_xyzw=(None if self.orientations_xyzw is None
+                               else self.orientations_xyzw.tolist()),
+            start=None if self.start is None else asdict(self.start),
+            unreachable_t_s=self.unreachable_t_s)
+        return out
+
+    @classmethod
+    def from_json(cls, d: dict) -> Case:
+        start = d.get("start")
+        if start is not None:
+            start = FixedStart(
+                base_pose_world=(None if start["base_pose_world"] is None
+                                 else tuple(start["base_pose_world"])),
+                q_rad=None if start["q_rad"] is None else tuple(start["q_rad"]))
+        o = d.get("orientations_xyzw")
+        return cls(
+            case_id=d["case_id"], seed=d["seed"], kind=d["kind"], closed=d["closed"],
+            corners=d["corners"], t_s=np.asarray(d["t_s"], float),
+            positions_world_m=np.asarray(d["positions_world_m"], float),
+            orientations_xyzw=None if o is None else np.asarray(o, float),
+            orientation=OrientationMode(d["orientation"]), cyclic=d["cyclic"],
+            boundary=Boundary(d["boundary"]), start=start, expect=d["expect"],
+            unreachable_t_s=list(d.get("unreachable_t_s", [])), params=d.get("params", {}))
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_json()))
+
+    @classmethod
+    def load(cls, path: str | Path) -> Case:
+        return cls.from_json(json.loads(Path(path).read_text()))
+
+
+# ---- geometry: dense paths of positions and rotations -------------------------------------
+
+
+def _resample_polyline(vertices: np.ndarray, n: int) -> np.ndarray:
+    """``n`` points along the polyline through ``vertices``, evenly by length, keeping corners."""
+    seg = np.linalg.norm(np.diff(vertices, axis=0), axis=1)
+    counts = np.maximum(2, np.round(n * seg / max(seg.sum(), 1e-12)).astype(int))
+    parts = []
+    for k in range(len(seg)):
+        s = np.linspace(0.0, 1.0, counts[k], endpoint=False)
+        parts.append(vertices[k] + s[:, None] * (vertices[k + 1] - vertices[k]))
+    parts.append(vertices[-1:])
+    return np.vstack(parts)
+
+
+def _fourier_curve(rng: np.random.Generator, n: int, harmonics: int = 3) -> np.ndarray:
+    """A random smooth closed planar curve (n+1 points, last = first), unit-ish size."""
+    u = np.linspace(0.0, 2 * np.pi, n + 1)
+    xy = np.zeros((n + 1, 2))
+    xy[:, 0] = np.cos(u)
+    xy[:, 1] = rng.uniform(0.3, 1.0) * np.sin(u)
+    for k in range(2, harmonics + 1):
+        amp = rng.normal(0.0, 0.25 / k**1.5, size=4)
+        xy[:, 0] += amp[0] * np.cos(k * u) + amp[1] * np.sin(k * u)
+        xy[:, 1] += amp[2] * np.cos(k * u) + amp[3] * np.sin(k * u)
+    xy[-1] = xy[0]
+    return xy
+
+
+def _polygon(rng: np.random.Generator, closed: bool = True) -> np.ndarray:
+    """Vertices of a random star-shaped polygon round the origin (closed: last = first)."""
+    k = int(rng.integers(3, 7))
+    ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+    # Spread the angles a little so no two vertices nearly coincide.
+    ang = 0.5 * ang + 0.5 * np.linspace(0, 2 * np.pi, k, endpoint=False) + ang[0] * 0.5
+    rad = rng.uniform(0.6, 1.0, k)
+    v = np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
+    return np.vstack([v, v[:1]]) if closed else v
+
+
+def _raster(rng: np.random.Generator) -> np.ndarray:
+    """Boustrophedon strokes in the unit square: strokes along y, stepping along x."""
+    m = int(rng.integers(2, 7))
+    xs = np.linspace(0.0, 1.0, m)
+    pts = []
+    for i, x in enumerate(xs):
+        a, b = (0.0, 1.0) if i % 2 == 0 else (1.0, 0.0)
+        pts += [(x, a), (x, b)]
+    return np.array(pts)
+
+
+def _spline(rng: np.random.Generator, n: int) -> np.ndarray:
+    """A random smooth open planar curve heading roughly along +x, unit-ish size."""
+    k = int(rng.integers(4, 7))
+    x = np.linspace(0.0, 1.0, k) + rng.uniform(-0.08, 0.08, k) * np.r_[0, np.ones(k - 2), 0]
+    y = rng.uniform(-0.35, 0.35, k)
+    s = np.linspace(0.0, 1.0, k)
+    u = np.linspace(0.0, 1.0, n + 1)
+    return np.column_stack([CubicSpline(s, x)(u), CubicSpline(s, y)(u)])
+
+
+def _horizontal_extent(xy: np.ndarray) -> float:
+    sub = xy[:: max(1, len(xy) // 400)]
+    d = sub[:, None, :] - sub[None, :, :]
+    return float(np.sqrt(np.max(np.sum(d * d, axis=2))))
+
+
+def _scale_to(xy: np.ndarray, size: float) -> np.ndarray:
+    c = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+    return (xy - c) * (size / max(_horizontal_extent(xy), 1e-9))
+
+
+def _fit_interval(z: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Shift (and if needed shrink) heights ``z`` into [lo, hi]."""
+    span = float(z.max() - z.min())
+    if span > hi - lo:
+        z = (z - z.min()) * ((hi - lo) / span) + lo
+    if z.min() < lo:
+        z = z + (lo - z.min())
+    if z.max() > hi:
+        z = z - (z.max() - hi)
+    return z
+
+
+def _yaw_rotations(xy: np.ndarray, closed: bool) -> np.ndarray:
+    """Tangent yaw per dense point (unwrapped), for tool-down paths whose yaw follows the path."""
+    d = np.gradient(xy, axis=0)
+    if closed:
+        d[0] = d[-1] = xy[1] - xy[-2]
+    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+
+def _insert_turns(P: np.ndarray, yaw: np.ndarray, corner_idx: list[int],
+                  rad_per_point: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
+    """At each corner, stop and turn the yaw in place from the incoming to the outgoing segment."""
+    Ps, Ys = [], []
+    prev = 0
+    for c in corner_idx:
+        Ps.append(P[prev:c])
+        Ys.append(yaw[prev:c])
+        y_in = yaw[c - 1]
+        y_out = yaw[c]
+        dy = (y_out - y_in + np.pi) % (2 * np.pi) - np.pi
+        n_turn = max(20, int(math.ceil(abs(dy) / rad_per_point)))
+        s = np.linspace(0.0, 1.0, n_turn)
+        Ps.append(np.repeat(P[c:c + 1], n_turn, axis=0))
+        Ys.append(y_in + dy * s)
+        # Re-base the rest so the yaw stays continuous (the shortest turn may differ by 2 pi).
+        yaw = yaw.copy()
+        yaw[c:] += (y_in + dy) - yaw[c]
+        prev = c + 1
+    Ps.append(P[prev:])
+    Ys.append(yaw[prev:])
+    return np.vstack(Ps), np.concatenate(Ys)
+
+
+def _segment_yaw(P: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """Yaw of each point's outgoing segment on a polyline resampled by _resample_polyline, and
+    the indices where the direction changes (the corners)."""
+    d = np.diff(P[:, :2], axis=0)
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    yaw = np.append(yaw, yaw[-1])
+    change = np.abs((np.diff(yaw) + np.pi) % (2 * np.pi) - np.pi) > 1e-6
+    corners = [int(i) + 1 for i in np.nonzero(change)[0]]
+    return yaw, corners
+
+
+# ---- timing -----------------------------------------------------------------------------
+
+
+def _rotvecs(R: np.ndarray) -> np.ndarray:
+    """World-frame rotation vectors from each R[i] to R[i+1]."""
+    rel = Rotation.from_matrix(np.einsum("nji,njk->nik", R[:-1], R[1:]))
+    return np.einsum("nij,nj->ni", R[:-1], rel.as_rotvec())
+
+
+def _time_law(P: np.ndarray, R: np.ndarray, v_max: float, a_max: float, lam: float,
+              periodic: bool, rest: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Times of the dense points and path speeds there, for the fastest profile within the
+    bounds (see the module doc)."""
+    dp = np.diff(P, axis=0)
+    dth = _rotvecs(R)
+    step = np.hstack([dp, lam * dth])  # combined 6-D increments
+    ds = np.linalg.norm(step, axis=1)
+    ds = np.maximum(ds, 1e-9)
+    tang = step / ds[:, None]
+    m = len(ds)
+    # Curvature at interior points: change of the unit tangent per combined length.
+    if periodic:
+        prev_t = np.roll(tang, 1, axis=0)
+        prev_ds = np.roll(ds, 1)
+        kappa_in = np.linalg.norm(tang - prev_t, axis=1) / (0.5 * (ds + prev_ds))
+        kappa = np.append(kappa_in, kappa_in[0])
+    else:
+        k_int = np.linalg.norm(np.diff(tang, axis=0), axis=1) / (0.5 * (ds[1:] + ds[:-1]))
+        kappa = np.concatenate([[k_int[0] if k_int.size else 0.0], k_int,
+                                [k_int[-1] if k_int.size else 0.0]])
+    vb = np.minimum(v_max, np.sqrt(a_max / np.maximum(kappa, 1e-12)))
+    # A corner (the tangent turns by more than ~3 deg at one point): stop there exactly.
+    vb[kappa * np.concatenate([ds[:1], 0.5 * (ds[1:] + ds[:-1]), ds[-1:]]) > 0.05] = 0.0
+    if rest and not periodic:
+        vb[0] = vb[-1] = 0.0
+    if periodic:
+        # Three laps of the passes; the middle lap is periodic to within rounding.
+        vb3 = np.concatenate([vb[:-1]] * 3 + [vb[:1]])
+        ds3 = np.concatenate([ds] * 3)
+        v3 = _passes(vb3, ds3, a_max)
+        v = v3[m:2 * m + 1]
+    else:
+        v = _passes(vb, ds, a_max)
+    vv = v[:-1] + v[1:]
+    # Constant acceleration within each dense interval; from rest to rest: accelerate, brake.
+    dt = np.where(vv > 1e-9, 2.0 * ds / np.maximum(vv, 1e-12), 2.0 * np.sqrt(ds / a_max))
+    return np.concatenate([[0.0], np.cumsum(dt)]), v
+
+
+def _passes(vb: np.ndarray, ds: np.ndarray, a: float) -> np.ndarray:
+    v = vb.copy()
+    for i in range(len(ds)):
+        v[i + 1] = min(v[i + 1], math.sqrt(v[i] ** 2 + 2 * a * ds[i]))
+    for i in range(len(ds) - 1, -1, -1):
+        v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2 * a * ds[i]))
+    return v
+
+
+def _sample(P: np.ndarray, R: np.ndarray, tau: np.ndarray, v: np.ndarray, t: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and rotations at times ``t`` on the dense path timed by ``tau`` (speeds ``v``).
+
+    Within a dense interval the path speed changes linearly in time (constant acceleration),
+    so sampling finer than the dense points does not turn a start from rest into a step.
+    """
+    t = np.clip(t, tau[0], tau[-1])
+    i = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(tau) - 2)
+    dt = tau[i + 1] - tau[i]
+    s = (t - tau[i]) / np.maximum(dt, 1e-15)
+    v0, v1 = v[i], v[i + 1]
+    vv = v0 + v1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f_acc = (v0 * s + 0.5 * (v1 - v0) * s * s) / np.where(vv > 1e-9, 0.5 * vv, 1.0)
+    f = np.where(vv > 1e-9, f_acc, 3 * s * s - 2 * s**3)
+    f = np.clip(f, 0.0, 1.0)
+    pos = P[i] + f[:, None] * (P[i + 1] - P[i])
+    keep = np.concatenate([[True], np.diff(tau) > 1e-12])
+    virtual = tau[i] + f * dt
+    rot = Slerp(tau[keep], Rotation.from_matrix(R[keep]))(
+        np.clip(virtual, tau[0], tau[-1])).as_matrix()
+    return pos, rot
+
+
+def _peaks(t: np.ndarray, P: np.ndarray, R: np.ndarray) -> dict:
+    """Peak tool speed, acceleration and rotation rate of a sampled reference."""
+    h = np.diff(t)
+    v = np.diff(P, axis=0) / h[:, None]
+    w = np.linalg.norm(_rotvecs(R), axis=1) / h
+    a = np.linalg.norm(np.diff(v, axis=0), axis=1) / (0.5 * (h[1:] + h[:-1])) if len(h) > 1 \
+        else np.zeros(1)
+    return {"peak_speed_m_s": round(float(np.max(np.linalg.norm(v, axis=1))), 4),
+            "peak_accel_m_s2": round(float(np.max(a)), 4),
+            "peak_rotation_rate_rad_s": round(float(np.max(w)), 4)}
+
+
+# ---- the families -----------------------------------------------------------------------
+
+
+def _tilt(rng: np.random.Generator, max_deg: float, down_max_deg: float | None = None
+          ) -> tuple[np.ndarray, float]:
+    """A small rotation in the tool frame (about tool x and y); returns it and the elevation."""
+    ax = math.radians(rng.uniform(-max_deg, max_deg))
+    lo = -max_deg if down_max_deg is None else -down_max_deg
+    ay = math.radians(rng.uniform(lo, max_deg))
+    return Rotation.from_euler("xy", [ax, ay]).as_matrix(), math.degrees(ax)
+
+
+def _wall(kind: str, rng: np.random.Generator, across: float, n: int, closed: bool
+          ) -> tuple[np.ndarray, np.ndarray, dict]:
+    psi = rng.uniform(-np.pi, np.pi)  # wall direction in the floor plane
+    e_h = np.array([math.cos(psi), math.sin(psi), 0.0])
+    origin = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2), 0.0])
+    # Tool into the wall: horizontal, perpendicular to e_h. Tilt: a rotation about tool x
+    # tips the tool axis up or down (tool y is up); allow at most 5 deg downwards.
+    tilt, _ = _tilt(rng, 12.0)
+    R0 = rot_z(psi) @ TOOL_ALONG_Y @ tilt
+    elevation = math.degrees(math.asin(float(np.clip(R0[2, 2], -1, 1))))
+    lo, hi = WALL_HEIGHTS_M if elevation >= -2.0 else WALL_HEIGHTS_TILTED_DOWN_M
+    height = min(rng.uniform(0.2, 1.5), hi - lo)
+    if kind == "wall_ellipse":
+        u = np.linspace(0, 2 * np.pi, n + 1)
+        ab = np.column_stack([np.cos(u), np.sin(u)])
+        ab[-1] = ab[0]
+    elif kind == "wall_fourier":
+        ab = _fourier_curve(rng, n)
+    elif kind == "wall_polygon":
+        ab = _resample_polyline(_polygon(rng), n)
+    elif kind == "wall_raster":
+        r = _raster(rng)
+        ab = _resample_polyline(r, n)
+    else:  # wall_spline
+        ab = _spline(rng, n)
+    a = ab[:, 0]
+    a = (a - 0.5 * (a.min() + a.max())) * (across / max(float(np.ptp(a)), 1e-9))
+    z = ab[:, 1]
+    z = (z - z.min()) * (height / max(float(np.ptp(z)), 1e-9))
+    z = _fit_interval(z + rng.uniform(lo, hi - height), lo, hi)
+    P = origin[None] + a[:, None] * e_h[None] + z[:, None] * np.array([0.0, 0.0, 1.0])
+    R = np.repeat(R0[None], len(P), axis=0)
+    return P, R, {"wall_direction_rad": round(psi, 4), "tool_elevation_deg": round(elevation, 2),
+                  "height_range_m": [round(float(z.min()), 3), round(float(z.max()), 3)]}
+
+
+def _floor(kind: str, rng: np.random.Generator, across: float, n: int, closed: bool,
+           yaw_follows: bool) -> tuple[np.ndarray, np.ndarray, dict]:
+    centre = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2)])
+    turn = rng.uniform(-np.pi, np.pi)
+    if kind == "floor_ellipse":
+        u = np.linspace(0, 2 * np.pi, n + 1)
+        xy = np.column_stack([np.cos(u), rng.uniform(0.3, 1.0) * np.sin(u)])
+        xy[-1] = xy[0]
+    elif kind == "floor_fourier":
+        xy = _fourier_curve(rng, n)
+    elif kind == "floor_polygon":
+        xy = _resample_polyline(_polygon(rng), n)
+    elif kind == "floor_raster":
+        r = _raster(rng) * np.array([1.0, rng.uniform(0.3, 1.0)])
+        xy = _resample_polyline(r[:, ::-1], n)  # strokes along x, stepping along y
+    else:  # floor_spline
+        xy = _spline(rng, n)
+    xy = _scale_to(xy, across) @ rot_z(turn)[:2, :2].T + centre
+    lo, hi = FLOOR_HEIGHTS_M
+    z0 = rng.uniform(lo, hi)
+    amp = rng.uniform(0.0, 0.1)
+    u = np.linspace(0, 2 * np.pi, len(xy))
+    z = _fit_interval(z0 + amp * np.sin(int(rng.integers(1, 3)) * u + rng.uniform(0, 6.3)),
+                      lo, hi)
+    if closed:
+        z[-1] = z[0]
+    P = np.column_stack([xy, z])
+    tilt, _ = _tilt(rng, 15.0)
+    follows = yaw_follows and kind != "floor_raster"
+    if yaw_follows and kind in ("floor_polygon",):
+        yaw, corners = _segment_yaw(P)
+        if closed:
+            # Close the lap: turn at the last vertex back to the first segment's yaw.
+            yaw[-1] = yaw[0]
+            corners = corners + [len(P) - 1]
+        P, yaw = _insert_turns(P, yaw, corners)
+    elif yaw_follows and kind != "floor_raster" and np.max(np.abs(np.diff(
+            _yaw_rotations(xy, closed)))) < math.radians(1.0):
+        yaw = _yaw_rotations(xy, closed)
+    else:  # a constant yaw (also where the path has a cusp the tool could not turn through)
+        follows = False
+        yaw = np.full(len(P), rng.uniform(-np.pi, np.pi))
+    R = np.stack([rot_z(float(y)) @ TOOL_DOWN @ tilt for y in yaw])
+    return P, R, {"height_range_m": [round(float(P[:, 2].min()), 3),
+                                     round(float(P[:, 2].max()), 3)],
+                  "yaw_follows_path": bool(follows)}
+
+
+def _helix(rng: np.random.Generator, across: float, n: int) -> tuple[np.ndarray, np.ndarray,
+                                                                    dict]:
+    r = 0.5 * across
+    laps = rng.uniform(0.4, 1.5)
+    lo, hi = HELIX_HEIGHTS_M
+    z_a = rng.uniform(lo, hi - 0.2)
+    z_b = rng.uniform(z_a + 0.1, hi)
+    if rng.random() < 0.5:
+        z_a, z_b = z_b, z_a
+    centre = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2)])
+    u = np.linspace(0.0, 1.0, n + 1)
+    ang = rng.uniform(-np.pi, np.pi) + np.sign(rng.random() - 0.5) * 2 * np.pi * laps * u
+    P = np.column_stack([centre[0] + r * np.cos(ang), centre[1] + r * np.sin(ang),
+                         z_a + (z_b - z_a) * u])
+    tilt, _ = _tilt(rng, 8.0)
+    # Tool z radially inwards: angle ang + pi in the floor plane.
+    R = np.stack([rot_z(float(a) + np.pi / 2) @ TOOL_ALONG_Y @ tilt for a in ang])
+    return P, R, {"radius_m": round(r, 3), "laps": round(laps, 3),
+                  "height_range_m": [round(min(z_a, z_b), 3), round(max(z_a, z_b), 3)]}
+
+
+# ---- fixed starts: an independent IK ------------------------------------------------------
+
+
+_PIN: dict[str, tuple] = {}
+
+
+def _pin_model(robot: str) -> tuple:
+    if robot not in _PIN:
+        spec = get_robot(robot)
+        model = pin.buildModelFromUrdf(str(spec.urdf_path))
+        _PIN[robot] = (model, model.createData(), model.getFrameId(spec.ee_frame), spec)
+    return _PIN[robot]
+
+
+def arm_ik(robot: str, base_pose: np.ndarray, p_world: np.ndarray, R_world: np.ndarray,
+           mode: OrientationMode, q_seed: np.ndarray, iters: int = 200
+           ) -> tuple[np.ndarray, float, float]:
+    """Damped least-squares arm IK with the base fixed; returns q, position and angle errors."""
+    model, data, fid, _ = _pin_model(robot)
+    x, y, phi = base_pose
+    Rz = rot_z(phi)
+    p_b = Rz.T @ (np.asarray(p_world) - np.array([x, y, 0.0]))
+    R_b = Rz.T @ R_world
+    q = np.array(q_seed, dtype=float)
+    for _ in range(iters):
+        pin.framesForwardKinematics(model, data, q)
+        M = data.oMf[fid]
+        e_p = p_b - M.translation
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        if mode is OrientationMode.FULL:
+            e_o = pin.log3(R_b @ M.rotation.T)
+            e, Jr = np.concatenate([e_p, e_o]), J
+        elif mode is OrientationMode.TOOL_AXIS:
+            z, zd = M.rotation[:, 2], R_b[:, 2]
+            e_o = np.cross(z, zd)
+            e, Jr = np.concatenate([e_p, e_o]), J
+        else:
+            e, Jr = e_p, J[:3]
+        if np.linalg.norm(e) < 1e-9:
+            break
+        dq = Jr.T @ np.linalg.solve(Jr @ Jr.T + 1e-6 * np.eye(Jr.shape[0]), e)
+        q = q + np.clip(dq, -0.3, 0.3)
+    pin.framesForwardKinematics(model, data, q)
+    M = data.oMf[fid]
+    pe = float(np.linalg.norm(p_b - M.translation))
+    if mode is OrientationMode.FULL:
+        ang = float(np.linalg.norm(pin.log3(R_b @ M.rotation.T)))
+    elif mode is OrientationMode.TOOL_AXIS:
+        ang = float(np.arccos(np.clip(M.rotation[:, 2] @ R_b[:, 2], -1, 1)))
+    else:
+        ang = 0.0
+    return q, pe, math.degrees(ang)
+
+
+def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.ndarray,
+                 mode: OrientationMode, tries: int = 40) -> tuple[FixedStart | None, dict]:
+    model, data, fid, spec = _pin_model(robot)
+    seeds = [np.array(spec.q_nominal_rad)] + [np.array(s) for s in spec.ik_seeds_rad]
+    q_nom = np.array(spec.q_nominal_rad)
+    pin.framesForwardKinematics(model, data, q_nom)
+    reach_xy = data.oMf[fid].translation[:2].copy()  # where the nominal posture holds the tool
+    margin = 0.3
+    lo = np.array(spec.limits.q_min_rad) + margin
+    hi = np.array(spec.limits.q_max_rad) - margin
+    for _ in range(tries):
+        phi = rng.uniform(-np.pi, np.pi)
+        if mode is not OrientationMode.FREE and abs(R0[2, 2]) < 0.9:
+            # A horizontal tool: face the base so the nominal posture points the tool its way.
+            tool_yaw = math.atan2(R0[1, 2], R0[0, 2])
+            phi = tool_yaw - math.pi / 2 + rng.normal(0.0, 0.3)
+        xy = p0[:2] - rot_z(phi)[:2, :2] @ reach_xy + rng.normal(0.0, 0.15, 2)
+        if np.linalg.norm(xy - p0[:2]) > 0.8:
+            continue
+        base = np.array([xy[0], xy[1], phi])
+        for seed in seeds:
+            q, pe, ang = arm_ik(robot, base, p0, R0, mode, seed)
+            if pe < 1e-5 and ang < 0.01 and np.all(q > lo) and np.all(q < hi):
+                with_q = bool(rng.random() < 0.5)
+                start = FixedStart(base_pose_world=tuple(float(v) for v in base),
+                                   q_rad=tuple(float(v) for v in q) if with_q else None)
+                return start, {"fixed_start_distance_m": round(
+                    float(np.linalg.norm(xy - p0[:2])), 3)}
+    return None, {"fixed_start": "no IK solution found; planned without a fixed start"}
+
+
+# ---- the generator ----------------------------------------------------------------------
+
+
+def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def generate_case(seed: int, *, kind: str | None = None, n_samples: int | None = None,
+                  duration_s: float | None = None, across_m: float | None = None,
+                  orientation: OrientationMode | str | None = None,
+                  fixed_start: bool | None = None, cyclic: bool | None = None,
+                  case_id: str | None = None) -> Case:
+    """One random case, a pure function of ``seed`` and the given overrides.
+
+    ``kind``: one of ``REACHABLE_KINDS``, ``UNREACHABLE_KINDS`` or ``"unreachable_band"``
+    (None: a reachable kind drawn by ``KIND_WEIGHTS``). Other arguments pin what would be drawn.
+    """
+    rng = np.random.default_rng([int(seed), 7_531])
+    if kind is None:
+        w = np.asarray(KIND_WEIGHTS) / np.sum(KIND_WEIGHTS)
+        kind = str(rng.choice(REACHABLE_KINDS, p=w))
+    if kind.startswith("unreachable"):
+        return _unreachable_case(seed, kind, rng, n_samples, duration_s, case_id)
+    if kind not in REACHABLE_KINDS:
+        raise ValueError(f"unknown kind {kind!r}")
+    n = int(n_samples) if n_samples is not None else int(round(_log_uniform(rng, *SAMPLES_RANGE)))
+    mode = OrientationMode(orientation) if orientation is not None else OrientationMode(
+        str(rng.choice(["full", "tool_axis", "free"])))
+    closed = kind in CLOSED_KINDS
+    across = float(across_m) if across_m is not None else _log_uniform(rng, *ACROSS_RANGE_M)
+    if kind == "helix":
+        across = min(across, 3.0)
+    v_max = rng.uniform(*TOOL_SPEED_RANGE)
+    a_max = rng.uniform(*TOOL_ACCEL_RANGE)
+    lam = v_max / TOOL_ROTATION_RATE_MAX
+    if closed:
+        is_cyclic = bool(rng.random() < 0.8) if cyclic is None else bool(cyclic)
+        boundary = Boundary.REST
+    else:
+        is_cyclic = False
+        boundary = Boundary.REST if rng.random() < 0.8 else Boundary.FREE
+    want_start = bool(rng.random() < 0.3) if fixed_start is None else bool(fixed_start)
+    t_target = rng.uniform(*DURATION_RANGE_S) if duration_s is None else float(duration_s)
+    geo_seed = int(rng.integers(2**31))
+    params: dict = {"v_max_m_s": round(v_max, 4), "a_max_m_s2": round(a_max, 4)}
+    for _ in range(20):
+        grng = np.random.default_rng(geo_seed)
+        if kind.startswith("wall"):
+            P, R, extra = _wall(kind, grng, across, DENSE_POINTS, closed)
+        elif kind.startswith("floor"):
+            P, R, extra = _floor(kind, grng, across, DENSE_POINTS, closed,
+                                 yaw_follows=mode is OrientationMode.FULL)
+        else:
+            P, R, extra = _helix(grng, across, DENSE_POINTS)
+        tau, v_path = _time_law(P, R, v_max, a_max, lam, periodic=closed and is_cyclic,
+                                rest=boundary is Boundary.REST)
+        if tau[-1] <= DURATION_RANGE_S[1]:
+            break
+        across *= 0.8 * DURATION_RANGE_S[1] / tau[-1]  # too long to run in 60 s: shrink
+    T = float(np.clip(t_target, max(tau[-1], DURATION_RANGE_S[0]), DURATION_RANGE_S[1]))
+    t = np.linspace(0.0, T, n)
+    pos, rot = _sample(P, R, tau, v_path, t * (tau[-1] / T))
+    if closed:
+        pos[-1] = pos[0]
+        rot[-1] = rot[0]
+    params.update(extra)
+    params.update(_peaks(t, pos, rot))
+    params["across_m"] = round(_horizontal_extent(pos[:, :2]), 3)
+    quats = matrix_to_quat_xyzw(rot)
+    start = None
+    if want_start:
+        start, info = _fixed_start(rng, ROBOT, pos[0], rot[0], mode)
+        params.update(info)
+    oris = quats
+    if mode is OrientationMode.FREE and rng.random() < 0.5:
+        oris = None  # position only, no orientations sent at all
+    return Case(case_id=case_id or f"{kind}-{seed}", seed=int(seed), kind=kind, closed=closed,
+                corners=kind in CORNER_KINDS, t_s=t, positions_world_m=pos,
+                orientations_xyzw=oris, orientation=mode, cyclic=is_cyclic, boundary=boundary,
+                start=start, params=params)
+
+
+def _unreachable_case(seed: int, kind: str, rng: np.random.Generator, n_samples: int | None,
+                      duration_s: float | None, case_id: str | None) -> Case:
+    base = generate_case(int(rng.integers(2**31)), n_samples=n_samples, duration_s=duration_s,
+                         fixed_start=False)
+    p = base.positions_world_m.copy()
+    n = len(p)
+    if kind == "unreachable_ceiling":
+        bad = np.ones(n, dtype=bool)
+        p[:, 2] += UNREACHABLE_ABOVE_M + rng.uniform(0.0, 1.0) - p[:, 2].min()
+    else:
+        width = int(rng.integers(1, max(2, n // 10) + 1))
+        k0 = int(rng.integers(1, max(2, n - width - 1)))
+        bad = np.zeros(n, dtype=bool)
+        bad[k0:k0 + width] = True
+        if kind == "unreachable_above":
+            p[bad, 2] = UNREACHABLE_ABOVE_M + rng.uniform(0.0, 1.5)
+        elif kind == "unreachable_below":
+            p[bad, 2] = -rng.uniform(0.4, 1.0)
+        elif kind == "unreachable_band":
+            p[bad, 2] = rng.uniform(TRUE_REACH_TOP_M + 0.04, 2.14)
+        else:
+            raise ValueError(f"unknown kind {kind!r}")
+    if base.cyclic:
+        p[-1] = p[0]
+    params = dict(base.params, base_kind=base.kind, offending_samples=int(bad.sum()))
+    return Case(case_id=case_id or f"{kind}-{seed}", seed=int(seed), kind=kind,
+                closed=base.closed, corners=base.corners, t_s=base.t_s, positions_world_m=p,
+                orientations_xyzw=base.orientations_xyzw, orientation=base.orientation,
+                cyclic=base.cyclic, boundary=base.boundary, start=None, expect="unreachable",
+                unreachable_t_s=[float(x) for x in base.t_s[bad]], params=params)
+
+
+def generate_cases(n: int, seed: int = 0, unreachable_fraction: float = 0.05) -> list[Case]:
+    """A reproducible suite: ``n`` cases, about ``unreachable_fraction`` of them unreachable."""
+    n_bad = int(round(n * unreachable_fraction))
+    bad_at = set(np.linspace(0, n - 1, n_bad + 2).round().astype(int)[1:-1]) if n_bad else set()
+    cases = []
+    for i in range(n):
+        case_seed = seed * 1_000_003 + i
+        if i in bad_at:
+            kind = UNREACHABLE_KINDS[len([j for j in bad_at if j < i]) % len(UNREACHABLE_KINDS)]
+            cases.append(generate_case(case_seed, kind=kind, case_id=f"{i:03d}-{kind}"))
+        else:
+            c = generate_case(case_seed)
+            c.case_id = f"{i:03d}-{c.kind}"
+            cases.append(c)
+    return cases
