@@ -215,7 +215,8 @@ class Planner:
         result.warm_start = WarmStart(
             key, w, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel(), q_posture
         )
-        result.solve_time_s = time.perf_counter() - t_start
+        # Plan time without the one-time build: initial guess + solve + result.
+        result.solve_time_s = time.perf_counter() - t_start - build_time
         return result
 
     def _result(

@@ -125,62 +125,79 @@ class Transcription:
         track = ca.Function("track", [xs, p_ref, R_ref], [e_pos, e_ori])
 
         # ---- decision vector and parameters -----------------------------------------------
-        w = ca.SX.sym("w", self.n_w)
-        X = [w[i:i + self.nx] for i in self._x_start]
-        U = [w[i:i + self.nu] for i in self._u_start]
-        h = ca.SX.sym("h", N)
-        P_ref = ca.SX.sym("P_ref", 3, N + 1)
+        # MX with mapped SX stage functions: the graph does not grow with N, so the NLP and its
+        # derivatives build in a fraction of a second at any sample count, while each stage
+        # still evaluates as compiled-in-memory SX.
+        w = ca.MX.sym("w", self.n_w)
+        W = ca.reshape(w[:N * stride], stride, N)
+        Xs = ca.horzcat(W[:self.nx, :], w[N * stride:])  # nx x (N+1)
+        Us = W[self.nx:, :]  # nu x N
+        h = ca.MX.sym("h", 1, N)
+        P_ref = ca.MX.sym("P_ref", 3, N + 1)
         has_ori = key.orientation is not OrientationMode.FREE
-        R_refs = ca.SX.sym("R_ref", 9, N + 1) if has_ori else None
-        wts = ca.SX.sym("weights", 5)  # w1, w2, w3, c, posture
-        Q_ref = ca.SX.sym("Q_ref", n, N + 1)  # posture reference per node
-        node_wt = ca.SX.sym("node_wt", N + 1)  # trapezoid weights of the nodes, seconds
-        ori_scale = ca.SX.sym("ori_scale")  # m^2 per unit of e_ori in the weighted cost
-        p = ca.vertcat(h, ca.vec(P_ref), ca.vec(R_refs) if has_ori else ca.SX(0, 1), wts,
-                       node_wt, ori_scale, ca.vec(Q_ref))
+        R_refs = ca.MX.sym("R_ref", 9, N + 1)
+        wts = ca.MX.sym("weights", 5)  # w1, w2, w3, c, posture
+        Q_ref = ca.MX.sym("Q_ref", n, N + 1)  # posture reference per node
+        node_wt = ca.MX.sym("node_wt", 1, N + 1)  # trapezoid weights of the nodes, seconds
+        ori_scale = ca.MX.sym("ori_scale")  # m^2 per unit of e_ori in the weighted cost
+        p = ca.vertcat(ca.vec(h), ca.vec(P_ref), ca.vec(R_refs) if has_ori else ca.MX(0, 1),
+                       wts, ca.vec(node_wt), ori_scale, ca.vec(Q_ref))
+        if not has_ori:
+            R_refs = ca.repmat(ca.vec(ca.DM.eye(3)), 1, N + 1)
 
-        # ---- constraints, stage by stage ----------------------------------------------------
-        g: list[ca.SX] = []
+        # ---- stage costs ----------------------------------------------------------------------
+        exact = key.tracking is TrackingMode.EXACT
+        R9 = ca.SX.sym("R9", 9)
+        ep, eo = track(xs, p_ref, ca.reshape(R9, 3, 3))
+        wts_s = ca.SX.sym("wts", 5)
+        qref_s = ca.SX.sym("qref", n)
+        nw_s = ca.SX.sym("nw")
+        os_s = ca.SX.sym("os")
+        node_cost = wts_s[4] * nw_s * ca.sumsqr(xs[:n] - qref_s)
+        if not exact:
+            node_cost += wts_s[2] * nw_s * (ca.sumsqr(ep) + os_s * eo)
+        node_fn = ca.Function("node_cost", [xs, p_ref, R9, qref_s, nw_s, wts_s, os_s],
+                              [node_cost]).map(N + 1)
+        ctrl_cost = hs * (wts_s[0] * ca.sumsqr(us[:n])
+                          + wts_s[1] * (us[n] ** 2 + wts_s[3] * us[n + 1] ** 2))
+        ctrl_fn = ca.Function("ctrl_cost", [us, hs, wts_s], [ctrl_cost]).map(N)
+        cost = (ca.sum2(node_fn(Xs, P_ref, R_refs, Q_ref, node_wt, wts, ori_scale))
+                + ca.sum2(ctrl_fn(Us, h, wts)))
+
+        # ---- constraints, in blocks -----------------------------------------------------------
+        g: list[ca.MX] = []
         rows = 0
-        self.g_dyn = np.zeros((N, self.nx), dtype=int)
         self.g_pos = np.zeros((N + 1, 3), dtype=int) - 1
         self.g_ori = np.zeros(N + 1, dtype=int) - 1
+        if exact:
+            n_tr = 4 if has_ori else 3
+            outs = [ep, eo] if has_ori else [ep]
+            track_fn = ca.Function("track_g", [xs, p_ref, R9], [ca.vertcat(*outs)]).map(N + 1)
+            g.append(ca.vec(track_fn(Xs, P_ref, R_refs)))
+            base = rows + np.arange(N + 1)[:, None] * n_tr
+            self.g_pos = base + np.arange(3)[None, :]
+            if has_ori:
+                self.g_ori = base[:, 0] + 3
+            rows += n_tr * (N + 1)
+        x_next_s = ca.SX.sym("x_next", self.nx)
+        defect = ca.Function("defect", [xs, us, hs, x_next_s],
+                             [x_next_s - step(xs, us, hs)]).map(N)
+        g.append(ca.vec(defect(Xs[:, :N], Us, h, Xs[:, 1:])))
+        self.g_dyn = rows + np.arange(N)[:, None] * self.nx + np.arange(self.nx)[None, :]
+        rows += self.nx * N
+        # Base accelerations on successive commands (bounds scale with time).
         self.g_acc = np.zeros((max(N - 1, 0), 2), dtype=int)
-        cost = 0
-        exact = key.tracking is TrackingMode.EXACT
-        for k in range(N + 1):
-            Rk = ca.reshape(R_refs[:, k], 3, 3) if has_ori else ca.SX.eye(3)
-            ep, eo = track(X[k], P_ref[:, k], Rk)
-            if exact:
-                g.append(ep)
-                self.g_pos[k] = np.arange(rows, rows + 3)
-                rows += 3
-                if has_ori:
-                    g.append(eo)
-                    self.g_ori[k] = rows
-                    rows += 1
-            else:
-                cost += wts[2] * node_wt[k] * (ca.sumsqr(ep) + ori_scale * eo)
-            cost += wts[4] * node_wt[k] * ca.sumsqr(X[k][:n] - Q_ref[:, k])
-            if k < N:
-                g.append(X[k + 1] - step(X[k], U[k], h[k]))
-                self.g_dyn[k] = np.arange(rows, rows + self.nx)
-                rows += self.nx
-                if k >= 1:
-                    # Base accelerations on successive commands (bounds scale with time).
-                    g.append(U[k][n:] - U[k - 1][n:])
-                    self.g_acc[k - 1] = np.arange(rows, rows + 2)
-                    rows += 2
-                Uk = U[k]
-                cost += h[k] * (wts[0] * ca.sumsqr(Uk[:n])
-                                + wts[1] * (Uk[n] ** 2 + wts[3] * Uk[n + 1] ** 2))
+        if N >= 2:
+            g.append(ca.vec(Us[n:, 1:] - Us[n:, :-1]))
+            self.g_acc = rows + np.arange(N - 1)[:, None] * 2 + np.arange(2)[None, :]
+            rows += 2 * (N - 1)
         self.g_cyc = np.zeros(0, dtype=int)
         self.g_acc_wrap = np.zeros(0, dtype=int)
         if key.cyclic:
-            g.append(X[N] - X[0])
+            g.append(Xs[:, N] - Xs[:, 0])
             self.g_cyc = np.arange(rows, rows + self.nx)
             rows += self.nx
-            g.append(U[0][n:] - U[N - 1][n:])
+            g.append(Us[n:, 0] - Us[n:, N - 1])
             self.g_acc_wrap = np.arange(rows, rows + 2)
             rows += 2
         self.n_g = rows

@@ -19,9 +19,9 @@ from solver import (
     Weights,
     plan,
 )
+from solver.recheck import plan_violations
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
-from solver.recheck import plan_violations
 
 
 @pytest.fixture(scope="module", params=sorted(SEED_TRAJECTORIES))
