@@ -6,7 +6,8 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    goes back and forth, like the seed's ellipse, keeps a constant heading). Tangents are
    averaged as doubled angles weighted by speed squared and smoothed over ~0.5 s; where the
    reference barely moves in the floor plane the principal direction of the whole path is used.
-   A path small enough for the arm alone parks the base instead.
+   A path small enough for the arm alone parks the base instead, and other strategies
+   (constant heading, parked) are tried when one fails (see ``guess_strategies``).
 2. Side. The nominal arm configuration reaches out to the base's left with the tool pointing
    away from the base, so of the two headings (theta, theta + pi) we keep the one that puts the
    arm on the side the tool points to, or, for a vertical or free tool, the one that drives
@@ -225,7 +226,43 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
     return Z, pos_err
 
 
-def initial_guess(problem: PlanningProblem, iterations: int = 25) -> Guess:
+def _principal_angle(xy: np.ndarray) -> float:
+    """Direction (rad, modulo pi) along which the floor-plane path spreads the most."""
+    centred = xy - xy.mean(axis=0)
+    _, evecs = np.linalg.eigh(centred.T @ centred)
+    return float(np.arctan2(evecs[1, -1], evecs[0, -1]))
+
+
+def _laps(angles: np.ndarray) -> int:
+    return int(np.round((angles[-1] - angles[0]) / (2 * np.pi)))
+
+
+def guess_strategies(problem: PlanningProblem) -> list[str]:
+    """The base-path strategies to try, most promising first.
+
+    ``follow``: heading along the path tangent (modulo pi); ``line``: constant heading along
+    the path's principal direction, driving back and forth; ``park``: base standing still.
+    A small path parks first. With a fixed tool orientation (``full``), a heading that winds
+    round a loop while the tool's yaw does not would have to unwind the wrist by 2 pi, beyond
+    the joint limits: such paths try the non-winding strategies first.
+    """
+    xy = problem.positions_world_m[:, :2]
+    radius = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))
+    if radius <= _PARK_RADIUS_M:
+        return ["park", "follow", "line"]
+    if problem.cyclic and problem.orientation is OrientationMode.FULL:
+        R = problem.target_rotations()
+        axis = int(np.argmin(np.abs(R[0, 2, :])))  # the tool axis closest to horizontal
+        yaw = np.unwrap(np.arctan2(R[:, 1, axis], R[:, 0, axis]))
+        offset = _nominal_offset_base(problem.robot, problem.positions_world_m[:, 2])
+        heading = _headings(problem, R[:, :2, 2], offset)
+        if _laps(heading) != _laps(yaw):
+            return ["line", "park", "follow"]
+    return ["follow", "line", "park"]
+
+
+def initial_guess(problem: PlanningProblem, strategy: str = "follow",
+                  iterations: int = 25) -> Guess:
     """A guess of every state and control of ``problem`` (see the module docstring)."""
     spec = get_robot(problem.robot)
     lim = problem.limits
@@ -242,20 +279,31 @@ def initial_guess(problem: PlanningProblem, iterations: int = 25) -> Guess:
 
     # 1-3: headings and base path.
     xy = p[:, :2]
-    radius = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))
     offset = _nominal_offset_base(problem.robot, p[:, 2])
-    if radius <= _PARK_RADIUS_M:
+    if strategy == "park":
         if tool_dir is not None and np.linalg.norm(tool_dir.mean(axis=0)) > 1e-3:
             u = tool_dir.mean(axis=0)
             phi0 = float(np.arctan2(u[1], u[0]) - np.pi / 2)
         else:
-            phi0 = 0.0
+            phi0 = _principal_angle(xy)
         phi = np.full(N + 1, phi0)
         centre_offset = _rot(phi[:1], offset.mean(axis=0, keepdims=True))[0]
         base_xy = np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
-    else:
+    elif strategy == "line":
+        theta = _principal_angle(xy)
+        left = np.array([-np.sin(theta), np.cos(theta)])
+        if tool_dir is not None and float(np.sum(tool_dir @ left)) < 0:
+            theta += np.pi
+        phi = np.full(N + 1, theta)
+        b = xy - _rot(phi, offset)
+        direction = np.array([np.cos(theta), np.sin(theta)])
+        centre = b.mean(axis=0)
+        base_xy = centre + np.outer((b - centre) @ direction, direction)
+    elif strategy == "follow":
         phi = _headings(problem, tool_dir, offset)
         base_xy = xy - _rot(phi, offset)
+    else:
+        raise ValueError(f"unknown guess strategy {strategy!r}")
 
     # 4: blend a fixed start in.
     start = problem.start

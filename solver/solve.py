@@ -14,7 +14,7 @@ import numpy as np
 
 from robots.kinematics import kinematics_for
 from robots.spec import get_robot
-from solver.guess import initial_guess
+from solver.guess import guess_strategies, initial_guess
 from solver.metrics import check_plan, compute_metrics, ee_poses_world
 from solver.problem import PlanningProblem, matrix_to_quat_xyzw
 from solver.result import Diagnostic, PlanResult, Status, WarmStart, status_from_ipopt
@@ -162,36 +162,51 @@ class Planner:
         if warm_start is not None and warm_start.key != key:
             warm_start = None  # a plan of another structure cannot seed this one
         built, build_time = self._get(key, warm_start is not None)
-        t0 = time.perf_counter()
         tr = built.tr
-        if warm_start is None:
-            guess = initial_guess(problem)
-            x0 = tr.pack(guess.X, guess.U)
-            winding = guess.winding
-            lam_x0, lam_g0 = np.zeros(tr.n_w), np.zeros(tr.n_g)
-            ik_err = guess.ik_error_m
-            q_posture = guess.X[:, : tr.n]
-        else:
-            x0, lam_x0, lam_g0 = warm_start.x, warm_start.lam_x, warm_start.lam_g
-            X_ws, _ = tr.unpack(x0)
+        if warm_start is not None:
+            X_ws, _ = tr.unpack(warm_start.x)
             winding = int(np.round((X_ws[-1, -1] - X_ws[0, -1]) / (2 * np.pi)))
-            ik_err = None
-            q_posture = warm_start.q_posture
-        guess_time = time.perf_counter() - t0
+            return self._attempt(problem, built, build_time, t_start, 0.0, warm_start.x,
+                                 warm_start.lam_x, warm_start.lam_g, winding,
+                                 warm_start.q_posture, None)
+        # Cold: try the guess strategies in turn until one solves or the budget is spent.
+        tried: list[tuple[str, PlanResult]] = []
+        for strategy in guess_strategies(problem):
+            spent = time.perf_counter() - t_start
+            if tried and spent > 0.9 * problem.max_solve_time_s:
+                break
+            t0 = time.perf_counter()
+            guess = initial_guess(problem, strategy)
+            guess_time = time.perf_counter() - t0
+            zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
+            result = self._attempt(problem, built, build_time, t_start, guess_time,
+                                   tr.pack(guess.X, guess.U), zeros_x, zeros_g,
+                                   guess.winding, guess.X[:, : tr.n], guess.ik_error_m)
+            tried.append((strategy, result))
+            if result.success or result.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS):
+                break
+        final = next((r for _, r in tried if r.success), tried[0][1])
+        if len(tried) > 1:
+            others = ", ".join(f"{name}: {r.status.value}" for name, r in tried)
+            final.message += f" [initial guesses tried: {others}]"
+            final.iterations = sum(r.iterations for _, r in tried)
+            final.guess_time_s = sum(r.guess_time_s for _, r in tried)
+        final.solve_time_s = time.perf_counter() - t_start - build_time
+        return final
+
+    def _attempt(self, problem: PlanningProblem, built: _Built, build_time: float,
+                 t_start: float, guess_time: float, x0: np.ndarray, lam_x0: np.ndarray,
+                 lam_g0: np.ndarray, winding: int, q_posture: np.ndarray,
+                 ik_err: np.ndarray | None) -> PlanResult:
+        """One Ipopt solve from ``x0`` within what is left of the problem's time budget."""
+        tr = built.tr
+        key = tr.key
         lbx, ubx, lbg, ubg = tr.bounds(problem, winding)
         x0 = np.clip(x0, lbx, ubx)
         budget = max(problem.max_solve_time_s - (time.perf_counter() - t_start), 1e-3)
         built.budget.arm(budget, problem.max_iterations)
-        sol = tr.solver(
-            x0=x0,
-            p=tr.parameters(problem, q_posture),
-            lbx=lbx,
-            ubx=ubx,
-            lbg=lbg,
-            ubg=ubg,
-            lam_x0=lam_x0,
-            lam_g0=lam_g0,
-        )
+        sol = tr.solver(x0=x0, p=tr.parameters(problem, q_posture), lbx=lbx, ubx=ubx,
+                        lbg=lbg, ubg=ubg, lam_x0=lam_x0, lam_g0=lam_g0)
         stats = tr.solver.stats()
         ipopt_status = str(stats.get("return_status", "unknown"))
         status = status_from_ipopt(ipopt_status)
@@ -199,22 +214,11 @@ class Planner:
             status = Status.TIME_LIMIT if built.budget.reason == "time" else Status.MAX_ITERATIONS
         iterations = int(stats.get("iter_count", built.budget.iterations))
         w = np.asarray(sol["x"]).ravel()
-        result = self._result(
-            problem,
-            tr,
-            w,
-            status,
-            ipopt_status,
-            iterations,
-            build_time,
-            guess_time,
-            t_start,
-            ik_err,
-        )
+        result = self._result(problem, tr, w, status, ipopt_status, iterations, build_time,
+                              guess_time, t_start, ik_err)
         result.objective = float(sol["f"])
-        result.warm_start = WarmStart(
-            key, w, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel(), q_posture
-        )
+        result.warm_start = WarmStart(key, w, np.asarray(sol["lam_x"]).ravel(),
+                                      np.asarray(sol["lam_g"]).ravel(), q_posture)
         # Plan time without the one-time build: initial guess + solve + result.
         result.solve_time_s = time.perf_counter() - t_start - build_time
         return result
