@@ -146,6 +146,13 @@ def _example(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    from solver import report
+
+    argv = ["--out", args.out] + (["--quick"] if args.quick else [])
+    return int(report.main(argv))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mmplan", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -171,6 +178,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", choices=examples.names())
     p.add_argument("-o", "--output", help="write it to this file instead of stdout")
     p.set_defaults(func=_example)
+
+    p = sub.add_parser("report", help="the evaluation report against the seed's method")
+    p.add_argument("--out", required=True, help="directory for report.md, report.json, PNGs")
+    p.add_argument("--quick", action="store_true", help="skip the slow SLSQP baseline (CI)")
+    p.set_defaults(func=_report)
     return parser
 
 

@@ -72,3 +72,13 @@ def test_quick_report_writes_markdown_and_plots(quick_report: Path) -> None:
 def test_main_needs_an_output_directory() -> None:
     with pytest.raises(SystemExit):
         report.main([])
+
+
+def test_cli_report_passes_its_options_to_the_report(monkeypatch, tmp_path: Path) -> None:
+    from app import cli
+    from solver import report
+
+    seen: list[list[str]] = []
+    monkeypatch.setattr(report, "main", lambda argv: seen.append(argv) or 0)
+    assert cli.main(["report", "--out", str(tmp_path), "--quick"]) == 0
+    assert seen == [["--out", str(tmp_path), "--quick"]]
