@@ -31,6 +31,8 @@ from solver.problem import OrientationMode, PlanningProblem, TrackingMode
 
 INF = float("inf")
 
+EXPAND_MAX_INTERVALS = 600
+
 # Ipopt settings. Feasibility is demanded tightly (the dynamics must replay to 1e-9), while
 # optimality only to 1e-5: the last digits of the cost are not worth ~10 iterations.
 IPOPT_OPTIONS: dict[str, object] = {
@@ -44,6 +46,9 @@ IPOPT_OPTIONS: dict[str, object] = {
     "ipopt.acceptable_tol": 1e-4,
     "ipopt.acceptable_constr_viol_tol": 1e-8,
     "ipopt.acceptable_iter": 10,
+    # The cost is O(1) while the barrier terms of ~2000 bounds start at mu = 0.1: scaling the
+    # cost up lets it steer from the first iterations (fewer iterations on the seed paths).
+    "ipopt.obj_scaling_factor": 10.0,
 }
 
 
@@ -203,6 +208,9 @@ class Transcription:
         self.n_g = rows
         nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}
         opts: dict[str, object] = dict(IPOPT_OPTIONS)
+        # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with N
+        # (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
+        opts.setdefault("expand", N <= EXPAND_MAX_INTERVALS)
         if warm:
             opts.update({"ipopt.warm_start_init_point": "yes",
                          "ipopt.warm_start_bound_push": 1e-9,
