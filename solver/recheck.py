@@ -35,18 +35,27 @@ def world_ee(robot: str, q: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, n
     return np.array([base[0], base[1], 0.0]) + Rz @ M.translation, Rz @ M.rotation
 
 
-def replay_base(pose0: np.ndarray, cmd: np.ndarray, t: np.ndarray, substeps: int = 2000
+def replay_base(pose0: np.ndarray, cmd: np.ndarray, t: np.ndarray, substeps: int = 1
                 ) -> np.ndarray:
-    """Integrate (v, omega) held per interval with many small Euler-midpoint steps."""
+    """Integrate (v, omega) held per interval, as a real base executing the commands would.
+
+    A held (v, omega) drives an exact circular arc: over a time dt the base moves by the chord
+    v dt sinc(omega dt / 2) along the heading phi + omega dt / 2, and turns by omega dt. The
+    replay chains the arcs open loop from ``pose0`` (``substeps`` arcs per interval; the result
+    is the same for any count, up to rounding). A numerical scheme (midpoint Euler with 200
+    substeps, as before) errs by up to ~1e-6 m on long intervals with fast turns, which is the
+    re-check's own tolerance, so it flagged good plans with coarse sampling.
+    """
     poses = [np.array(pose0, dtype=float)]
     for k in range(t.size - 1):
         x, y, phi = poses[-1]
         dt = (t[k + 1] - t[k]) / substeps
         v, om = cmd[k]
+        half = 0.5 * om * dt
+        chord = v * dt * (math.sin(half) / half if abs(half) > 1e-12 else 1.0 - half * half / 6)
         for _ in range(substeps):
-            mid = phi + 0.5 * om * dt
-            x += v * dt * math.cos(mid)
-            y += v * dt * math.sin(mid)
+            x += chord * math.cos(phi + half)
+            y += chord * math.sin(phi + half)
             phi += om * dt
         poses.append(np.array([x, y, phi]))
     return np.stack(poses)
@@ -105,10 +114,13 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
     qd_next = qd[:-1] + qdd[:-1] * h[:, None]
     if np.max(np.abs(q_next - q[1:])) > 1e-6 or np.max(np.abs(qd_next - qd[1:])) > 1e-6:
         out.append("joint accelerations do not reproduce positions/velocities")
-    replay = replay_base(base[0], cmd, t, substeps=200)
+    replay = replay_base(base[0], cmd, t)
     drift = float(np.max(np.linalg.norm(replay[:, :2] - base[:, :2], axis=1)))
     if drift > 1e-6:
         out.append(f"base commands drift {drift:.2e} m from the poses")
+    heading_drift = float(np.max(np.abs(replay[:, 2] - base[:, 2])))
+    if heading_drift > 1e-6:
+        out.append(f"base commands drift {heading_drift:.2e} rad from the headings")
     if problem.cyclic:
         dphi = (base[-1, 2] - base[0, 2] + math.pi) % (2 * math.pi) - math.pi
         res = max(np.max(np.abs(q[-1] - q[0])), np.max(np.abs(qd[-1] - qd[0])),
