@@ -3,13 +3,15 @@
 Status codes of ``POST /plan``:
 
 - 200 a plan;
-- 400 malformed JSON;
+- 400 malformed JSON (not JSON, not UTF-8, nested too deeply, an integer too long to read);
 - 404 unknown robot (the answer lists the known ones);
-- 413 body larger than MMPLAN_MAX_BODY_BYTES;
+- 413 body larger than MMPLAN_MAX_BODY_BYTES (8 MiB by default);
+- 415 a Content-Type other than application/json (or ``application/*+json``), or none;
 - 422 invalid input (``status: invalid_request``, ``detail`` names each field and why) or a plan
   that cannot be made (``status``: unreachable, infeasible, time_limit, max_iterations,
   numerical_error; ``diagnostics`` say where);
-- 500 the solver worker died (it is replaced; ``status: worker_died``) or a bug;
+- 500 the solver worker died (it is replaced; ``status: worker_died``) or a bug (a generic
+  message with the request id; the traceback goes to the server log only);
 - 503 every worker busy and the queue full, with ``Retry-After``.
 """
 
@@ -18,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import re
+import sys
 import time
 import uuid
 from collections.abc import AsyncIterator
@@ -72,12 +75,17 @@ _ERROR = {"model": ErrorResponse}
 PLAN_RESPONSES: dict[int | str, dict[str, Any]] = {
     400: {**_ERROR, "description": "Malformed JSON (status malformed_json)"},
     404: {**_ERROR, "description": "Unknown robot (status unknown_robot, known_robots listed)"},
-    413: {**_ERROR, "description": "Request body too large (status body_too_large)"},
+    413: {**_ERROR, "description": "Request body larger than the server's limit, 8 MiB by "
+          "default (status body_too_large)"},
+    415: {**_ERROR, "description": "The body is not declared as JSON: send Content-Type: "
+          "application/json (status unsupported_media_type; the message names the type sent)"},
     422: {**_ERROR, "description": "Invalid input (status invalid_request; detail names each "
-          "field and why), or no plan could be made (status unreachable, infeasible, "
-          "time_limit, max_iterations or numerical_error; diagnostics say where)"},
+          "field and why, the first 50 of them), or no plan could be made (status "
+          "unreachable, infeasible, time_limit, max_iterations or numerical_error; "
+          "diagnostics say where)"},
     500: {**_ERROR, "description": "The solver worker died (status worker_died; it was "
-          "replaced and the next request works) or an internal error"},
+          "replaced and the next request works) or an internal error (status internal_error; "
+          "the message gives the request id to find the details in the server log)"},
     503: {**_ERROR, "description": "All solver workers busy and the queue full (status busy); "
           "retry after the Retry-After header's seconds",
           "headers": {"Retry-After": {"description": "seconds to wait",
@@ -99,6 +107,21 @@ DOCS_CSP = ("default-src 'self'; script-src 'self' 'unsafe-inline'; "
 DOCS_PATHS = ("/docs", "/redoc")
 
 _REQUEST_ID = re.compile(r"^[A-Za-z0-9._-]{1,64}$")
+
+# Routes that take a JSON body; any other declared Content-Type is a 415 before the body is read.
+JSON_BODY_ROUTES = {("POST", "/plan")}
+
+
+def _is_json(content_type: str) -> bool:
+    media = content_type.split(";", 1)[0].strip().lower()
+    return media == "application/json" or (media.startswith("application/")
+                                            and media.endswith("+json"))
+
+
+def _unsupported_media_type(method: str, path: str, content_type: str | None) -> str:
+    got = (f"got Content-Type {content_type[:100]!r}" if content_type
+           else "no Content-Type header was sent")
+    return f"{method} {path} takes a JSON body: send Content-Type: application/json ({got})"
 
 
 def error(http_status: int, status: str, message: str, headers: dict[str, str] | None = None,
@@ -140,6 +163,13 @@ class RequestContext:
             await send(message)
 
         try:
+            method, path = scope.get("method", ""), scope.get("path", "")
+            ctype = headers.get("content-type")
+            if (method, path) in JSON_BODY_ROUTES and not _is_json(ctype or ""):
+                response = error(415, "unsupported_media_type",
+                                 _unsupported_media_type(method, path, ctype))
+                await response(scope, receive, send_wrapper)
+                return
             receive_body = await self._bounded_body(headers, receive)
             if receive_body is None:
                 response = error(413, "body_too_large",
@@ -189,21 +219,41 @@ class RequestContext:
         return receive_replay
 
 
+# At most this many entries in an error's ``detail``: a body of a million wrong values must not
+# come back as a response larger than the body (the message gives the total).
+MAX_DETAIL = 50
+
+
 def _validation_detail(exc: RequestValidationError) -> list[dict[str, Any]]:
     out = []
-    for err in exc.errors():
+    for err in exc.errors()[:MAX_DETAIL]:
         loc = [p if isinstance(p, (str, int)) else str(p) for p in err.get("loc", ())]
         out.append({"loc": loc, "msg": str(err.get("msg", "")), "type": str(err.get("type", ""))})
     return out
 
 
-def _describe(detail: list[dict[str, Any]]) -> str:
+def _describe(detail: list[dict[str, Any]], total: int) -> str:
     parts = []
     for d in detail[:5]:
         where = ".".join(str(p) for p in d["loc"] if p != "body")
         parts.append(f"{where}: {d['msg']}" if where else d["msg"])
-    more = f" (and {len(detail) - 5} more)" if len(detail) > 5 else ""
-    return "; ".join(parts) + more
+    more = f" (and {total - 5} more)" if total > 5 else ""
+    listed = f"; detail lists the first {len(detail)}" if total > len(detail) else ""
+    return "; ".join(parts) + more + listed
+
+
+def _parse_failure(cause: BaseException | None) -> str | None:
+    """A clear message for a body FastAPI could not parse (its own says only that it failed)."""
+    if isinstance(cause, RecursionError):
+        return "the body is JSON nested too deeply to read"
+    if isinstance(cause, UnicodeDecodeError):
+        return f"the body is not valid UTF-8: {cause.reason} at byte {cause.start}"
+    if isinstance(cause, ValueError) and "digits" in str(cause):
+        return (f"the body has an integer of more than {sys.get_int_max_str_digits()} digits, "
+                "too long to read")
+    if cause is not None:
+        return "the body could not be read as JSON"
+    return None
 
 
 def create_app(settings: Settings | None = None, pool: WorkerPool | None = None) -> FastAPI:
@@ -240,22 +290,34 @@ def create_app(settings: Settings | None = None, pool: WorkerPool | None = None)
     @app.exception_handler(RequestValidationError)
     async def on_invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         detail = _validation_detail(exc)
-        if any(d["type"] == "json_invalid" for d in detail):
-            return error(400, "malformed_json", "the body is not valid JSON: " + _describe(detail),
+        bad_json = [e for e in exc.errors() if e.get("type") == "json_invalid"]
+        if bad_json:
+            loc = bad_json[0].get("loc", ())
+            at = f" at character {loc[-1]}" if loc and isinstance(loc[-1], int) else ""
+            why = str((bad_json[0].get("ctx") or {}).get("error", "JSON decode error"))
+            why = why.removesuffix(" at")
+            return error(400, "malformed_json", f"the body is not valid JSON: {why}{at}",
                          detail=detail)
-        return error(422, "invalid_request", _describe(detail), detail=detail)
+        return error(422, "invalid_request", _describe(detail, len(exc.errors())),
+                     detail=detail)
 
     @app.exception_handler(StarletteHTTPException)
     async def on_http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         status = {400: "malformed_json", 404: "not_found",
                   405: "method_not_allowed"}.get(exc.status_code, "http_error")
-        return error(exc.status_code, status, str(exc.detail),
-                     headers=getattr(exc, "headers", None))
+        message = str(exc.detail)
+        if exc.status_code == 400:
+            message = _parse_failure(exc.__cause__) or message
+        return error(exc.status_code, status, message, headers=getattr(exc, "headers", None))
 
     @app.exception_handler(Exception)
     async def on_bug(request: Request, exc: Exception) -> JSONResponse:
-        log.exception("%s", kv(request_id=request.state.request_id, event="unhandled_error"))
-        return error(500, "internal_error", f"{type(exc).__name__}: {exc}")
+        # The client gets no exception text (it may hold paths, code or data); the log has all.
+        rid = request.state.request_id
+        log.error("%s", kv(request_id=rid, event="unhandled_error", error=type(exc).__name__),
+                  exc_info=exc)
+        return error(500, "internal_error",
+                     f"internal error; the server log has the details under request_id={rid}")
 
     # ------------------------------------------------------------------ routes
 
@@ -355,9 +417,11 @@ def create_app(settings: Settings | None = None, pool: WorkerPool | None = None)
             return error(500, "worker_died", str(exc))
         except JobFailedError as exc:
             plan_log["plan_status"] = "internal_error"
-            log.error("%s\n%s", kv(request_id=request.state.request_id, event="job_failed",
-                                   error=str(exc)), exc.remote_traceback)
-            return error(500, "internal_error", f"the planner failed: {exc}")
+            rid = request.state.request_id
+            log.error("%s\n%s", kv(request_id=rid, event="job_failed", error=str(exc)),
+                      exc.remote_traceback)
+            return error(500, "internal_error", "the planner failed unexpectedly; the server "
+                         f"log has the details under request_id={rid}")
         plan_log.update(plan_status=outcome.status, iterations=outcome.iterations,
                         build_time_s=outcome.build_time_s, solve_time_s=outcome.solve_time_s)
         return Response(outcome.body, status_code=outcome.http_status,

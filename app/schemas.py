@@ -231,7 +231,9 @@ class ErrorResponse(BaseModel):
 
     status: str = Field(description="invalid_request | malformed_json | unknown_robot | "
                         "unreachable | infeasible | time_limit | max_iterations | "
-                        "numerical_error | busy | worker_died | body_too_large | internal_error")
+                        "numerical_error | busy | worker_died | body_too_large | "
+                        "unsupported_media_type | not_found | method_not_allowed | "
+                        "internal_error")
     message: str
     detail: list[ErrorDetail] | None = Field(None, description="invalid fields (422, 400)")
     diagnostics: list[DiagnosticOut] | None = Field(

@@ -25,7 +25,8 @@ class Settings(BaseSettings):
     queue_size: int = Field(8, ge=0, le=10000,
                             description="requests allowed to wait for a free worker; past that 503")
     max_samples: int = Field(20000, ge=2, description="largest N+1 accepted in one request")
-    max_body_bytes: int = Field(32 * 1024 * 1024, ge=1024, description="largest request body")
+    max_body_bytes: int = Field(8 * 1024 * 1024, ge=1024,
+                                description="largest request body in bytes; past it 413")
     max_solve_time_s: float = Field(120.0, gt=0, le=3600,
                                     description="cap (and default) of a request's time budget")
     grace_s: float = Field(15.0, ge=0,
