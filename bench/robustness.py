@@ -155,6 +155,22 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
+def _git_state() -> dict:
+    """The commit the run used and whether the planner's files differed from it."""
+    import subprocess
+
+    def git(*a: str) -> str:
+        try:
+            return subprocess.run(["git", *a], capture_output=True, text=True, timeout=10,
+                                  cwd=Path(__file__).resolve().parents[1]).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ""
+
+    dirty = git("status", "--porcelain", "--", "solver", "robots")
+    return {"commit": git("rev-parse", "HEAD"),
+            "uncommitted_planner_files": [ln[3:] for ln in dirty.splitlines()]}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=200)
@@ -189,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     progress = out.with_suffix(".jsonl")
     progress.write_text("")
     rows = []
+    git_at_start = _git_state()
     t_run = time.perf_counter()
     for i, case in enumerate(cases):
         row = run_case(case, args.max_solve_time)
@@ -213,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         "quick": args.quick,
         "max_solve_time_s": args.max_solve_time,
         "tracking": "exact, position tolerance 1 mm, orientation tolerance 0.5 deg",
+        "git": git_at_start,
         "machine": {"python": platform.python_version(), "platform": platform.platform(),
                     "cpus": os.cpu_count()},
         "wall_time_s": round(time.perf_counter() - t_run, 1),
