@@ -51,6 +51,14 @@ class Guess:
 
 def _smooth(values: np.ndarray, t: np.ndarray, sigma_s: float, cyclic: bool) -> np.ndarray:
     """Gaussian smoothing of rows of ``values`` over time (window capped for long paths)."""
+    if cyclic and values.shape[0] > 2:
+        # The last sample repeats the first: smooth the open loop with wrap-around.
+        loop = _smooth_rows(values[:-1], t[:-1], sigma_s, wrap=True)
+        return np.vstack([loop, loop[:1]])
+    return _smooth_rows(values, t, sigma_s, wrap=False)
+
+
+def _smooth_rows(values: np.ndarray, t: np.ndarray, sigma_s: float, wrap: bool) -> np.ndarray:
     n = values.shape[0]
     dt = float(np.median(np.diff(t)))
     half = int(min(max(np.ceil(3 * sigma_s / max(dt, 1e-9)), 1), 200, n - 1))
@@ -59,7 +67,7 @@ def _smooth(values: np.ndarray, t: np.ndarray, sigma_s: float, cyclic: bool) -> 
     idx = np.arange(n)
     for j in range(-half, half + 1):
         wgt = np.exp(-0.5 * (j * dt / sigma_s) ** 2)
-        src = (idx + j) % n if cyclic else np.clip(idx + j, 0, n - 1)
+        src = (idx + j) % n if wrap else np.clip(idx + j, 0, n - 1)
         out += wgt * values[src]
         total += wgt
     return out / total[:, None]
