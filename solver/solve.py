@@ -85,6 +85,9 @@ class _Budget(ca.Callback):
         return [0]
 
 
+_ALTERNATIVE_MAX_ITERATIONS = 250
+
+
 class _Built:
     def __init__(self, key: StructureKey, warm: bool) -> None:
         self.tr = Transcription(key, warm=warm, callback_factory=_Budget)
@@ -179,9 +182,13 @@ class Planner:
             guess = initial_guess(problem, strategy)
             guess_time = time.perf_counter() - t0
             zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
+            # Alternatives get a bounded effort: where they help they converge quickly.
+            max_it = problem.max_iterations if not tried else min(problem.max_iterations,
+                                                                   _ALTERNATIVE_MAX_ITERATIONS)
             result = self._attempt(problem, built, build_time, t_start, guess_time,
                                    tr.pack(guess.X, guess.U), zeros_x, zeros_g,
-                                   guess.winding, guess.X[:, : tr.n], guess.ik_error_m)
+                                   guess.winding, guess.X[:, : tr.n], guess.ik_error_m,
+                                   max_it)
             tried.append((strategy, result))
             if result.success or result.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS):
                 break
@@ -197,14 +204,14 @@ class Planner:
     def _attempt(self, problem: PlanningProblem, built: _Built, build_time: float,
                  t_start: float, guess_time: float, x0: np.ndarray, lam_x0: np.ndarray,
                  lam_g0: np.ndarray, winding: int, q_posture: np.ndarray,
-                 ik_err: np.ndarray | None) -> PlanResult:
+                 ik_err: np.ndarray | None, max_iterations: int | None = None) -> PlanResult:
         """One Ipopt solve from ``x0`` within what is left of the problem's time budget."""
         tr = built.tr
         key = tr.key
         lbx, ubx, lbg, ubg = tr.bounds(problem, winding)
         x0 = np.clip(x0, lbx, ubx)
         budget = max(problem.max_solve_time_s - (time.perf_counter() - t_start), 1e-3)
-        built.budget.arm(budget, problem.max_iterations)
+        built.budget.arm(budget, max_iterations or problem.max_iterations)
         sol = tr.solver(x0=x0, p=tr.parameters(problem, q_posture), lbx=lbx, ubx=ubx,
                         lbg=lbg, ubg=ubg, lam_x0=lam_x0, lam_g0=lam_g0)
         stats = tr.solver.stats()
@@ -315,6 +322,23 @@ class Planner:
                     float(v_cap),
                 )
             )
+        if t.size >= 3:
+            # Tool accelerations far above what base and arm deliver together (base 2 m/s^2,
+            # UR joints pi rad/s^2 at under a metre): the reference has a burst or a jump.
+            h = np.diff(t)
+            vel = np.diff(p, axis=0) / h[:, None]
+            acc = np.linalg.norm(np.diff(vel, axis=0), axis=1) / (0.5 * (h[:-1] + h[1:]))
+            a_cap = (lim.v_accel_max_m_s2 + kin.reach_bound_m()
+                     * float(np.max(lim.qddot_max_rad_s2)) * 2.0)
+            bad = acc > a_cap
+            if np.any(bad):
+                k = int(np.argmax(acc))
+                out.append(Diagnostic(
+                    "reference_acceleration",
+                    f"the reference accelerates at up to {acc[k]:.1f} m/s^2 at t = "
+                    f"{t[k + 1]:.3f} s (a burst or jump between samples), more than the joint "
+                    "and base acceleration limits allow",
+                    [float(x) for x in t[1:-1][bad][:50]], float(acc[k]), float(a_cap)))
         if ik_err is not None:
             miss = ik_err > 0.02
             if np.any(miss):

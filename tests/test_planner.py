@@ -201,3 +201,17 @@ def test_quaternions_are_normalised_on_input() -> None:
                               np.array([[0, 0, 0, 2.0]] * 2))
     assert np.allclose(problem.orientations_xyzw, [[0, 0, 0, 1.0]] * 2)
     assert problem.orientation is OrientationMode.FULL
+
+
+def test_a_burst_in_the_reference_fails_naming_where_and_the_acceleration() -> None:
+    t, p, o = ellipse()
+    p = p.copy()
+    p[41:60] = p[61:80]  # the tool would jump 0.5 m within one 0.2 s sample
+    r = plan(PlanningProblem(t, p, o, max_solve_time_s=20.0))
+    assert not r.success
+    assert r.status in (Status.INFEASIBLE, Status.MAX_ITERATIONS, Status.NUMERICAL_ERROR)
+    kinds = {d.kind for d in r.diagnostics}
+    assert "reference_acceleration" in kinds
+    assert "position_error" in kinds or "orientation_error" in kinds
+    burst = next(d for d in r.diagnostics if d.kind == "reference_acceleration")
+    assert all(7.5 < ts < 12.5 for ts in burst.t_s)
