@@ -21,11 +21,17 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_service(log_path: Path, **env_overrides: str) -> dict:
-    """Start `python -m app.cli serve` and wait for /health; returns url, proc and log path."""
+def start_service(log_path: Path, defaults: bool = False, **env_overrides: str) -> dict:
+    """Start `python -m app.cli serve` and wait for /health; returns url, proc and log path.
+
+    With ``defaults`` no MMPLAN_* variable is inherited and the host is not set: the service
+    binds where it does by default (the security tests check that it is loopback)."""
     port = _free_port()
-    env = {**os.environ, "MMPLAN_HOST": "127.0.0.1", "MMPLAN_PORT": str(port),
-           "MMPLAN_WORKERS": "1", **env_overrides}
+    if defaults:
+        base = {k: v for k, v in os.environ.items() if not k.startswith("MMPLAN_")}
+    else:
+        base = {**os.environ, "MMPLAN_HOST": "127.0.0.1"}
+    env = {**base, "MMPLAN_PORT": str(port), "MMPLAN_WORKERS": "1", **env_overrides}
     with open(log_path, "wb") as log:
         proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve"], cwd=ROOT, env=env,
                                 stdout=log, stderr=subprocess.STDOUT)
