@@ -23,6 +23,6 @@ def test_plan_request_example_is_the_ellipse():
     examples = post["requestBody"]["content"]["application/json"]["examples"]
     value = examples["ellipse"]["value"]
     assert value["cyclic"] is True and len(value["trajectory"]["times"]) == 100
-    assert {"200", "400", "404", "413", "422", "500", "503"} <= set(post["responses"])
+    assert {"200", "400", "404", "413", "415", "422", "500", "503"} <= set(post["responses"])
     for path in ("/health", "/robots", "/robots/{name}", "/examples", "/examples/{name}"):
         assert path in doc["paths"]
