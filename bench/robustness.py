@@ -95,8 +95,16 @@ def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
         if not row["solved"]:
             row["failure_reason"] = (f"expected unreachable, got {r.status.value}"
                                      + ("" if stamps_ok else " (time stamps differ)"))
-    row["has_reason"] = bool(r.success or (r.message and r.diagnostics))
     return row
+
+
+def has_reason(row: dict) -> bool:
+    """A failure carries a reason: a message and a diagnostic (budget stops: a message naming
+    the budget, since a stop whose last iterate passes every check has no diagnostic)."""
+    if row.get("success"):
+        return True
+    msg = row.get("message") or ""
+    return bool(msg.strip() and (row.get("diagnostics") or "budget" in msg))
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -144,8 +152,12 @@ def summarise(rows: list[dict]) -> dict:
         "recheck_pass_rate": round(len(passed) / len(returned), 4) if returned else None,
         "unreachable_cases": len(bad),
         "unreachable_reported_with_stamps": sum(r["solved"] for r in bad),
-        "failures_with_reason": sum(r["has_reason"] for r in failures) if failures else 0,
+        "failures_with_reason": sum(has_reason(r) for r in failures),
+        "failures_with_a_diagnostic": sum(bool(r.get("diagnostics")) for r in failures),
         "failures": len(failures),
+        "failure_statuses": dict(Counter(r["status"] for r in failures)),
+        "failure_diagnostic_kinds": dict(Counter(d["kind"] for r in failures
+                                                 for d in r.get("diagnostics") or [])),
         "failure_reasons": dict(Counter(r.get("failure_reason", "?") for r in failures)),
         "failed_cases": [r["case_id"] for r in failures],
         "by_sample_bucket": by_bucket,
@@ -180,10 +192,24 @@ def main(argv: list[str] | None = None) -> int:
                     help="12 small cases (<= 150 samples, <= 20 s), for a smoke run")
     ap.add_argument("--only", default="", help="comma-separated case ids or index prefixes")
     ap.add_argument("--max-solve-time", type=float, default=60.0)
+    ap.add_argument("--shard", default="", help="k/m: run only cases with index % m == k")
+    ap.add_argument("--summarise", nargs="*", default=None, metavar="JSONL",
+                    help="only summarise finished rows from these .jsonl files (partial or "
+                    "sharded runs) into --out")
     ap.add_argument("--save-failures", default="",
                     help="directory to save failing cases as JSON (e.g. bench/cases)")
     args = ap.parse_args(argv)
 
+    if args.summarise is not None:
+        rows = [json.loads(ln) for f in args.summarise for ln in Path(f).read_text().splitlines()
+                if ln.strip()]
+        rows = list({r["case_id"]: r for r in rows}.values())
+        rows.sort(key=lambda r: r["case_id"])
+        report = {"benchmark": "robustness", "summarised_from": args.summarise,
+                  "summary": summarise(rows), "cases": rows}
+        Path(args.out).write_text(json.dumps(report, indent=1))
+        print(json.dumps(report["summary"], indent=1))
+        return 0
     if args.quick:
         kinds = ("wall_ellipse", "floor_polygon", "wall_raster", "floor_spline", "helix",
                  "floor_fourier", "wall_polygon", "floor_raster", "wall_spline",
@@ -200,6 +226,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.only:
         want = [w.strip() for w in args.only.split(",") if w.strip()]
         cases = [c for c in cases if any(c.case_id.startswith(w) for w in want)]
+    if args.shard:
+        k, m = (int(x) for x in args.shard.split("/"))
+        cases = [c for i, c in enumerate(cases) if i % m == k]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     progress = out.with_suffix(".jsonl")
