@@ -99,20 +99,8 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     p, t = problem.positions_world_m, problem.t_s
     xy = p[:, :2]
     d = _tangents(xy, t, problem.cyclic)
-    speed2 = np.sum(d * d, axis=1)
-    ang2 = 2.0 * np.arctan2(d[:, 1], d[:, 0])
-    dbl = np.column_stack([speed2 * np.cos(ang2), speed2 * np.sin(ang2)])
-    centred = xy - xy.mean(axis=0)
-    cov = centred.T @ centred
-    evals, evecs = np.linalg.eigh(cov)
-    principal = evecs[:, -1]
-    pa = 2.0 * np.arctan2(principal[1], principal[0])
-    smoothed = _smooth(dbl, t, _HEADING_SMOOTHING_S, problem.cyclic)
-    scale = float(np.max(np.linalg.norm(smoothed, axis=1))) + 1e-12
-    smoothed += 1e-3 * scale * np.array([np.cos(pa), np.sin(pa)])
-    theta = 0.5 * np.arctan2(smoothed[:, 1], smoothed[:, 0])
-    # Unwrap with period pi: the heading may flip direction only by driving backwards.
-    theta = np.unwrap(theta, period=np.pi)
+    theta = _drive_headings(_smooth(d, t, _HEADING_SMOOTHING_S, problem.cyclic),
+                            _principal_angle(xy))
     left = np.column_stack([-np.sin(theta), np.cos(theta)])
     fwd = np.column_stack([np.cos(theta), np.sin(theta)])
     side_vote = float(np.sum(left * forward_side)) if forward_side is not None else 0.0
@@ -126,6 +114,34 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     if vote < 0:
         theta = theta + np.pi
     return theta
+
+
+def _drive_headings(vel: np.ndarray, fallback_rad: float) -> np.ndarray:
+    """Headings (rad, continuous) of a base driving along the smoothed velocities ``vel``.
+
+    The base turns through corners (up to 120 degrees, forwards, the short way round) and
+    reverses instead of turning round at a cusp, where the path doubles back: a back-and-forth
+    path keeps its heading, a polygon or loop winds it. Where the path stands still in the
+    floor plane the heading holds; a path that never moves gets ``fallback_rad``.
+    """
+    speed = np.linalg.norm(vel, axis=1)
+    moving = speed > 1e-3 * (float(np.max(speed)) + 1e-12)
+    if not np.any(moving):
+        return np.full(vel.shape[0], fallback_rad)
+    angles = np.arctan2(vel[:, 1], vel[:, 0])
+    first = int(np.argmax(moving))
+    heading = np.empty(vel.shape[0])
+    h, sign = float(angles[first]), 1.0
+    for k in range(vel.shape[0]):
+        if moving[k]:
+            target = angles[k] + (0.0 if sign > 0 else np.pi)
+            turn = (target - h + np.pi) % (2 * np.pi) - np.pi
+            if abs(turn) > 2 * np.pi / 3:  # a cusp: drive on in reverse instead
+                sign = -sign
+                turn = (turn + 2 * np.pi) % (2 * np.pi) - np.pi
+            h += turn
+        heading[k] = h
+    return heading
 
 
 @cache

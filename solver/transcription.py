@@ -185,8 +185,11 @@ class Transcription:
                 self.g_ori = base[:, 0] + 3
             rows += n_tr * (N + 1)
         x_next_s = ca.SX.sym("x_next", self.nx)
+        # Defects divided by the step length (rates, not increments): with fine time grids the
+        # raw increments couple accelerations to positions by h^2 / 2 only, and Ipopt's
+        # steps degenerate (650 samples over 14 s took 500+ iterations before this).
         defect = ca.Function("defect", [xs, us, hs, x_next_s],
-                             [x_next_s - step(xs, us, hs)]).map(N)
+                             [(x_next_s - step(xs, us, hs)) / hs]).map(N)
         g.append(ca.vec(defect(Xs[:, :N], Us, h, Xs[:, 1:])))
         self.g_dyn = rows + np.arange(N)[:, None] * self.nx + np.arange(self.nx)[None, :]
         rows += self.nx * N
