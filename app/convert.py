@@ -27,6 +27,7 @@ from solver.problem import (
 from solver.result import PlanResult
 
 _NS = 1_000_000_000
+MAX_DURATION_S = 1e6  # ~11.6 days: longer is no motion plan, and its sums lose precision
 
 
 def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: float
@@ -38,6 +39,10 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
     if n > max_samples:
         raise ProblemError("trajectory.times",
                            f"too many samples: {n} > {max_samples} (the server's max_samples)")
+    span = traj.times[-1] - traj.times[0]
+    if span > MAX_DURATION_S:
+        raise ProblemError("trajectory.times",
+                           f"spans {span:.6g} s; at most {MAX_DURATION_S:g} s can be planned")
     for name, rows in (("positions", traj.positions), ("orientations", traj.orientations)):
         if rows is not None and len(rows) != n:
             raise ProblemError(f"trajectory.{name}",

@@ -2,7 +2,8 @@
 
 Requests are validated strictly: a boolean or a string where a number belongs is rejected (an
 integer is a number), every number must be finite (Python's JSON reader accepts ``NaN`` and
-``Infinity``), rows must have the right length and unknown keys are errors. What the schema
+``Infinity``) and within generous bounds (|x| <= 10^6, time stamps |t| <= 10^10 s), rows must
+have the right length and unknown keys are errors. What the schema
 cannot see (increasing times, row counts matching the time stamps, closed cyclic paths, limits
 that fit the robot) the core's :class:`solver.problem.PlanningProblem` checks; its errors come
 back as 422 naming the same field.
@@ -14,9 +15,15 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(allow_inf_nan=False, ge=0)]
-Positive = Annotated[float, Field(allow_inf_nan=False, gt=0)]
+# Every number is finite and of a sensible size: far past anything a robot meets (1000 km,
+# 10^6 rad/s, weights of 10^6), yet small enough that no square, product or integral of them
+# overflows in the planner. Time stamps may be absolute (e.g. seconds since the epoch).
+BIG = 1e6
+BIG_TIME_S = 1e10
+Finite = Annotated[float, Field(allow_inf_nan=False, ge=-BIG, le=BIG)]
+NonNegative = Annotated[float, Field(allow_inf_nan=False, ge=0, le=BIG)]
+Positive = Annotated[float, Field(allow_inf_nan=False, gt=0, le=BIG)]
+TimeStamp = Annotated[float, Field(allow_inf_nan=False, ge=-BIG_TIME_S, le=BIG_TIME_S)]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 Quat = Annotated[list[Finite], Field(min_length=4, max_length=4)]
 PerJoint = Annotated[list[Finite], Field(min_length=1, max_length=32)]
@@ -33,8 +40,9 @@ class _Strict(BaseModel):
 class TrajectoryIn(_Strict):
     """The end-effector reference: one row per time stamp, world frame, SI units."""
 
-    times: Annotated[list[Finite], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES)] = Field(
-        description="N+1 >= 2 time stamps in seconds, strictly increasing")
+    times: Annotated[list[TimeStamp], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES)] = \
+        Field(description="N+1 >= 2 time stamps in seconds, strictly increasing, at least "
+              "0.1 ms apart, spanning at most 10^6 s")
     positions: Annotated[list[Vec3], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES)] = Field(
         description="(N+1) x 3 positions [x, y, z] in metres, world frame")
     orientations: Annotated[list[Quat], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES)] | None \

@@ -15,7 +15,8 @@ running there) and measures
 - faults: a worker killed with SIGKILL while two solves run (the request it ran gets a 500
   worker_died with the reason, the other one its plan, the pool gets a new worker, the next
   request a plan), and solves whose time budget is too short for them (how far past the
-  budget they stop, and that they say so).
+  budget they stop, and that they say so);
+- a body as large as the default limit lets in: how long /health waits while it is read.
 
 The traffic is bounded: ``--requests`` plan requests, the health polls, a few fault requests,
 and the whole run stops at ``--time-limit`` seconds. The tests (tests/test_load_faults.py)
@@ -370,13 +371,14 @@ def run_kill_fault(url: str, server_pid: int, n_samples: int = 300) -> dict[str,
 
 
 def run_budget(url: str, budgets_s: list[float], n_samples: int = 600, workers: int = 2,
-               full: bool = False) -> dict[str, Any]:
+               full: bool = False, repeats: int = 1) -> dict[str, Any]:
     """Solves whose budget is too short for them: where they stop and what they say.
 
     The budget is the planner's (guess and solve); the one-time NLP build of a new request
     structure is not part of solve_time_s, so every worker builds it first (a request with a
     tiny budget) and the budgets are measured on built NLPs. With ``full`` the same request
-    also runs with a generous budget, to show how long it really needs."""
+    also runs with a generous budget, to show how long it really needs. The initial guess
+    (part of the budget) cannot be interrupted: a budget shorter than it is overrun."""
     req = slow_request(n_samples)
     out: list[dict[str, Any]] = []
     warm = {**req, "max_solve_time_s": 0.05}
@@ -387,7 +389,7 @@ def run_budget(url: str, budgets_s: list[float], n_samples: int = 600, workers: 
     for th in threads:
         th.join()
     with httpx.Client(timeout=600) as c:
-        for budget in [*budgets_s, *([120.0] if full else [])]:
+        for budget in [*budgets_s * repeats, *([120.0] if full else [])]:
             req["max_solve_time_s"] = budget
             t0 = time.monotonic()
             r = c.post(url + "/plan", json=req)
@@ -399,12 +401,38 @@ def run_budget(url: str, budgets_s: list[float], n_samples: int = 600, workers: 
                 "budget_s": budget, "http": r.status_code, "status": body.get("status"),
                 "message": body.get("message"), "solve_time_s": solve,
                 "build_time_s": solver.get("build_time_s"),
+                "guess_time_s": solver.get("guess_time_s"),
                 "iterations": solver.get("iterations"),
                 "over_budget_pct": (None if solve is None
                                     else round(100.0 * (solve - budget) / budget, 1)),
                 "request_wall_s": round(wall, 3),
             })
-    return {"samples": n_samples, "runs": out}
+    summary = {}
+    for budget in budgets_s:
+        over = [r["over_budget_pct"] for r in out
+                if r["budget_s"] == budget and r["over_budget_pct"] is not None]
+        summary[f"{budget:g}"] = {"runs": len(over), "time_limit": sum(
+            1 for r in out if r["budget_s"] == budget and r["status"] == "time_limit"),
+            "over_budget_pct_max": max(over) if over else None,
+            "over_budget_pct_median": float(np.median(over)) if over else None}
+    return {"samples": n_samples, "summary": summary, "runs": out}
+
+
+def run_big_body(url: str, rows: int = 1_000_000) -> dict[str, Any]:
+    """/health while the largest body the default limit lets in (1e6 position rows, ~8 MB
+    of JSON) is read and refused: reading JSON holds the event loop, this measures how long."""
+    raw = (b'{"trajectory": {"times": [0, 1, 2], "positions": [' +
+           b",".join([b"[0,0,0]"] * rows) + b"]}}")
+    monitor = HealthMonitor(url, interval_s=0.01)
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    r = httpx.post(url + "/plan", content=raw, headers={"content-type": "application/json"},
+                   timeout=120)
+    wall = time.monotonic() - t0
+    time.sleep(0.5)
+    health = monitor.stop()
+    return {"body_bytes": len(raw), "http": r.status_code, "status": r.json().get("status"),
+            "request_wall_s": round(wall, 3), "health_during": health}
 
 
 # ---------------------------------------------------------------------------- main
@@ -421,6 +449,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-faults", action="store_true")
     ap.add_argument("--budgets", default="0.5,1,2,4", help="time budgets (s) of the overrun test")
+    ap.add_argument("--budget-repeats", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=1200.0, help="stop the load after this")
     args = ap.parse_args(argv)
     if args.requests > 5000 or args.concurrency > 200:
@@ -457,7 +486,9 @@ def main(argv: list[str] | None = None) -> int:
             print("faults: SIGKILL mid-solve, budget overruns", file=sys.stderr, flush=True)
             report["kill"] = run_kill_fault(url, pid)
             report["budget"] = run_budget(url, [float(b) for b in args.budgets.split(",")],
-                                          workers=health["workers"], full=True)
+                                          workers=health["workers"], full=True,
+                                          repeats=args.budget_repeats)
+            report["big_body"] = run_big_body(url)
         report["machine"]["loadavg_at_end"] = list(os.getloadavg())
     finally:
         if proc is not None:

@@ -301,6 +301,32 @@ def test_huge_numbers_are_clear_4xx(http):
     assert "increasing" in body["message"]
 
 
+def test_numbers_past_physical_sizes_are_422_naming_the_field(http):
+    # found by schemathesis: such a request reached the planner and failed there (a 500)
+    found = {"trajectory": {
+        "positions": [[0.0, 0.0, 0.0], [1.898855015062518e+301, 4.479771002409289e+16, 0.0]],
+        "times": [-1.7976931348623157e+308, 3988477873154113.0],
+        "orientations": [[0.0, 0.842, 0.0, 2.6710283103945645e+260],
+                         [0.1807, 0.0, -6.121892233127767e+16, 0.0]]}, "boundary": "free"}
+    body = assert_clear_error(http.post("/plan", json=found), 422, "invalid_request")
+    locs = [d["loc"] for d in body["detail"]]
+    assert ["body", "trajectory", "times", 0] in locs
+    assert ["body", "trajectory", "positions", 1, 0] in locs
+    assert ["body", "trajectory", "orientations", 0, 3] in locs
+    for extra in ({"weights": {"smoothness": 1e300}}, {"limits": {"qdot_max_rad_s": 1e300}},
+                  {"start": {"base": [0, 0, -1e200]}}):
+        body = assert_clear_error(http.post("/plan", json=line(**extra)), 422,
+                                  "invalid_request")
+    # absolute time stamps are fine; a span of more than 10^6 s is not
+    req = line()
+    req["trajectory"]["times"] = [1.7e9 + t for t in req["trajectory"]["times"]]
+    assert http.post("/plan", json=req).status_code == 200
+    req["trajectory"]["times"][-1] = 1.7e9 + 2e6
+    body = assert_clear_error(http.post("/plan", json=req), 422, "invalid_request")
+    assert body["detail"][0]["loc"] == ["body", "trajectory", "times"]
+    assert "spans" in body["message"]
+
+
 def test_huge_arrays_give_small_clear_answers(http):
     # a million time stamps: over the schema's hard ceiling, answered in a few hundred bytes
     raw = (b'{"trajectory": {"times": [' + b",".join([b"0"] * 1_000_001) +
