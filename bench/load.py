@@ -36,6 +36,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -460,8 +461,8 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--url must be http://{LOOPBACK}:PORT and --pid given")
         url, pid = args.url, args.pid
     else:
-        log_path = Path(args.out).with_suffix(".server.log")
-        log_path.parent.mkdir(parents=True, exist_ok=True)
+        log_path = Path(tempfile.mkdtemp(prefix="mmplan-load-")) / "server.log"
+        print(f"server log: {log_path}", file=sys.stderr)
         proc, url = start_server(log_path, workers=args.workers, MMPLAN_RETRY_AFTER_S="1",
                                  MMPLAN_LOG_LEVEL="warning")
         pid = proc.pid
