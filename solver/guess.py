@@ -357,7 +357,11 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow",
         Z0[0, :3] = start.base_pose_world  # type: ignore[union-attr]
         fixed[0, :3] = True
     best: tuple[float, np.ndarray, np.ndarray] | None = None
-    for seed in (spec.q_nominal_rad, *spec.ik_seeds_rad):
+    seeds: list[tuple[float, ...]] = [spec.q_nominal_rad, *spec.ik_seeds_rad]
+    if start is not None and start.q_rad is not None:
+        # The plan must leave from these joints: their branch (elbow, wrist) is the best seed.
+        seeds.insert(0, tuple(start.q_rad))
+    for seed in seeds:
         Zs = Z0.copy()
         Zs[:, 3:] = seed
         if start is not None and start.q_rad is not None:
