@@ -334,8 +334,8 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow",
     fixed_base = start is not None and start.base_pose_world is not None
     if fixed_base:
         sx, sy, sphi = (float(v) for v in start.base_pose_world)  # type: ignore[union-attr]
-        k_turns = np.round((sphi - phi[0]) / np.pi)
-        phi = phi + k_turns * np.pi  # same heading line, nearest branch
+        # Whole turns only: a half turn would put the arm on the other side of the base.
+        phi = phi + 2 * np.pi * np.round((sphi - phi[0]) / (2 * np.pi))
         dphi = abs(sphi - phi[0])
         t_blend = max(1.0, 2.0 * dphi / max(lim.omega_max_rad_s, 1e-3),
                       2.0 * float(np.hypot(sx - base_xy[0, 0], sy - base_xy[0, 1]))
