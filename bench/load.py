@@ -223,7 +223,10 @@ async def _load(url: str, server_pid: int, n_requests: int, concurrency: int,
     answers: list[dict[str, Any]] = []
     rss: list[dict[str, Any]] = []
     issued = 0
-    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
+    # Idle pooled connections expire before uvicorn's keep-alive timeout (5 s) closes them
+    # from its side: a request sent on a connection the server is closing gets no answer.
+    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency,
+                          keepalive_expiry=2.0)
 
     # Encoded up front: the clients share the machine with the service and should cost it
     # as little CPU as they can.
