@@ -151,6 +151,40 @@ class Kinematics:
         return total
 
 
+    def height_range_m(self) -> tuple[float, float]:
+        """Lowest and highest end-effector height (base frame z, metres) over the joint box.
+
+        Found by bounded local maximisation from several starts; a target outside this range
+        (plus a small margin, see the caller) is out of reach for every base pose, since the
+        base only moves in the floor plane.
+        """
+        return _height_range(self.spec.name)
+
+
+@cache
+def _height_range(name: str) -> tuple[float, float]:
+    from scipy.optimize import minimize
+
+    kin = kinematics_for(name)
+    lim = kin.spec.limits
+    bounds = list(zip(lim.q_min_rad, lim.q_max_rad, strict=True))
+    rng = np.random.default_rng(0)
+    out = []
+    for sign in (1.0, -1.0):  # minimise z, then maximise it
+
+        def f(q: np.ndarray, sign: float = sign) -> tuple[float, np.ndarray]:
+            z = kin.ee_base(q).translation[2]
+            return sign * z, sign * kin.arm_jacobian(q)[2]
+
+        best = np.inf
+        for _ in range(12):
+            q0 = rng.uniform(lim.q_min_rad, lim.q_max_rad)
+            res = minimize(f, q0, jac=True, method="L-BFGS-B", bounds=bounds)
+            best = min(best, float(res.fun))
+        out.append(sign * best)
+    return out[0], out[1]
+
+
 @cache
 def kinematics_for(name: str) -> Kinematics:
     """One :class:`Kinematics` per registered robot and process (building it costs ~10 ms)."""

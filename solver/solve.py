@@ -97,12 +97,17 @@ class _Built:
 
 
 def _reachability(problem: PlanningProblem) -> Diagnostic | None:
-    """Targets out of reach for every base pose (the base only moves in the floor plane)."""
+    """Targets out of reach for every base pose (the base only moves in the floor plane).
+
+    The test is on height alone: the end effector's height does not depend on the base pose,
+    so a target above or below the arm's height range (within the position tolerance) is
+    unreachable wherever the base goes.
+    """
     kin = kinematics_for(problem.robot)
-    z_sh = float(kin.shoulder_base()[2])
-    reach = kin.reach_bound_m()
+    z_lo, z_hi = kin.height_range_m()
+    margin = problem.tracking.position_tolerance_m + 1e-4
     z = problem.positions_world_m[:, 2]
-    excess = np.abs(z - z_sh) - reach
+    excess = np.maximum(z - (z_hi + margin), (z_lo - margin) - z)
     bad = excess > 0
     if not np.any(bad):
         return None
@@ -111,12 +116,9 @@ def _reachability(problem: PlanningProblem) -> Diagnostic | None:
     return Diagnostic(
         "unreachable",
         f"target out of reach for every base pose at {where} ({t.size} samples): up to "
-        f"{excess.max():.3f} m beyond the arm's reach (reachable heights "
-        f"{max(z_sh - reach, 0.0):.3f} .. {z_sh + reach:.3f} m)",
-        [float(x) for x in t[:50]],
-        float(excess.max()),
-        0.0,
-    )
+        f"{excess.max():.3f} m beyond the heights the end effector can reach "
+        f"({z_lo:.3f} .. {z_hi:.3f} m)",
+        [float(x) for x in t[:50]], float(excess.max()), float(z_hi))
 
 
 class Planner:

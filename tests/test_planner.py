@@ -215,3 +215,16 @@ def test_a_burst_in_the_reference_fails_naming_where_and_the_acceleration() -> N
     assert "position_error" in kinds or "orientation_error" in kinds
     burst = next(d for d in r.diagnostics if d.kind == "reference_acceleration")
     assert all(7.5 < ts < 12.5 for ts in burst.t_s)
+
+
+def test_a_target_just_above_the_arms_highest_point_is_unreachable() -> None:
+    from robots.kinematics import kinematics_for
+
+    z_hi = kinematics_for("ur5e_mir100").height_range_m()[1]
+    assert 1.9 < z_hi < 2.0  # shoulder at 1.0045 m plus the stretched arm
+    t, p, o = ellipse()
+    p = p.copy()
+    p[10, 2] = z_hi + 0.01  # above every reachable height, yet inside the loose reach sphere
+    r = plan(PlanningProblem(t, p, o))
+    assert r.status is Status.UNREACHABLE
+    assert r.diagnostics[0].t_s == [pytest.approx(t[10])]
