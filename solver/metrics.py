@@ -161,7 +161,7 @@ def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarr
         if np.any(bad):
             out.append(Diagnostic(kind, f"{kind.replace('_', ' ')} exceeded by "
                                   f"{over.max():.3g} at {_span(tt, bad)}", _times(tt, bad),
-                                  float(over.max()), 0.0))
+                                  float(over.max()), float(np.max(np.abs(hi)))))
 
     limit("joint_position_limit", q_rad, np.asarray(lim.q_min_rad), np.asarray(lim.q_max_rad), t)
     vq = np.asarray(lim.qdot_max_rad_s)

@@ -121,6 +121,37 @@ def _reachability(problem: PlanningProblem) -> Diagnostic | None:
         [float(x) for x in t[:50]], float(excess.max()), float(z_hi))
 
 
+def _binding_limits(problem: PlanningProblem, qd: np.ndarray, qdd: np.ndarray,
+                    cmd: np.ndarray) -> list[Diagnostic]:
+    """Limits the failed solve's last iterate presses against (within 1 %), with when."""
+    lim = problem.limits
+    assert lim is not None
+    t = problem.t_s
+    names = get_robot(problem.robot).arm_joints
+    out: list[Diagnostic] = []
+
+    def check(kind: str, what: str, values: np.ndarray, cap: float, tt: np.ndarray) -> None:
+        at = np.abs(values) >= 0.99 * cap
+        if np.any(at):
+            ts = tt[at]
+            out.append(Diagnostic(kind, f"{what} at its limit ({cap:g}) at t = {ts[0]:.3f} .. "
+                                  f"{ts[-1]:.3f} s ({ts.size} samples)",
+                                  [float(x) for x in ts[:50]], float(np.max(np.abs(values))),
+                                  float(cap)))
+
+    for j, name in enumerate(names):
+        check("binding_limit", f"{name} speed", qd[:, j], lim.qdot_max_rad_s[j], t)
+        check("binding_limit", f"{name} acceleration", qdd[:-1, j], lim.qddot_max_rad_s2[j],
+              t[:-1])
+    fwd = cmd[:-1, 0]
+    check("binding_limit", "base forward speed", np.maximum(fwd, 0.0), lim.v_forward_max_m_s,
+          t[:-1])
+    check("binding_limit", "base backward speed", np.minimum(fwd, 0.0), lim.v_backward_max_m_s,
+          t[:-1])
+    check("binding_limit", "base turn rate", cmd[:-1, 1], lim.omega_max_rad_s, t[:-1])
+    return out
+
+
 class Planner:
     """Plans problems, caching one built NLP per structure (robot, sample count, modes)."""
 
@@ -271,6 +302,7 @@ class Planner:
                 Status.NUMERICAL_ERROR: "the solver failed numerically",
             }.get(status, "the plan fails its checks")
             problems += self._explain(problem, ik_err)
+            problems += _binding_limits(problem, qd, qdd, cmd)
             detail = "; ".join(d.message for d in problems[:4])
             message = f"{why} (Ipopt: {ipopt_status})" + (f": {detail}" if detail else "")
             if solved:
