@@ -33,6 +33,15 @@ INF = float("inf")
 
 EXPAND_MAX_INTERVALS = 600
 
+# A warm start begins near the previous optimum with its multipliers: a small barrier and
+# little push away from the bounds keep Ipopt there.
+WARM_START_OPTIONS: dict[str, object] = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.mu_init": 1e-6,
+}
+
 # Ipopt settings. Feasibility is demanded tightly (the dynamics must replay to 1e-9), while
 # optimality only to 1e-5: the last digits of the cost are not worth ~10 iterations.
 IPOPT_OPTIONS: dict[str, object] = {
@@ -215,10 +224,7 @@ class Transcription:
         # (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
         opts.setdefault("expand", N <= EXPAND_MAX_INTERVALS)
         if warm:
-            opts.update({"ipopt.warm_start_init_point": "yes",
-                         "ipopt.warm_start_bound_push": 1e-9,
-                         "ipopt.warm_start_mult_bound_push": 1e-9,
-                         "ipopt.mu_init": 1e-6})
+            opts.update(WARM_START_OPTIONS)
         self.n_p = int(p.shape[0])
         self.callback = None
         if callback_factory is not None:
