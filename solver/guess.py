@@ -2,23 +2,27 @@
 
 Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
 1. Base heading. The base may only drive along its heading, so the heading follows the
-   reference's floor-plane tangent *modulo pi* (driving backwards is allowed, so a path that
-   goes back and forth, like the seed's ellipse, keeps a constant heading). Tangents are
-   averaged as doubled angles weighted by speed squared and smoothed over ~0.5 s; where the
-   reference barely moves in the floor plane the principal direction of the whole path is used.
-   A path small enough for the arm alone parks the base instead, and other strategies
-   (constant heading, parked) are tried when one fails (see ``guess_strategies``).
+   reference's floor-plane velocity, smoothed over ~0.5 s: through corners up to 120 degrees
+   it turns (forwards, the short way round), at a cusp where the path doubles back it
+   reverses instead, so a back-and-forth path like the seed's ellipse keeps a constant heading
+   while a loop or a polygon winds it. Where the reference stands still in the floor plane the
+   heading holds; a path that never moves there uses its principal direction.
+   That is the ``follow`` strategy; ``line`` (constant heading along the principal direction)
+   and ``park`` (base standing still) are the others, tried in an order that suits the path
+   and in turn when a solve fails (see ``guess_strategies``).
 2. Side. The nominal arm configuration reaches out to the base's left with the tool pointing
    away from the base, so of the two headings (theta, theta + pi) we keep the one that puts the
-   arm on the side the tool points to, or, for a vertical or free tool, the one that drives
-   forwards (the forward speed limit is the higher one).
+   arm on the side the tool points to; for a vertical or free tool the one with the shorter
+   base path (inside a loop rather than round it), then the one that drives forwards.
 3. Base position: the target minus the nominal end-effector offset in the base frame, the
    lateral reach shrinking with the target's height above or below the shoulder.
-4. A fixed start pose (or joints) is blended into that path over the time a turn needs.
+4. A fixed start pose is blended into that path over the time the turn and the drive need;
+   fixed start joints seed the IK first (their elbow and wrist branch is the one to keep).
 5. Whole-body IK for all samples at once (damped Gauss-Newton over base x, y, phi and the
-   joints, vectorised across samples with one mapped CasADi call per iteration), seeded with
-   the nominal configuration everywhere and pulled towards each sample's neighbours, which
-   keeps one arm branch (elbow, wrist) along the whole path.
+   joints, vectorised across samples with one mapped CasADi call per iteration): positions
+   first, orientation ramped in, priors fading, each sample pulled towards its neighbours so
+   one arm branch holds along the path. Seeds: the spec's nominal posture, then its other IK
+   seeds if targets are missed (UR: wrist_2 near 0 for the top of the reach).
 6. Velocities and commands by finite differences, clipped to the limits.
 """
 
