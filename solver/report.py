@@ -60,7 +60,11 @@ SEED_SIM = {
 }
 # The seed's code re-run on a 2-core machine: seconds and SLSQP iterations.
 SEED_RUN = {"ellipse": (30.9, 370), "infinity": (42.1, 490), "triangle": (36.8, 412)}
-SWEEP_W2 = tuple(float(w) for w in np.linspace(20.0, 200.0, 10))
+# mmplan's weights weigh time integrals (per (m/s)^2 s) against a tracking weight w3 = 1e4 per
+# m^2 s, not the seed's per-sample sums, so the seed's w2 = 20 .. 200 does not transfer: past
+# w2 ~ 100 the tracking penalty no longer dominates and the plan gives up accuracy instead of
+# base motion. Ten values over the range where tracking stays within about a millimetre.
+SWEEP_W2 = tuple(float(w) for w in np.geomspace(0.1, 100.0, 10))
 KEYS = ("solve_time_s", "iterations", "max_position_error_m", "rmse_position_m",
         "max_orientation_error_deg", "smoothness", "min_manipulability",
         "max_lateral_velocity_mps", "joint_limit_violation_rad", "executed")
@@ -236,7 +240,7 @@ def weight_sweep(values: tuple[float, ...]) -> list[dict[str, object]]:
                      "base_path_length_m": m.base_path_length_m, "smoothness": m.smoothness,
                      "peak_qddot_rad_s2": max(m.peak_qddot_rad_s2),
                      "max_position_error_m": m.position_error_norm_max_m})
-        log(f"sweep w2 = {w2:.0f}: {res.status.value}, {res.iterations} iterations, base path "
+        log(f"sweep w2 = {w2:.3g}: {res.status.value}, {res.iterations} iterations, base path "
             f"{m.base_path_length_m:.3f} m, smoothness {m.smoothness:.3f}")
     return rows
 
@@ -400,6 +404,7 @@ def plot_sweep(rows: list[dict[str, object]], out: Path) -> str:
                               ("base path length [m]", "smoothness ∫‖qddot‖² dt",
                                "Ipopt iterations"), strict=True):
         ax.plot(w2, [r[key] for r in rows], "o-")
+        ax.set_xscale("log")
         ax.set_xlabel("w2 (base motion weight)")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -515,7 +520,7 @@ def write_markdown(report: dict, figures: dict[str, list[str]], out: Path) -> No
           "| w2 | status | iterations | solve time [s] | base path [m] | smoothness | "
           "peak qddot [rad/s²] | max ‖e‖ [mm] |", "|---|---|---|---|---|---|---|---|"]
     for r in report["weight_sweep"]:
-        L.append(f"| {r['w2']:.0f} | {r['status']} | {r['iterations']} | "
+        L.append(f"| {r['w2']:.3g} | {r['status']} | {r['iterations']} | "
                  f"{r['solve_time_s']:.2f} | {r['base_path_length_m']:.3f} | "
                  f"{r['smoothness']:.3f} | {r['peak_qddot_rad_s2']:.2f} | "
                  f"{r['max_position_error_m'] * 1e3:.2f} |")
