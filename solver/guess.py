@@ -28,6 +28,7 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from functools import cache
 
@@ -187,8 +188,8 @@ def _rot(phi: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
 
 
-def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iterations: int
-                ) -> tuple[np.ndarray, np.ndarray]:
+def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iterations: int,
+                deadline: float = float("inf")) -> tuple[np.ndarray, np.ndarray]:
     """Damped Gauss-Newton on z = (x, y, phi, q) for every sample at once.
 
     Returns the poses (N+1, 3+n) and each sample's remaining position error (m).
@@ -212,6 +213,8 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
     reg = np.concatenate([lam_base, lam_q]) ** 2
     pos_err = np.full(N + 1, np.inf)
     for it in range(iterations):
+        if time.perf_counter() > deadline:
+            break  # out of time: the solve will report the budget
         r_dm, J_dm = ik(ca.DM(Z.T), P_in, R_in)
         r = np.asarray(r_dm).T  # (N+1, nr)
         J = np.asarray(J_dm).reshape(r.shape[1], N + 1, m).transpose(1, 0, 2)
@@ -289,9 +292,12 @@ def guess_strategies(problem: PlanningProblem) -> list[str]:
     return ["follow", "line", "park"]
 
 
-def initial_guess(problem: PlanningProblem, strategy: str = "follow",
-                  iterations: int = 25) -> Guess:
-    """A guess of every state and control of ``problem`` (see the module docstring)."""
+def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations: int = 25,
+                  deadline: float = float("inf")) -> Guess:
+    """A guess of every state and control of ``problem`` (see the module docstring).
+
+    ``deadline`` (``time.perf_counter()`` seconds) cuts the IK short when the budget is spent.
+    """
     spec = get_robot(problem.robot)
     lim = problem.limits
     assert lim is not None and problem.orientation is not None
@@ -371,11 +377,11 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow",
         if start is not None and start.q_rad is not None:
             Zs[0, 3:] = start.q_rad
             fixed[0, 3:] = True
-        Zs, err = _batched_ik(problem, Zs, fixed, iterations)
+        Zs, err = _batched_ik(problem, Zs, fixed, iterations, deadline)
         score = float(np.max(err))
         if best is None or score < best[0] - 1e-4:
             best = (score, Zs, err)
-        if score < _IK_GOOD_M:
+        if score < _IK_GOOD_M or time.perf_counter() > deadline:
             break
     assert best is not None
     _, Z, pos_err = best

@@ -212,7 +212,8 @@ class Planner:
             if tried and spent > 0.9 * problem.max_solve_time_s:
                 break
             t0 = time.perf_counter()
-            guess = initial_guess(problem, strategy)
+            guess = initial_guess(problem, strategy,
+                                  deadline=t_start + problem.max_solve_time_s)
             guess_time = time.perf_counter() - t0
             zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
             # Alternatives get a bounded effort: where they help they converge quickly.
