@@ -105,7 +105,7 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     xy = p[:, :2]
     d = _tangents(xy, t, problem.cyclic)
     theta = _drive_headings(_smooth(d, t, _HEADING_SMOOTHING_S, problem.cyclic),
-                            _principal_angle(xy))
+                            _principal_angle(xy), _tool_yaw(problem))
     left = np.column_stack([-np.sin(theta), np.cos(theta)])
     fwd = np.column_stack([np.cos(theta), np.sin(theta)])
     side_vote = float(np.sum(left * forward_side)) if forward_side is not None else 0.0
@@ -121,13 +121,30 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     return theta
 
 
-def _drive_headings(vel: np.ndarray, fallback_rad: float) -> np.ndarray:
+def _tool_yaw(problem: PlanningProblem) -> np.ndarray | None:
+    """Unwrapped yaw (rad) of the target's most horizontal tool axis, in ``full`` mode only.
+
+    With the whole tool rotation fixed, the base heading must wind with the tool's yaw, or
+    the wrist would have to make up the difference beyond its joint range.
+    """
+    if problem.orientation is not OrientationMode.FULL:
+        return None
+    R = problem.target_rotations()
+    axis = int(np.argmin(np.abs(R[0, 2, :])))
+    return np.unwrap(np.arctan2(R[:, 1, axis], R[:, 0, axis]))
+
+
+def _drive_headings(vel: np.ndarray, fallback_rad: float,
+                    tool_yaw: np.ndarray | None = None) -> np.ndarray:
     """Headings (rad, continuous) of a base driving along the smoothed velocities ``vel``.
 
-    The base turns through corners (up to 120 degrees, forwards, the short way round) and
-    reverses instead of turning round at a cusp, where the path doubles back: a back-and-forth
-    path keeps its heading, a polygon or loop winds it. Where the path stands still in the
-    floor plane the heading holds; a path that never moves gets ``fallback_rad``.
+    At every direction change the base either turns (driving on the same way) or reverses
+    (driving on the other way), whichever rotates it less, turning up to 120 degrees: a
+    back-and-forth path keeps its heading, a loop or a polygon winds it. With ``tool_yaw``
+    (a fixed tool rotation) it instead picks the one that keeps the heading nearest to the
+    tool's yaw plus their initial offset. Where the path stands still in the floor plane the
+    heading holds (or turns with a fixed tool, as at a printing corner where the tool turns in
+    place); a path that never moves gets ``fallback_rad``.
     """
     speed = np.linalg.norm(vel, axis=1)
     moving = speed > 1e-3 * (float(np.max(speed)) + 1e-12)
@@ -137,14 +154,23 @@ def _drive_headings(vel: np.ndarray, fallback_rad: float) -> np.ndarray:
     first = int(np.argmax(moving))
     heading = np.empty(vel.shape[0])
     h, sign = float(angles[first]), 1.0
+    offset = None if tool_yaw is None else h - float(tool_yaw[first])
     for k in range(vel.shape[0]):
         if moving[k]:
             target = angles[k] + (0.0 if sign > 0 else np.pi)
             turn = (target - h + np.pi) % (2 * np.pi) - np.pi
-            if abs(turn) > 2 * np.pi / 3:  # a cusp: drive on in reverse instead
+            flipped = (turn + 2 * np.pi) % (2 * np.pi) - np.pi  # reversing instead
+            if offset is not None and tool_yaw is not None:
+                want = float(tool_yaw[k]) + offset
+                reverse = abs(h + flipped - want) < abs(h + turn - want)
+            else:
+                reverse = abs(turn) > 2 * np.pi / 3
+            if reverse:
                 sign = -sign
-                turn = (turn + 2 * np.pi) % (2 * np.pi) - np.pi
+                turn = flipped
             h += turn
+        elif offset is not None and tool_yaw is not None:
+            h = float(tool_yaw[k]) + offset  # standing still: turn with the tool
         heading[k] = h
     return heading
 
