@@ -394,6 +394,12 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
         fixed[0, :3] = True
     best: tuple[float, np.ndarray, np.ndarray] | None = None
     seeds: list[tuple[float, ...]] = [spec.q_nominal_rad, *spec.ik_seeds_rad]
+    # The same postures turned about the first joint, for targets behind or beside the base
+    # (a fixed start facing away from the path): tried only when the others miss.
+    for turn in (np.pi / 2, -np.pi / 2, np.pi):
+        for base_seed in (spec.q_nominal_rad, *spec.ik_seeds_rad):
+            q1 = (base_seed[0] + turn + np.pi) % (2 * np.pi) - np.pi
+            seeds.append((float(q1), *base_seed[1:]))
     if start is not None and start.q_rad is not None:
         # The plan must leave from these joints: their branch (elbow, wrist) is the best seed.
         seeds.insert(0, tuple(start.q_rad))
