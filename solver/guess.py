@@ -40,6 +40,7 @@ from robots.spec import get_robot
 from solver.problem import OrientationMode, PlanningProblem
 
 _HEADING_SMOOTHING_S = 0.5
+_JOINT_JUMP_RAD = 0.5  # a joint moving this much between neighbouring IK samples: a flip
 _IK_GOOD_M = 2e-3  # a seed whose IK misses no target by more than this is kept
 _PARK_RADIUS_M = 0.25
 _ORIENTATION_RAMP_ITERS = 8
@@ -318,6 +319,44 @@ def guess_strategies(problem: PlanningProblem) -> list[str]:
     return ["follow", "line", "park"]
 
 
+def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
+                   deadline: float, iterations: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Newton sample after sample, each started from the previous sample's solution.
+
+    Slower than the batched IK (a Python loop), so only a repair: continuity along the path
+    comes first, the base staying near the batched solution.
+    """
+    lim = problem.limits
+    assert lim is not None and problem.orientation is not None
+    p = problem.positions_world_m
+    R_ref = problem.target_rotations()
+    ik = _ik_function(problem.robot, problem.orientation, 1)
+    m = Z.shape[1]
+    q_lo = np.asarray(lim.q_min_rad) + 1e-3
+    q_hi = np.asarray(lim.q_max_rad) - 1e-3
+    reg = np.concatenate([[0.05, 0.05, 0.05], np.full(m - 3, 1e-3)])
+    out = Z.copy()
+    err = np.zeros(Z.shape[0])
+    for k in range(Z.shape[0]):
+        if time.perf_counter() > deadline:
+            return Z, np.full(Z.shape[0], np.inf)
+        z = out[k].copy() if k == 0 else np.concatenate([out[k, :3], out[k - 1, 3:]])
+        anchor = z.copy()
+        Rk = R_ref[k].ravel(order="F")
+        for _ in range(iterations):
+            r_dm, J_dm = ik(z, p[k], Rk)
+            r, J = np.asarray(r_dm).ravel(), np.asarray(J_dm)
+            H = J.T @ J + np.diag(reg)
+            dz = -np.linalg.solve(H, J.T @ r + reg * (z - anchor))
+            dz[fixed[k]] = 0.0
+            z += dz / max(1.0, float(np.max(np.abs(dz[3:]))) / 0.5)
+            z[3:] = np.clip(z[3:], q_lo, q_hi)
+        r_dm, _ = ik(z, p[k], Rk)
+        err[k] = float(np.linalg.norm(np.asarray(r_dm).ravel()[:3]))
+        out[k] = z
+    return out, err
+
+
 def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations: int = 25,
                   deadline: float = float("inf")) -> Guess:
     """A guess of every state and control of ``problem`` (see the module docstring).
@@ -417,6 +456,14 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
             break
     assert best is not None
     _, Z, pos_err = best
+    if np.max(np.abs(np.diff(Z[:, 3:], axis=0))) > _JOINT_JUMP_RAD and \
+            time.perf_counter() < deadline:
+        # A branch flip between neighbours (a wrist turning over near a singular posture):
+        # re-solve sample by sample, each from its predecessor, which keeps the branch.
+        Zc, err_c = _sequential_ik(problem, Z, fixed, deadline)
+        if (np.max(np.abs(np.diff(Zc[:, 3:], axis=0))) < np.max(np.abs(np.diff(Z[:, 3:], axis=0)))
+                and np.max(err_c) < max(2 * float(np.max(pos_err)), _IK_GOOD_M)):
+            Z, pos_err = Zc, err_c
     if problem.cyclic:
         # Close the loop exactly, keeping the laps the heading winds over the path.
         laps = np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
