@@ -202,9 +202,15 @@ class Planner:
         if warm_start is not None:
             X_ws, _ = tr.unpack(warm_start.x)
             winding = int(np.round((X_ws[-1, -1] - X_ws[0, -1]) / (2 * np.pi)))
-            return self._attempt(problem, built, build_time, t_start, 0.0, warm_start.x,
+            warm = self._attempt(problem, built, build_time, t_start, 0.0, warm_start.x,
                                  warm_start.lam_x, warm_start.lam_g, winding,
                                  warm_start.q_posture, None)
+            if warm.success or warm.status is Status.TIME_LIMIT:
+                return warm
+            # A warm start from a plan too different to help: plan cold (with the cold NLP).
+            built, cold_build = self._get(key, False)
+            build_time += cold_build
+            tr = built.tr
         # Cold: try the guess strategies in turn until one solves or the budget is spent.
         tried: list[tuple[str, PlanResult]] = []
         for strategy in guess_strategies(problem):

@@ -228,3 +228,4 @@ def test_a_target_just_above_the_arms_highest_point_is_unreachable() -> None:
     r = plan(PlanningProblem(t, p, o))
     assert r.status is Status.UNREACHABLE
     assert r.diagnostics[0].t_s == [pytest.approx(t[10])]
+
