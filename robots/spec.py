@@ -7,7 +7,8 @@ nothing in ``solver/`` names a robot. All quantities are SI: metres, radians, se
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from robots.make_urdf import JOINT_NAMES, MIR100_MOUNT_RPY_RAD, MIR100_MOUNT_XYZ_M
@@ -84,7 +85,6 @@ class RobotSpec:
     mount_xyz_m: tuple[float, float, float]
     mount_rpy_rad: tuple[float, float, float]
     description: str = ""
-    frames: tuple[str, ...] = field(default=())
 
     @property
     def urdf_path(self) -> Path:
@@ -93,6 +93,12 @@ class RobotSpec:
     @property
     def n_joints(self) -> int:
         return len(self.arm_joints)
+
+    @property
+    def frames(self) -> tuple[str, ...]:
+        """The URDF's link frames, root first (read from the shipped file, no model built)."""
+        root = ET.parse(self.urdf_path).getroot()
+        return tuple(link.attrib["name"] for link in root.iter("link"))
 
 
 # Joint acceleration default: pi rad/s^2 (180 deg/s^2). UR publishes no hard joint acceleration

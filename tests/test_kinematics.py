@@ -101,3 +101,10 @@ def test_manipulability_vanishes_at_the_wrist_singularity() -> None:
     kin = kinematics_for("ur5e_mir100")
     assert kin.manipulability(np.array([0.0, -1.2, 1.0, -0.4, 0.0, 0.0])) < 1e-12
     assert kin.manipulability(np.array([0.0, -1.2, 1.0, -0.4, 1.2, 0.0])) > 1e-3
+
+
+@pytest.mark.parametrize("robot", sorted(REGISTRY))
+def test_spec_frames_come_from_the_urdf_and_include_the_end_effector(robot: str) -> None:
+    spec = get_robot(robot)
+    assert spec.frames[0] == "base_footprint"
+    assert spec.ee_frame in spec.frames
