@@ -67,6 +67,9 @@ class WeightsIn(_Strict):
         None, description="w3: on the tracking error (tracking.mode 'weighted' only)")
     base_turn_m2: NonNegative | None = Field(
         None, description="how much turning the base costs against driving it (m^2 per rad^2)")
+    posture: NonNegative | None = Field(
+        None, description="pull towards the initial guess' arm posture (per rad^2 s; default "
+        "0.01): keeps the arm on one elbow/wrist branch")
 
 
 class TrackingIn(_Strict):
