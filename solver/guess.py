@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from functools import cache
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -176,7 +176,7 @@ def _drive_headings(vel: np.ndarray, fallback_rad: float,
     return heading
 
 
-@cache
+@lru_cache(maxsize=16)  # one per sample count: bounded, like the planner's NLP cache
 def _ik_function(robot: str, mode: OrientationMode, n_samples: int) -> ca.Function:
     """Mapped residual and Jacobian of the whole-body pose error, z = (x, y, phi, q)."""
     kin = kinematics_for(robot)

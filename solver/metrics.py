@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from robots.kinematics import kinematics_for
-from solver.problem import OrientationMode, PlanningProblem, matrix_to_quat_xyzw
+from solver.problem import OrientationMode, PlanningProblem
 from solver.result import Diagnostic, Metrics
 
 
@@ -208,6 +208,3 @@ def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarr
                                   [float(t[0]), float(t[-1])], float(rest), 0.0))
     return out
 
-
-def quaternions(R: np.ndarray) -> np.ndarray:
-    return matrix_to_quat_xyzw(R)
