@@ -374,7 +374,7 @@ def run_kill_fault(url: str, server_pid: int, n_samples: int = 300) -> dict[str,
     }
 
 
-def run_budget(url: str, budgets_s: list[float], n_samples: int = 600, workers: int = 2,
+def run_budget(url: str, budgets_s: list[float], n_samples: int = 1200, workers: int = 2,
                full: bool = False, repeats: int = 1) -> dict[str, Any]:
     """Solves whose budget is too short for them: where they stop and what they say.
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from robots.kinematics import kinematics_for
 from robots.spec import get_robot
+from solver.metrics import ee_poses_world, unicycle_step
 from solver.problem import OrientationMode, PlanningProblem
 
 _HEADING_SMOOTHING_S = 0.5
@@ -504,3 +505,58 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
     U = np.column_stack([qdd, v, om])
     winding = int(np.round((base[-1, 2] - base[0, 2]) / (2 * np.pi))) if problem.cyclic else 0
     return Guess(X=X, U=U, winding=winding, ik_error_m=pos_err)
+
+
+# Coarse-to-fine: a long trajectory is first planned on every m-th sample, and that plan,
+# resampled exactly, starts the full solve (a cold start at N = 1600 took 97 iterations, the
+# refinement 11). The coarse step stays short enough that the coarse plan is a fair copy.
+REFINE_MIN_INTERVALS = 300
+REFINE_MAX_COARSE_STEP_S = 0.25
+REFINE_FACTORS = (4, 3, 2)
+
+
+def coarse_indices(problem: PlanningProblem) -> np.ndarray | None:
+    """Sample indices of a coarser grid to plan first, or None to plan ``problem`` directly.
+
+    Keeps the first and last samples (so a closed path stays closed and a fixed start stays
+    first), spreading the others evenly, about every m-th sample for the largest factor m in
+    ``REFINE_FACTORS`` whose coarse step stays within ``REFINE_MAX_COARSE_STEP_S``.
+    """
+    N = problem.n_intervals
+    if N < REFINE_MIN_INTERVALS:
+        return None
+    h_s = float(np.median(np.diff(problem.t_s)))
+    for m in REFINE_FACTORS:
+        if m * h_s <= REFINE_MAX_COARSE_STEP_S:
+            n_coarse = int(np.ceil(N / m))
+            return np.unique(np.round(np.linspace(0, N, n_coarse + 1)).astype(int))
+    return None
+
+
+def from_coarse_plan(problem: PlanningProblem, idx: np.ndarray, q_rad: np.ndarray,
+                     qdot_rad_s: np.ndarray, base_pose_world: np.ndarray,
+                     qddot_rad_s2: np.ndarray, base_cmd: np.ndarray, winding: int) -> Guess:
+    """A guess on ``problem``'s grid from a plan on the samples ``idx`` of it.
+
+    The coarse plan's controls are held over every fine interval inside their coarse interval
+    and integrated exactly (double integrator, unicycle arc) from its first state, so the guess
+    meets the fine dynamics and passes through every coarse state; only the tracking between
+    coarse samples, and the base accelerations at the coarse steps, are left to the solve.
+    """
+    t = problem.t_s
+    N = problem.n_intervals
+    n = q_rad.shape[1]
+    h = np.diff(t)
+    coarse_of = np.searchsorted(idx, np.arange(N), side="right") - 1
+    qdd = qddot_rad_s2[:-1][coarse_of]
+    cmd = base_cmd[:-1][coarse_of]
+    X = np.zeros((N + 1, 2 * n + 3))
+    X[0] = np.concatenate([q_rad[0], qdot_rad_s[0], base_pose_world[0]])
+    for k in range(N):
+        q, qd = X[k, :n], X[k, n:2 * n]
+        X[k + 1, :n] = q + qd * h[k] + 0.5 * qdd[k] * h[k] ** 2
+        X[k + 1, n:2 * n] = qd + qdd[k] * h[k]
+        X[k + 1, 2 * n:] = unicycle_step(X[k, 2 * n:], cmd[k, 0], cmd[k, 1], float(h[k]))
+    p_ee, _ = ee_poses_world(problem.robot, X[:, :n], X[:, 2 * n:])
+    err = np.linalg.norm(p_ee - problem.positions_world_m, axis=1)
+    return Guess(X=X, U=np.hstack([qdd, cmd]), winding=winding, ik_error_m=err)

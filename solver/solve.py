@@ -6,6 +6,7 @@ NLPs (one per :class:`StructureKey`), so repeated request shapes skip the build.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import OrderedDict
 
@@ -14,7 +15,7 @@ import numpy as np
 
 from robots.kinematics import kinematics_for
 from robots.spec import get_robot
-from solver.guess import guess_strategies, initial_guess
+from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
 from solver.metrics import check_plan, compute_metrics, ee_poses_world
 from solver.problem import PlanningProblem, matrix_to_quat_xyzw
 from solver.result import Diagnostic, PlanResult, Status, WarmStart, status_from_ipopt
@@ -88,9 +89,13 @@ class _Budget(ca.Callback):
 _ALTERNATIVE_MAX_ITERATIONS = 250
 
 
+# A coarse plan gets at most this share of the budget left (the refinement needs the rest).
+_COARSE_BUDGET_SHARE = 0.5
+
+
 class _Built:
-    def __init__(self, key: StructureKey, warm: bool) -> None:
-        self.tr = Transcription(key, warm=warm, callback_factory=_Budget)
+    def __init__(self, key: StructureKey, start: str) -> None:
+        self.tr = Transcription(key, start=start, callback_factory=_Budget)
         assert isinstance(self.tr.callback, _Budget)
         self.budget: _Budget = self.tr.callback
         self.build_time_s = self.tr.build_time_s
@@ -156,16 +161,17 @@ class Planner:
     """Plans problems, caching one built NLP per structure (robot, sample count, modes)."""
 
     def __init__(self, cache_size: int = 16) -> None:
-        self._cache: OrderedDict[tuple[StructureKey, bool], _Built] = OrderedDict()
+        self._cache: OrderedDict[tuple[StructureKey, str], _Built] = OrderedDict()
         self.cache_size = cache_size
 
-    def _get(self, key: StructureKey, warm: bool) -> tuple[_Built, float]:
-        ck = (key, warm)
+    def _get(self, key: StructureKey, start: str) -> tuple[_Built, float]:
+        """The built NLP of ``key`` whose solves begin ``start`` (cold, warm or refine)."""
+        ck = (key, start)
         built = self._cache.get(ck)
         if built is not None:
             self._cache.move_to_end(ck)
             return built, 0.0
-        built = _Built(key, warm)
+        built = _Built(key, start)
         self._cache[ck] = built
         while len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
@@ -197,9 +203,10 @@ class Planner:
             warm_start = warm_start.warm_start
         if warm_start is not None and warm_start.key != key:
             warm_start = None  # a plan of another structure cannot seed this one
-        built, build_time = self._get(key, warm_start is not None)
-        tr = built.tr
+        build_time = 0.0
         if warm_start is not None:
+            built, build_time = self._get(key, "warm")
+            tr = built.tr
             X_ws, _ = tr.unpack(warm_start.x)
             winding = int(np.round((X_ws[-1, -1] - X_ws[0, -1]) / (2 * np.pi)))
             warm = self._attempt(problem, built, build_time, t_start, 0.0, warm_start.x,
@@ -207,10 +214,13 @@ class Planner:
                                  warm_start.q_posture, None)
             if warm.success or warm.status is Status.TIME_LIMIT:
                 return warm
-            # A warm start from a plan too different to help: plan cold (with the cold NLP).
-            built, cold_build = self._get(key, False)
-            build_time += cold_build
-            tr = built.tr
+            # A warm start from a plan too different to help: plan cold.
+        refined, build_time = self._refine(problem, key, t_start, build_time)
+        if refined is not None:
+            return refined
+        built, cold_build = self._get(key, "cold")
+        build_time += cold_build
+        tr = built.tr
         # Cold: try the guess strategies in turn until one solves or the budget is spent.
         tried: list[tuple[str, PlanResult]] = []
         for strategy in guess_strategies(problem):
@@ -240,6 +250,61 @@ class Planner:
             final.guess_time_s = sum(r.guess_time_s for _, r in tried)
         final.solve_time_s = time.perf_counter() - t_start - build_time
         return final
+
+    def _refine(self, problem: PlanningProblem, key: StructureKey, t_start: float,
+                build_time: float) -> tuple[PlanResult | None, float]:
+        """Plan a long trajectory coarse-to-fine: (plan or None, build time so far).
+
+        None when it does not apply or fails.
+
+        The coarse problem (every m-th sample, see ``guess.coarse_indices``) is planned with
+        ``plan`` itself, so a very long trajectory descends several levels; its plan, resampled
+        exactly onto the full grid, starts the full solve with a small barrier. A failed
+        coarse plan or refinement leaves the cold strategies the rest of the budget.
+        """
+        idx = coarse_indices(problem)
+        if idx is None:
+            return None, build_time
+        # Even with the budget spent this goes on (each level stops at once): the first
+        # request of a structure builds the NLPs its later requests use.
+        left = problem.max_solve_time_s - (time.perf_counter() - t_start)
+        orientations = (None if problem.orientations_xyzw is None
+                        else problem.orientations_xyzw[idx])
+        coarse = dataclasses.replace(problem, t_s=problem.t_s[idx],
+                                     positions_world_m=problem.positions_world_m[idx],
+                                     orientations_xyzw=orientations,
+                                     max_solve_time_s=max(_COARSE_BUDGET_SHARE * left, 1e-3))
+        rc = self.plan(coarse)
+        build_time += rc.build_time_s
+        # A coarse plan cut short by a budget still seeds the full solve, which then has what
+        # is left of it (and, if that is spent too, says so on the request's own grid); a
+        # coarse plan that failed otherwise leaves it to the cold path.
+        spent = rc.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS)
+        if not (rc.success or (spent and rc.q_rad is not None)):
+            return None, build_time
+        assert rc.q_rad is not None and rc.qdot_rad_s is not None
+        assert rc.base_pose_world is not None and rc.qddot_rad_s2 is not None
+        assert rc.base_cmd is not None
+        base = rc.base_pose_world
+        winding = int(np.round((base[-1, 2] - base[0, 2]) / (2 * np.pi))) if problem.cyclic else 0
+        t0 = time.perf_counter()
+        guess = from_coarse_plan(problem, idx, rc.q_rad, rc.qdot_rad_s, base,
+                                 rc.qddot_rad_s2, rc.base_cmd, winding)
+        guess_time = rc.solve_time_s + time.perf_counter() - t0
+        built, fine_build = self._get(key, "refine")
+        build_time += fine_build
+        tr = built.tr
+        zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
+        result = self._attempt(problem, built, build_time, t_start, guess_time,
+                               tr.pack(guess.X, guess.U), zeros_x, zeros_g, guess.winding,
+                               guess.X[:, : tr.n], guess.ik_error_m,
+                               max(problem.max_iterations - rc.iterations, 1))
+        if not (result.success or result.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS)):
+            return None, build_time
+        result.message += (f" [refined from a plan of {idx.size} samples, "
+                           f"{rc.iterations} iterations]")
+        result.iterations += rc.iterations
+        return result, build_time
 
     def _attempt(self, problem: PlanningProblem, built: _Built, build_time: float,
                  t_start: float, guess_time: float, x0: np.ndarray, lam_x0: np.ndarray,
@@ -380,7 +445,11 @@ class Planner:
                     f"{t[k + 1]:.3f} s (a burst or jump between samples), more than the joint "
                     "and base acceleration limits allow",
                     [float(x) for x in t[1:-1][bad][:50]], float(acc[k]), float(a_cap)))
-        if ik_err is not None:
+        if ik_err is not None and not np.all(np.isfinite(ik_err)):
+            out.append(Diagnostic(
+                "time_limit", "the time budget ran out while the initial guess was built",
+                [], None, None))
+        elif ik_err is not None:
             miss = ik_err > 0.02
             if np.any(miss):
                 ts = t[miss]

@@ -42,6 +42,14 @@ WARM_START_OPTIONS: dict[str, object] = {
     "ipopt.mu_init": 1e-6,
 }
 
+# Refining a plan interpolated from a coarser grid: the start is near the optimum but has no
+# multipliers, so Ipopt starts cold with a small barrier (11 instead of 97 iterations on the
+# ellipse at N = 1600).
+REFINE_OPTIONS: dict[str, object] = {"ipopt.mu_init": 1e-4}
+
+START_OPTIONS: dict[str, dict[str, object]] = {
+    "cold": {}, "warm": WARM_START_OPTIONS, "refine": REFINE_OPTIONS}
+
 # Ipopt settings. Feasibility is demanded tightly (the dynamics must replay to 1e-9), while
 # optimality only to 1e-5: the last digits of the cost are not worth ~10 iterations.
 IPOPT_OPTIONS: dict[str, object] = {
@@ -88,7 +96,7 @@ def _sinc(u: ca.SX) -> ca.SX:
 class Transcription:
     """The NLP of one :class:`StructureKey`, with index maps to fill bounds and read results."""
 
-    def __init__(self, key: StructureKey, warm: bool = False,
+    def __init__(self, key: StructureKey, start: str = "cold",
                  callback_factory: Callable[[int, int, int], ca.Callback] | None = None) -> None:
         t0 = time.perf_counter()
         self.key = key
@@ -223,8 +231,7 @@ class Transcription:
         # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with N
         # (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
         opts.setdefault("expand", N <= EXPAND_MAX_INTERVALS)
-        if warm:
-            opts.update(WARM_START_OPTIONS)
+        opts.update(START_OPTIONS[start])  # how the solves of this instance begin
         self.n_p = int(p.shape[0])
         self.callback = None
         if callback_factory is not None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -19,6 +20,7 @@ from solver import (
     Weights,
     plan,
 )
+from solver.guess import REFINE_MAX_COARSE_STEP_S, coarse_indices, from_coarse_plan
 from solver.recheck import plan_violations
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
@@ -154,6 +156,46 @@ def test_a_repeated_structure_reuses_the_built_nlp_and_a_warm_start_saves_iterat
     assert warm.success, warm.message
     assert warm.iterations < again.iterations
     assert plan_violations(moved, warm) == []
+
+
+def test_short_trajectories_are_planned_directly_long_ones_coarse_first() -> None:
+    t, p, o = ellipse()  # the seed's 100 samples
+    assert coarse_indices(PlanningProblem(t, p, o, cyclic=True)) is None
+    t, p, o = ellipse(n_samples=1201)
+    idx = coarse_indices(PlanningProblem(t, p, o, cyclic=True))
+    assert idx is not None and idx[0] == 0 and idx[-1] == 1200
+    assert 250 <= idx.size <= 650  # every 2nd to 4th sample
+    assert np.max(np.diff(t[idx])) <= REFINE_MAX_COARSE_STEP_S + 1e-9
+
+
+def test_a_coarse_plan_resampled_meets_the_fine_grid_at_every_coarse_state() -> None:
+    t, p, o = ellipse(n_samples=301)
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    idx = coarse_indices(problem)
+    assert idx is not None
+    coarse = dataclasses.replace(problem, t_s=t[idx], positions_world_m=p[idx],
+                                 orientations_xyzw=o[idx])
+    rc = plan(coarse)
+    assert rc.success, rc.message
+    g = from_coarse_plan(problem, idx, rc.q_rad, rc.qdot_rad_s, rc.base_pose_world,
+                         rc.qddot_rad_s2, rc.base_cmd, 0)
+    assert g.X.shape == (301, 15) and g.U.shape == (300, 8)
+    # exact ZOH steps through the coarse plan: its states come back at its samples
+    np.testing.assert_allclose(g.X[idx, :6], rc.q_rad, atol=1e-6)
+    np.testing.assert_allclose(g.X[idx, 12:], rc.base_pose_world, atol=1e-6)
+    # and between them the tool stays near the reference (the fine solve's start)
+    assert np.max(g.ik_error_m[idx]) < 1.5e-3
+    assert np.max(g.ik_error_m) < 0.01
+
+
+def test_a_long_trajectory_planned_coarse_to_fine_holds_every_constraint() -> None:
+    t, p, o = ellipse(n_samples=401)
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    r = Planner().plan(problem)
+    assert r.success, r.message
+    assert "refined from a plan of 101 samples" in r.message
+    assert plan_violations(problem, r) == []
+    assert r.metrics is not None and r.metrics.cyclic_residual <= 1e-6
 
 
 def test_time_budget_stops_the_solve_and_says_so() -> None:
