@@ -24,6 +24,9 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    one arm branch holds along the path. Seeds: the spec's nominal posture, then its other IK
    seeds if targets are missed (UR: wrist_2 near 0 for the top of the reach).
 6. Velocities and commands by finite differences, clipped to the limits.
+Long trajectories (300 intervals and more) are not guessed this way but planned on a coarser
+grid first; ``from_coarse_plan`` resamples that plan onto the full grid (see the end of this
+module).
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
 """The solve: reachability pre-check, cached NLP, initial guess or warm start, Ipopt, result.
 
 ``plan(problem)`` is the entry point; a :class:`Planner` holds the per-process cache of built
-NLPs (one per :class:`StructureKey`), so repeated request shapes skip the build.
+NLPs (one per :class:`StructureKey` and way of starting), so repeated request shapes skip the
+build. Long trajectories are planned coarse-to-fine (``Planner._refine``): first on every few
+samples, then on all of them from that plan.
 """
 
 from __future__ import annotations

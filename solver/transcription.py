@@ -94,7 +94,12 @@ def _sinc(u: ca.SX) -> ca.SX:
 
 
 class Transcription:
-    """The NLP of one :class:`StructureKey`, with index maps to fill bounds and read results."""
+    """The NLP of one :class:`StructureKey`, with index maps to fill bounds and read results.
+
+    ``start`` picks how its solves begin (Ipopt options fixed at build): ``"cold"`` from an
+    initial guess, ``"warm"`` from a previous plan with its multipliers, ``"refine"`` from a
+    coarser plan resampled onto this grid (see ``START_OPTIONS``).
+    """
 
     def __init__(self, key: StructureKey, start: str = "cold",
                  callback_factory: Callable[[int, int, int], ca.Callback] | None = None) -> None:
