@@ -93,6 +93,9 @@ _ALTERNATIVE_MAX_ITERATIONS = 250
 
 # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
 _COARSE_BUDGET_SHARE = 0.5
+# Coarse plans that converge do so in tens of iterations; one that needs more is a poor seed
+# (a coarser step can make a path harder), and the full grid's own strategies get the rest.
+_COARSE_MAX_ITERATIONS = 300
 
 
 class _Built:
@@ -217,9 +220,10 @@ class Planner:
             if warm.success or warm.status is Status.TIME_LIMIT:
                 return warm
             # A warm start from a plan too different to help: plan cold.
-        refined, build_time = self._refine(problem, key, t_start, build_time)
+        refined, build_time, used = self._refine(problem, key, t_start, build_time)
         if refined is not None:
             return refined
+        it_left = max(problem.max_iterations - used, 1)
         built, cold_build = self._get(key, "cold")
         build_time += cold_build
         tr = built.tr
@@ -235,7 +239,7 @@ class Planner:
             guess_time = time.perf_counter() - t0
             zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
             # Alternatives get a bounded effort: where they help they converge quickly.
-            max_it = problem.max_iterations if not tried else min(problem.max_iterations,
+            max_it = it_left if not tried else min(it_left,
                                                                    _ALTERNATIVE_MAX_ITERATIONS)
             result = self._attempt(problem, built, build_time, t_start, guess_time,
                                    tr.pack(guess.X, guess.U), zeros_x, zeros_g,
@@ -250,12 +254,15 @@ class Planner:
             final.message += f" [initial guesses tried: {others}]"
             final.iterations = sum(r.iterations for _, r in tried)
             final.guess_time_s = sum(r.guess_time_s for _, r in tried)
+        if used:
+            final.message += f" [after a coarse-to-fine attempt that failed in {used} iterations]"
+            final.iterations += used
         final.solve_time_s = time.perf_counter() - t_start - build_time
         return final
 
     def _refine(self, problem: PlanningProblem, key: StructureKey, t_start: float,
-                build_time: float) -> tuple[PlanResult | None, float]:
-        """Plan a long trajectory coarse-to-fine: (plan or None, build time so far).
+                build_time: float) -> tuple[PlanResult | None, float, int]:
+        """Plan a long trajectory coarse-to-fine: (plan or None, build time, iterations used).
 
         None when it does not apply or fails.
 
@@ -266,7 +273,7 @@ class Planner:
         """
         idx = coarse_indices(problem)
         if idx is None:
-            return None, build_time
+            return None, build_time, 0
         # Even with the budget spent this goes on (each level stops at once): the first
         # request of a structure builds the NLPs its later requests use.
         left = problem.max_solve_time_s - (time.perf_counter() - t_start)
@@ -275,15 +282,16 @@ class Planner:
         coarse = dataclasses.replace(problem, t_s=problem.t_s[idx],
                                      positions_world_m=problem.positions_world_m[idx],
                                      orientations_xyzw=orientations,
-                                     max_solve_time_s=max(_COARSE_BUDGET_SHARE * left, 1e-3))
+                                     max_solve_time_s=max(_COARSE_BUDGET_SHARE * left, 1e-3),
+                                     max_iterations=max(min(problem.max_iterations // 2,
+                                                            _COARSE_MAX_ITERATIONS), 1))
         rc = self.plan(coarse)
         build_time += rc.build_time_s
-        # A coarse plan cut short by a budget still seeds the full solve, which then has what
-        # is left of it (and, if that is spent too, says so on the request's own grid); a
-        # coarse plan that failed otherwise leaves it to the cold path.
-        spent = rc.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS)
-        if not (rc.success or (spent and rc.q_rad is not None)):
-            return None, build_time
+        # A coarse plan cut short by the time budget still seeds the full solve, which then
+        # has what is left of it (and, if that is spent too, says so on the request's own
+        # grid); a coarse plan that failed otherwise leaves it to the cold path.
+        if not (rc.success or (rc.status is Status.TIME_LIMIT and rc.q_rad is not None)):
+            return None, build_time, rc.iterations
         assert rc.q_rad is not None and rc.qdot_rad_s is not None
         assert rc.base_pose_world is not None and rc.qddot_rad_s2 is not None
         assert rc.base_cmd is not None
@@ -302,11 +310,11 @@ class Planner:
                                guess.X[:, : tr.n], guess.ik_error_m,
                                max(problem.max_iterations - rc.iterations, 1))
         if not (result.success or result.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS)):
-            return None, build_time
+            return None, build_time, result.iterations + rc.iterations
         result.message += (f" [refined from a plan of {idx.size} samples, "
                            f"{rc.iterations} iterations]")
         result.iterations += rc.iterations
-        return result, build_time
+        return result, build_time, result.iterations
 
     def _attempt(self, problem: PlanningProblem, built: _Built, build_time: float,
                  t_start: float, guess_time: float, x0: np.ndarray, lam_x0: np.ndarray,
