@@ -93,9 +93,6 @@ _ALTERNATIVE_MAX_ITERATIONS = 250
 
 # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
 _COARSE_BUDGET_SHARE = 0.5
-# Coarse plans that converge do so in tens of iterations; one that needs more is a poor seed
-# (a coarser step can make a path harder), and the full grid's own strategies get the rest.
-_COARSE_MAX_ITERATIONS = 300
 
 
 class _Built:
@@ -223,7 +220,7 @@ class Planner:
         refined, build_time, used = self._refine(problem, key, t_start, build_time)
         if refined is not None:
             return refined
-        it_left = max(problem.max_iterations - used, 1)
+
         built, cold_build = self._get(key, "cold")
         build_time += cold_build
         tr = built.tr
@@ -239,7 +236,7 @@ class Planner:
             guess_time = time.perf_counter() - t0
             zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
             # Alternatives get a bounded effort: where they help they converge quickly.
-            max_it = it_left if not tried else min(it_left,
+            max_it = problem.max_iterations if not tried else min(problem.max_iterations,
                                                                    _ALTERNATIVE_MAX_ITERATIONS)
             result = self._attempt(problem, built, build_time, t_start, guess_time,
                                    tr.pack(guess.X, guess.U), zeros_x, zeros_g,
@@ -282,14 +279,14 @@ class Planner:
         coarse = dataclasses.replace(problem, t_s=problem.t_s[idx],
                                      positions_world_m=problem.positions_world_m[idx],
                                      orientations_xyzw=orientations,
-                                     max_solve_time_s=max(_COARSE_BUDGET_SHARE * left, 1e-3),
-                                     max_iterations=max(min(problem.max_iterations // 2,
-                                                            _COARSE_MAX_ITERATIONS), 1))
+                                     max_solve_time_s=max(_COARSE_BUDGET_SHARE * left, 1e-3))
         rc = self.plan(coarse)
         build_time += rc.build_time_s
         # A coarse plan cut short by the time budget still seeds the full solve, which then
         # has what is left of it (and, if that is spent too, says so on the request's own
-        # grid); a coarse plan that failed otherwise leaves it to the cold path.
+        # grid); a coarse plan that failed otherwise (a coarser step can make a path harder)
+        # leaves the rest of the budget to the cold strategies. max_iterations bounds each
+        # Ipopt solve, as for the cold strategies.
         if not (rc.success or (rc.status is Status.TIME_LIMIT and rc.q_rad is not None)):
             return None, build_time, rc.iterations
         assert rc.q_rad is not None and rc.qdot_rad_s is not None
@@ -307,8 +304,7 @@ class Planner:
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
         result = self._attempt(problem, built, build_time, t_start, guess_time,
                                tr.pack(guess.X, guess.U), zeros_x, zeros_g, guess.winding,
-                               guess.X[:, : tr.n], guess.ik_error_m,
-                               max(problem.max_iterations - rc.iterations, 1))
+                               guess.X[:, : tr.n], guess.ik_error_m)
         if not (result.success or result.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS)):
             return None, build_time, result.iterations + rc.iterations
         result.message += (f" [refined from a plan of {idx.size} samples, "
