@@ -379,13 +379,14 @@ def run_budget(url: str, budgets_s: list[float], n_samples: int = 1200, workers:
     """Solves whose budget is too short for them: where they stop and what they say.
 
     The budget is the planner's (guess and solve); the one-time NLP build of a new request
-    structure is not part of solve_time_s, so every worker builds it first (a request with a
-    tiny budget) and the budgets are measured on built NLPs. With ``full`` the same request
+    structure is not part of solve_time_s, so every worker builds it first (the same request
+    with a generous budget, which builds the NLP of every coarse-to-fine level) and the
+    budgets are measured on built NLPs. With ``full`` the same request
     also runs with a generous budget, to show how long it really needs. The initial guess
     (part of the budget) cannot be interrupted: a budget shorter than it is overrun."""
     req = slow_request(n_samples)
     out: list[dict[str, Any]] = []
-    warm = {**req, "max_solve_time_s": 0.05}
+    warm = {**req, "max_solve_time_s": 60.0}
     threads = [threading.Thread(target=httpx.post, args=(url + "/plan",),
                                 kwargs={"json": warm, "timeout": 600}) for _ in range(workers)]
     for th in threads:

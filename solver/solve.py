@@ -266,13 +266,14 @@ class Planner:
         The coarse problem (every m-th sample, see ``guess.coarse_indices``) is planned with
         ``plan`` itself, so a very long trajectory descends several levels; its plan, resampled
         exactly onto the full grid, starts the full solve with a small barrier. A failed
-        coarse plan or refinement leaves the cold strategies the rest of the budget.
+        coarse plan or refinement (other than by the time budget) leaves the cold strategies
+        the rest of the budget.
         """
         idx = coarse_indices(problem)
         if idx is None:
             return None, build_time, 0
-        # Even with the budget spent this goes on (each level stops at once): the first
-        # request of a structure builds the NLPs its later requests use.
+        # Even with the budget spent the coarse levels run (each stops at once), so requests
+        # of one structure take one path through the levels.
         left = problem.max_solve_time_s - (time.perf_counter() - t_start)
         orientations = (None if problem.orientations_xyzw is None
                         else problem.orientations_xyzw[idx])
@@ -282,12 +283,10 @@ class Planner:
                                      max_solve_time_s=max(_COARSE_BUDGET_SHARE * left, 1e-3))
         rc = self.plan(coarse)
         build_time += rc.build_time_s
-        # A coarse plan cut short by the time budget still seeds the full solve, which then
-        # has what is left of it (and, if that is spent too, says so on the request's own
-        # grid); a coarse plan that failed otherwise (a coarser step can make a path harder)
-        # leaves the rest of the budget to the cold strategies. max_iterations bounds each
-        # Ipopt solve, as for the cold strategies.
-        if not (rc.success or (rc.status is Status.TIME_LIMIT and rc.q_rad is not None)):
+        # A coarse plan that failed, by its share of the budget or otherwise (a coarser step
+        # can make a path harder), leaves the rest of the budget to the cold strategies.
+        # max_iterations bounds each Ipopt solve, as for the cold strategies.
+        if not rc.success:
             return None, build_time, rc.iterations
         assert rc.q_rad is not None and rc.qdot_rad_s is not None
         assert rc.base_pose_world is not None and rc.qddot_rad_s2 is not None
@@ -305,7 +304,7 @@ class Planner:
         result = self._attempt(problem, built, build_time, t_start, guess_time,
                                tr.pack(guess.X, guess.U), zeros_x, zeros_g, guess.winding,
                                guess.X[:, : tr.n], guess.ik_error_m)
-        if not (result.success or result.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS)):
+        if not (result.success or result.status is Status.TIME_LIMIT):
             return None, build_time, result.iterations + rc.iterations
         result.message += (f" [refined from a plan of {idx.size} samples, "
                            f"{rc.iterations} iterations]")
