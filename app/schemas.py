@@ -113,7 +113,9 @@ class PlanRequest(_Strict):
     tracking: TrackingIn | None = None
     limits: LimitsIn | None = None
     max_solve_time_s: Positive | None = Field(
-        None, description="time budget of this plan in seconds; capped by the server's setting")
+        None, description="time budget of this plan in seconds (initial guess and solve; the "
+        "one-time NLP build of a new request shape comes on top); capped by the server's "
+        "setting")
     max_iterations: Annotated[int, Field(ge=1, le=100000)] | None = Field(
         None, description="Ipopt iteration cap")
 

@@ -227,12 +227,12 @@ class Planner:
         # Cold: try the guess strategies in turn until one solves or the budget is spent.
         tried: list[tuple[str, PlanResult]] = []
         for strategy in guess_strategies(problem):
-            spent = time.perf_counter() - t_start
+            spent = time.perf_counter() - t_start - build_time
             if tried and spent > 0.9 * problem.max_solve_time_s:
                 break
             t0 = time.perf_counter()
             guess = initial_guess(problem, strategy,
-                                  deadline=t_start + problem.max_solve_time_s)
+                                  deadline=t_start + build_time + problem.max_solve_time_s)
             guess_time = time.perf_counter() - t0
             zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
             # Alternatives get a bounded effort: where they help they converge quickly.
@@ -274,7 +274,7 @@ class Planner:
             return None, build_time, 0
         # Even with the budget spent the coarse levels run (each stops at once), so requests
         # of one structure take one path through the levels.
-        left = problem.max_solve_time_s - (time.perf_counter() - t_start)
+        left = problem.max_solve_time_s - (time.perf_counter() - t_start - build_time)
         orientations = (None if problem.orientations_xyzw is None
                         else problem.orientations_xyzw[idx])
         coarse = dataclasses.replace(problem, t_s=problem.t_s[idx],
@@ -320,7 +320,10 @@ class Planner:
         key = tr.key
         lbx, ubx, lbg, ubg = tr.bounds(problem, winding)
         x0 = np.clip(x0, lbx, ubx)
-        budget = max(problem.max_solve_time_s - (time.perf_counter() - t_start), 1e-3)
+        # The budget bounds the plan time, which leaves out one-time NLP builds: a request
+        # gets the same plan whether or not its structure was built before.
+        budget = max(problem.max_solve_time_s - (time.perf_counter() - t_start - build_time),
+                     1e-3)
         built.budget.arm(budget, max_iterations or problem.max_iterations)
         sol = tr.solver(x0=x0, p=tr.parameters(problem, q_posture), lbx=lbx, ubx=ubx,
                         lbg=lbg, ubg=ubg, lam_x0=lam_x0, lam_g0=lam_g0)
