@@ -93,6 +93,9 @@ _ALTERNATIVE_MAX_ITERATIONS = 250
 
 # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
 _COARSE_BUDGET_SHARE = 0.5
+# Below this much budget left, a coarse plan cut short by its share seeds the full solve
+# rather than giving way to the cold strategies.
+_COLD_FALLBACK_MIN_S = 10.0
 
 
 class _Built:
@@ -283,10 +286,14 @@ class Planner:
                                      max_solve_time_s=max(_COARSE_BUDGET_SHARE * left, 1e-3))
         rc = self.plan(coarse)
         build_time += rc.build_time_s
-        # A coarse plan that failed, by its share of the budget or otherwise (a coarser step
-        # can make a path harder), leaves the rest of the budget to the cold strategies.
+        # A coarse plan that failed (a coarser step can make a path harder) leaves the rest of
+        # the budget to the cold strategies, unless it ran out of time and what is left is too
+        # short for them (their IK guess alone takes ~1 s at 2000 samples and cannot be cut
+        # short): then its last iterate seeds the full solve, which stops in time and says so.
         # max_iterations bounds each Ipopt solve, as for the cold strategies.
-        if not rc.success:
+        left = problem.max_solve_time_s - (time.perf_counter() - t_start - build_time)
+        out_of_time = rc.status is Status.TIME_LIMIT and left < _COLD_FALLBACK_MIN_S
+        if not (rc.success or (out_of_time and rc.q_rad is not None)):
             return None, build_time, rc.iterations
         assert rc.q_rad is not None and rc.qdot_rad_s is not None
         assert rc.base_pose_world is not None and rc.qddot_rad_s2 is not None
