@@ -31,6 +31,7 @@ module).
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -303,15 +304,20 @@ def guess_strategies(problem: PlanningProblem) -> list[str]:
     """The base-path strategies to try, most promising first.
 
     ``follow``: heading along the path tangent (modulo pi); ``line``: constant heading along
-    the path's principal direction, driving back and forth; ``park``: base standing still.
+    the path's principal direction, driving back and forth; ``park``: base standing still;
+    ``follow_tool_yaw`` (tool_axis only): ``follow`` with the IK held to the full quaternions.
     A small path parks first. With a fixed tool orientation (``full``), a heading that winds
     round a loop while the tool's yaw does not would have to unwind the wrist by 2 pi, beyond
     the joint limits: such paths try the non-winding strategies first.
     """
     xy = problem.positions_world_m[:, :2]
     radius = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))
+    # tool_axis leaves the turn about the tool axis free, and an IK that may turn it can
+    # wander between wrist branches along the path; the request's own quaternions give one
+    # consistent turn (robustness case 061 solves only from it): the last resort.
+    last = ["follow_tool_yaw"] if problem.orientation is OrientationMode.TOOL_AXIS else []
     if radius <= _PARK_RADIUS_M:
-        return ["park", "follow", "line"]
+        return ["park", "follow", "line", *last]
     if problem.cyclic and problem.orientation is OrientationMode.FULL:
         R = problem.target_rotations()
         axis = int(np.argmin(np.abs(R[0, 2, :])))  # the tool axis closest to horizontal
@@ -320,7 +326,7 @@ def guess_strategies(problem: PlanningProblem) -> list[str]:
         heading = _headings(problem, R[:, :2, 2], offset)
         if _laps(heading) != _laps(yaw):
             return ["line", "park", "follow"]
-    return ["follow", "line", "park"]
+    return ["follow", "line", "park", *last]
 
 
 def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
@@ -367,6 +373,12 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
 
     ``deadline`` (``time.perf_counter()`` seconds) cuts the IK short when the budget is spent.
     """
+    if strategy == "follow_tool_yaw":
+        # The same problem with its full orientations held (a copy: the checks of a cyclic
+        # full-mode problem, a closed yaw, need not hold for a tool_axis request).
+        held = copy.copy(problem)
+        held.orientation = OrientationMode.FULL
+        return initial_guess(held, "follow", iterations, deadline)
     spec = get_robot(problem.robot)
     lim = problem.limits
     assert lim is not None and problem.orientation is not None

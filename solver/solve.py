@@ -246,7 +246,9 @@ class Planner:
                                    guess.winding, guess.X[:, : tr.n], guess.ik_error_m,
                                    max_it)
             tried.append((strategy, result))
-            if result.success or result.status in (Status.TIME_LIMIT, Status.MAX_ITERATIONS):
+            # max_iterations bounds each solve: one that spends it gives way to the next
+            # guess, while the time budget bounds them all.
+            if result.success or result.status is Status.TIME_LIMIT:
                 break
         final = next((r for _, r in tried if r.success), tried[0][1])
         if len(tried) > 1:

@@ -20,7 +20,15 @@ from solver import (
     Weights,
     plan,
 )
-from solver.guess import REFINE_MAX_COARSE_STEP_S, coarse_indices, from_coarse_plan
+from solver.guess import (
+    REFINE_MAX_COARSE_STEP_S,
+    coarse_indices,
+    from_coarse_plan,
+    guess_strategies,
+    initial_guess,
+)
+from solver.metrics import ee_poses_world
+from solver.problem import rotation_angle_deg
 from solver.recheck import plan_violations
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
@@ -85,6 +93,24 @@ def test_horizontal_circle_in_tool_axis_mode_holds_every_constraint() -> None:
     r = plan(problem)
     assert r.success, r.message
     assert plan_violations(problem, r) == []
+
+
+def test_tool_axis_plans_try_the_requests_own_tool_turn_last() -> None:
+    t, p, o = horizontal_circle(center_m=(0.0, 0.0, 0.5), radius_m=0.8)
+    problem = PlanningProblem(t, p, o, orientation=OrientationMode.TOOL_AXIS, cyclic=True)
+    assert guess_strategies(problem)[-1] == "follow_tool_yaw"
+    R_ref = problem.target_rotations()
+
+    def worst_deg(strategy: str, mode: OrientationMode) -> float:
+        g = initial_guess(problem, strategy)
+        _, R = ee_poses_world(problem.robot, g.X[:, :6], g.X[:, 12:])
+        return max(rotation_angle_deg(a, b, mode) for a, b in zip(R_ref, R, strict=True))
+
+    # both guesses point the tool axis; only the last one also keeps the quaternions' turn
+    assert worst_deg("follow", OrientationMode.TOOL_AXIS) < 0.5
+    assert worst_deg("follow_tool_yaw", OrientationMode.TOOL_AXIS) < 0.5
+    assert worst_deg("follow_tool_yaw", OrientationMode.FULL) < 1.0
+    assert problem.orientation is OrientationMode.TOOL_AXIS  # the request itself is untouched
 
 
 def test_raising_the_base_weight_shortens_the_base_path() -> None:
