@@ -9,7 +9,8 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    heading holds; a path that never moves there uses its principal direction.
    That is the ``follow`` strategy; ``line`` (constant heading along the principal direction)
    and ``park`` (base standing still) are the others, tried in an order that suits the path
-   and in turn when a solve fails (see ``guess_strategies``).
+   and in turn when a solve fails (see ``guess_strategies``); a tool_axis request last tries
+   ``follow`` with its IK held to the full quaternions (``follow_tool_yaw``).
 2. Side. The nominal arm configuration reaches out to the base's left with the tool pointing
    away from the base, so of the two headings (theta, theta + pi) we keep the one that puts the
    arm on the side the tool points to; for a vertical or free tool the one with the shorter

@@ -473,8 +473,9 @@ class Planner:
                 out.append(
                     Diagnostic(
                         "hard_to_reach",
-                        f"the whole-body IK seed missed the target by up to "
-                        f"{ik_err.max():.3f} m at t = {ts[0]:.3f} .. {ts[-1]:.3f} s",
+                        f"the initial guess (whole-body IK or a coarser plan) missed the "
+                        f"target by up to {ik_err.max():.3f} m at t = {ts[0]:.3f} .. "
+                        f"{ts[-1]:.3f} s",
                         [float(x) for x in ts[:50]],
                         float(ik_err.max()),
                         0.02,
