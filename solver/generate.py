@@ -68,7 +68,7 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
-from robots.spec import get_robot
+from solver.ik import arm_ik, pin_model
 from solver.problem import (
     Boundary,
     FixedStart,
@@ -538,60 +538,12 @@ def _helix(rng: np.random.Generator, across: float, n: int) -> tuple[np.ndarray,
 # ---- fixed starts: an independent IK ------------------------------------------------------
 
 
-_PIN: dict[str, tuple] = {}
 
-
-def _pin_model(robot: str) -> tuple:
-    if robot not in _PIN:
-        spec = get_robot(robot)
-        model = pin.buildModelFromUrdf(str(spec.urdf_path))
-        _PIN[robot] = (model, model.createData(), model.getFrameId(spec.ee_frame), spec)
-    return _PIN[robot]
-
-
-def arm_ik(robot: str, base_pose: np.ndarray, p_world: np.ndarray, R_world: np.ndarray,
-           mode: OrientationMode, q_seed: np.ndarray, iters: int = 200
-           ) -> tuple[np.ndarray, float, float]:
-    """Damped least-squares arm IK with the base fixed; returns q, position and angle errors."""
-    model, data, fid, _ = _pin_model(robot)
-    x, y, phi = base_pose
-    Rz = rot_z(phi)
-    p_b = Rz.T @ (np.asarray(p_world) - np.array([x, y, 0.0]))
-    R_b = Rz.T @ R_world
-    q = np.array(q_seed, dtype=float)
-    for _ in range(iters):
-        pin.framesForwardKinematics(model, data, q)
-        M = data.oMf[fid]
-        e_p = p_b - M.translation
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        if mode is OrientationMode.FULL:
-            e_o = pin.log3(R_b @ M.rotation.T)
-            e, Jr = np.concatenate([e_p, e_o]), J
-        elif mode is OrientationMode.TOOL_AXIS:
-            z, zd = M.rotation[:, 2], R_b[:, 2]
-            e_o = np.cross(z, zd)
-            e, Jr = np.concatenate([e_p, e_o]), J
-        else:
-            e, Jr = e_p, J[:3]
-        if np.linalg.norm(e) < 1e-9:
-            break
-        dq = Jr.T @ np.linalg.solve(Jr @ Jr.T + 1e-6 * np.eye(Jr.shape[0]), e)
-        q = q + np.clip(dq, -0.3, 0.3)
-    pin.framesForwardKinematics(model, data, q)
-    M = data.oMf[fid]
-    pe = float(np.linalg.norm(p_b - M.translation))
-    if mode is OrientationMode.FULL:
-        ang = float(np.linalg.norm(pin.log3(R_b @ M.rotation.T)))
-    elif mode is OrientationMode.TOOL_AXIS:
-        ang = float(np.arccos(np.clip(M.rotation[:, 2] @ R_b[:, 2], -1, 1)))
-    else:
-        ang = 0.0
-    return q, pe, math.degrees(ang)
 
 
 def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.ndarray,
                  mode: OrientationMode, tries: int = 40) -> tuple[FixedStart | None, dict]:
-    model, data, fid, spec = _pin_model(robot)
+    model, data, fid, spec = pin_model(robot)
     seeds = [np.array(spec.q_nominal_rad)] + [np.array(s) for s in spec.ik_seeds_rad]
     q_nom = np.array(spec.q_nominal_rad)
     pin.framesForwardKinematics(model, data, q_nom)
