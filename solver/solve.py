@@ -266,13 +266,14 @@ class Planner:
                 build_time: float) -> tuple[PlanResult | None, float, int]:
         """Plan a long trajectory coarse-to-fine: (plan or None, build time, iterations used).
 
-        None when it does not apply or fails.
+        The plan is None when coarse-to-fine does not apply or fails.
 
         The coarse problem (every m-th sample, see ``guess.coarse_indices``) is planned with
-        ``plan`` itself, so a very long trajectory descends several levels; its plan, resampled
-        exactly onto the full grid, starts the full solve with a small barrier. A failed
-        coarse plan or refinement (other than by the time budget) leaves the cold strategies
-        the rest of the budget.
+        ``plan`` itself and half the budget left, so a very long trajectory descends several
+        levels; its plan, resampled exactly onto the full grid, starts the full solve with a
+        small barrier. A coarse plan that fails, or a refinement that fails other than by the
+        time budget, leaves the cold strategies the rest of the budget (but see below for a
+        coarse plan out of time).
         """
         idx = coarse_indices(problem)
         if idx is None:
