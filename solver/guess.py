@@ -529,23 +529,32 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
 REFINE_MIN_INTERVALS = 300
 REFINE_MAX_COARSE_STEP_S = 0.25
 REFINE_FACTORS = (4, 3, 2)
+# A shorter path whose cold strategies all fail gets one more try coarse-to-fine, from every
+# other sample: a coarse plan finds other (and on the seed's paths cheaper) optima
+# (robustness case 088 solves only this way).
+LAST_RESORT_MIN_INTERVALS = 40
+LAST_RESORT_MAX_COARSE_STEP_S = 0.5
+LAST_RESORT_FACTORS = (2,)
 
 
-def coarse_indices(problem: PlanningProblem) -> np.ndarray | None:
+def coarse_indices(problem: PlanningProblem, min_intervals: int = REFINE_MIN_INTERVALS,
+                   max_step_s: float = REFINE_MAX_COARSE_STEP_S,
+                   factors: tuple[int, ...] = REFINE_FACTORS) -> np.ndarray | None:
     """Sample indices of a coarser grid to plan first, or None to plan ``problem`` directly.
 
     Keeps the first and last samples (so a closed path stays closed and a fixed start stays
     first), spreading the others evenly, about every m-th sample for the largest factor m in
-    ``REFINE_FACTORS`` whose coarse step stays within ``REFINE_MAX_COARSE_STEP_S``.
+    ``factors`` whose coarse step (s) stays within ``max_step_s``; None below
+    ``min_intervals``.
     """
-    N = problem.n_intervals
-    if N < REFINE_MIN_INTERVALS:
+    n_intervals = problem.n_intervals
+    if n_intervals < min_intervals:
         return None
     h_s = float(np.median(np.diff(problem.t_s)))
-    for m in REFINE_FACTORS:
-        if m * h_s <= REFINE_MAX_COARSE_STEP_S:
-            n_coarse = int(np.ceil(N / m))
-            return np.unique(np.round(np.linspace(0, N, n_coarse + 1)).astype(int))
+    for m in factors:
+        if m * h_s <= max_step_s:
+            n_coarse = int(np.ceil(n_intervals / m))
+            return np.unique(np.round(np.linspace(0, n_intervals, n_coarse + 1)).astype(int))
     return None
 
 

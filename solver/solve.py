@@ -17,7 +17,15 @@ import numpy as np
 
 from robots.kinematics import kinematics_for
 from robots.spec import get_robot
-from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
+from solver.guess import (
+    LAST_RESORT_FACTORS,
+    LAST_RESORT_MAX_COARSE_STEP_S,
+    LAST_RESORT_MIN_INTERVALS,
+    coarse_indices,
+    from_coarse_plan,
+    guess_strategies,
+    initial_guess,
+)
 from solver.metrics import check_plan, compute_metrics, ee_poses_world
 from solver.problem import PlanningProblem, matrix_to_quat_xyzw
 from solver.result import Diagnostic, PlanResult, Status, WarmStart, status_from_ipopt
@@ -220,7 +228,8 @@ class Planner:
             if warm.success or warm.status is Status.TIME_LIMIT:
                 return warm
             # A warm start from a plan too different to help: plan cold.
-        refined, build_time, used = self._refine(problem, key, t_start, build_time)
+        idx = coarse_indices(problem)
+        refined, build_time, used = self._refine(problem, key, t_start, build_time, idx)
         if refined is not None:
             return refined
 
@@ -259,23 +268,33 @@ class Planner:
         if used:
             final.message += f" [after a coarse-to-fine attempt that failed in {used} iterations]"
             final.iterations += used
+        spent = time.perf_counter() - t_start - build_time
+        if (not final.success and final.status is not Status.TIME_LIMIT and idx is None
+                and spent < 0.9 * problem.max_solve_time_s):
+            last_idx = coarse_indices(problem, LAST_RESORT_MIN_INTERVALS,
+                                      LAST_RESORT_MAX_COARSE_STEP_S, LAST_RESORT_FACTORS)
+            last, build_time, _ = self._refine(problem, key, t_start, build_time, last_idx)
+            if last is not None and last.success:
+                last.message += f" [after the initial guesses failed: {final.status.value}]"
+                last.iterations += final.iterations
+                final = last
         final.solve_time_s = time.perf_counter() - t_start - build_time
         return final
 
     def _refine(self, problem: PlanningProblem, key: StructureKey, t_start: float,
-                build_time: float) -> tuple[PlanResult | None, float, int]:
+                build_time: float, idx: np.ndarray | None
+                ) -> tuple[PlanResult | None, float, int]:
         """Plan a long trajectory coarse-to-fine: (plan or None, build time, iterations used).
 
         The plan is None when coarse-to-fine does not apply or fails.
 
-        The coarse problem (every m-th sample, see ``guess.coarse_indices``) is planned with
+        The coarse problem (the samples ``idx``, see ``guess.coarse_indices``) is planned with
         ``plan`` itself and half the budget left, so a very long trajectory descends several
         levels; its plan, resampled exactly onto the full grid, starts the full solve with a
         small barrier. A coarse plan that fails, or a refinement that fails other than by the
         time budget, leaves the cold strategies the rest of the budget (but see below for a
         coarse plan out of time).
         """
-        idx = coarse_indices(problem)
         if idx is None:
             return None, build_time, 0
         # Even with the budget spent the coarse levels run (each stops at once), so requests

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +21,11 @@ from solver import (
     Weights,
     plan,
 )
+from solver.generate import Case
 from solver.guess import (
+    LAST_RESORT_FACTORS,
+    LAST_RESORT_MAX_COARSE_STEP_S,
+    LAST_RESORT_MIN_INTERVALS,
     REFINE_MAX_COARSE_STEP_S,
     coarse_indices,
     from_coarse_plan,
@@ -222,6 +227,22 @@ def test_a_long_trajectory_planned_coarse_to_fine_holds_every_constraint() -> No
     assert "refined from a plan of 101 samples" in r.message
     assert plan_violations(problem, r) == []
     assert r.metrics is not None and r.metrics.cyclic_residual <= 1e-6
+
+
+def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_last() -> None:
+    # robustness case 088: a full-orientation floor polygon whose tool yaw turns at the
+    # corners; every cold guess ends infeasible, a plan from every other sample solves
+    case = Case.load(Path(__file__).parents[1] / "bench" / "cases" / "088-floor_polygon.json")
+    problem = case.problem(max_solve_time_s=60.0)
+    assert coarse_indices(problem) is None  # too short for the usual coarse-to-fine
+    idx = coarse_indices(problem, LAST_RESORT_MIN_INTERVALS, LAST_RESORT_MAX_COARSE_STEP_S,
+                         LAST_RESORT_FACTORS)
+    assert idx is not None and idx.size == 78
+    r = Planner().plan(problem)
+    assert r.success, r.message
+    assert "refined from a plan of 78 samples" in r.message
+    assert "after the initial guesses failed" in r.message
+    assert plan_violations(problem, r) == []
 
 
 def test_time_budget_stops_the_solve_and_says_so() -> None:
