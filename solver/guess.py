@@ -27,7 +27,7 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
 6. Velocities and commands by finite differences, clipped to the limits.
 Long trajectories (300 intervals and more) are not guessed this way but planned on a coarser
 grid first; ``from_coarse_plan`` resamples that plan onto the full grid (see the end of this
-module).
+module). A shorter path whose guesses all fail gets the same treatment as a last resort.
 """
 
 from __future__ import annotations
