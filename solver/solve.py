@@ -27,7 +27,7 @@ from solver.guess import (
     initial_guess,
 )
 from solver.metrics import check_plan, compute_metrics, ee_poses_world
-from solver.problem import PlanningProblem, matrix_to_quat_xyzw
+from solver.problem import Boundary, PlanningProblem, matrix_to_quat_xyzw
 from solver.result import Diagnostic, PlanResult, Status, WarmStart, status_from_ipopt
 from solver.transcription import StructureKey, Transcription
 
@@ -278,8 +278,49 @@ class Planner:
                 last.message += f" [after the initial guesses failed: {final.status.value}]"
                 last.iterations += final.iterations
                 final = last
+        spent = time.perf_counter() - t_start - build_time
+        if (not final.success and final.status is not Status.TIME_LIMIT and problem.cyclic
+                and spent < 0.9 * problem.max_solve_time_s):
+            closed, build_time = self._close_open_plan(problem, key, t_start, build_time)
+            if closed is not None and closed.success:
+                closed.message += f" [after the initial guesses failed: {final.status.value}]"
+                closed.iterations += final.iterations
+                final = closed
         final.solve_time_s = time.perf_counter() - t_start - build_time
         return final
+
+    def _close_open_plan(self, problem: PlanningProblem, key: StructureKey, t_start: float,
+                         build_time: float) -> tuple[PlanResult | None, float]:
+        """Last resort for a cyclic plan: plan the path open, then close that plan's loop.
+
+        Without the wrap (free boundary velocities) a path can solve where every cyclic guess
+        fails (robustness case 132: a fixed start 0.8 m from a wall ellipse); its plan, start
+        and end apart, then seeds the cyclic solve. Returns (plan or None, build time).
+        """
+        left = problem.max_solve_time_s - (time.perf_counter() - t_start - build_time)
+        open_problem = dataclasses.replace(problem, cyclic=False, boundary=Boundary.FREE,
+                                           max_solve_time_s=max(_COARSE_BUDGET_SHARE * left,
+                                                                1e-3))
+        ro = self.plan(open_problem)
+        build_time += ro.build_time_s
+        if not ro.success:
+            return None, build_time
+        assert ro.q_rad is not None and ro.qdot_rad_s is not None
+        assert ro.base_pose_world is not None and ro.qddot_rad_s2 is not None
+        assert ro.base_cmd is not None
+        X = np.hstack([ro.q_rad, ro.qdot_rad_s, ro.base_pose_world])
+        U = np.hstack([ro.qddot_rad_s2[:-1], ro.base_cmd[:-1]])
+        # The laps the open plan's heading winds over the path: the loop closes on those.
+        winding = int(np.round((X[-1, -1] - X[0, -1]) / (2 * np.pi)))
+        built, cold_build = self._get(key, "cold")
+        build_time += cold_build
+        tr = built.tr
+        result = self._attempt(problem, built, build_time, t_start, ro.solve_time_s,
+                               tr.pack(X, U), np.zeros(tr.n_w), np.zeros(tr.n_g), winding,
+                               ro.q_rad, None)
+        result.message += f" [closed from an open plan, {ro.iterations} iterations]"
+        result.iterations += ro.iterations
+        return result, build_time
 
     def _refine(self, problem: PlanningProblem, key: StructureKey, t_start: float,
                 build_time: float, idx: np.ndarray | None

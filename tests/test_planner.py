@@ -245,6 +245,18 @@ def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_l
     assert plan_violations(problem, r) == []
 
 
+def test_a_cyclic_path_whose_guesses_all_fail_is_closed_from_an_open_plan_at_last() -> None:
+    # robustness case 132: a wall ellipse 4 m across from a fixed start 0.8 m away; every
+    # cyclic guess ends at its iteration budget, the open path solves and its plan closes
+    case = Case.load(Path(__file__).parents[1] / "bench" / "cases" / "132-wall_ellipse.json")
+    problem = case.problem(max_solve_time_s=60.0)
+    r = Planner().plan(problem)
+    assert r.success, r.message
+    assert "closed from an open plan" in r.message
+    assert plan_violations(problem, r) == []
+    assert r.metrics is not None and r.metrics.cyclic_residual <= 1e-6
+
+
 def test_time_budget_stops_the_solve_and_says_so() -> None:
     t, p, o = ellipse()
     r = plan(PlanningProblem(t, p, o, cyclic=True, max_solve_time_s=0.05))
