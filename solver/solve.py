@@ -3,7 +3,9 @@
 ``plan(problem)`` is the entry point; a :class:`Planner` holds the per-process cache of built
 NLPs (one per :class:`StructureKey` and way of starting), so repeated request shapes skip the
 build. Long trajectories are planned coarse-to-fine (``Planner._refine``): first on every few
-samples, then on all of them from that plan.
+samples, then on all of them from that plan. When every initial guess fails, two last resorts
+follow: coarse-to-fine from every other sample for a shorter path, and for a cyclic one the
+open path's plan closed into a loop (``Planner._close_open_plan``).
 """
 
 from __future__ import annotations
