@@ -108,6 +108,11 @@ _COARSE_BUDGET_SHARE = 0.5
 _COLD_FALLBACK_MIN_S = 10.0
 
 
+def _laps(phi_rad: np.ndarray) -> int:
+    """Whole turns a heading series winds from its first to its last value."""
+    return int(np.round((phi_rad[-1] - phi_rad[0]) / (2 * np.pi)))
+
+
 class _Built:
     def __init__(self, key: StructureKey, start: str) -> None:
         self.tr = Transcription(key, start=start, callback_factory=_Budget)
@@ -223,7 +228,7 @@ class Planner:
             built, build_time = self._get(key, "warm")
             tr = built.tr
             X_ws, _ = tr.unpack(warm_start.x)
-            winding = int(np.round((X_ws[-1, -1] - X_ws[0, -1]) / (2 * np.pi)))
+            winding = _laps(X_ws[:, -1])
             warm = self._attempt(problem, built, build_time, t_start, 0.0, warm_start.x,
                                  warm_start.lam_x, warm_start.lam_g, winding,
                                  warm_start.q_posture, None)
@@ -270,24 +275,23 @@ class Planner:
         if used:
             final.message += f" [after a coarse-to-fine attempt that failed in {used} iterations]"
             final.iterations += used
-        spent = time.perf_counter() - t_start - build_time
-        if (not final.success and final.status is not Status.TIME_LIMIT and idx is None
-                and spent < 0.9 * problem.max_solve_time_s):
-            last_idx = coarse_indices(problem, LAST_RESORT_MIN_INTERVALS,
-                                      LAST_RESORT_MAX_COARSE_STEP_S, LAST_RESORT_FACTORS)
-            last, build_time, _ = self._refine(problem, key, t_start, build_time, last_idx)
+        # Last resorts, in turn, while the guesses' plan fails and time is left.
+        for resort in ("coarse", "open"):
+            spent = time.perf_counter() - t_start - build_time
+            if (final.success or final.status is Status.TIME_LIMIT
+                    or spent >= 0.9 * problem.max_solve_time_s):
+                break
+            last: PlanResult | None = None
+            if resort == "coarse" and idx is None:
+                last_idx = coarse_indices(problem, LAST_RESORT_MIN_INTERVALS,
+                                          LAST_RESORT_MAX_COARSE_STEP_S, LAST_RESORT_FACTORS)
+                last, build_time, _ = self._refine(problem, key, t_start, build_time, last_idx)
+            elif resort == "open" and problem.cyclic:
+                last, build_time = self._close_open_plan(problem, key, t_start, build_time)
             if last is not None and last.success:
                 last.message += f" [after the initial guesses failed: {final.status.value}]"
                 last.iterations += final.iterations
                 final = last
-        spent = time.perf_counter() - t_start - build_time
-        if (not final.success and final.status is not Status.TIME_LIMIT and problem.cyclic
-                and spent < 0.9 * problem.max_solve_time_s):
-            closed, build_time = self._close_open_plan(problem, key, t_start, build_time)
-            if closed is not None and closed.success:
-                closed.message += f" [after the initial guesses failed: {final.status.value}]"
-                closed.iterations += final.iterations
-                final = closed
         final.solve_time_s = time.perf_counter() - t_start - build_time
         return final
 
@@ -313,7 +317,7 @@ class Planner:
         X = np.hstack([ro.q_rad, ro.qdot_rad_s, ro.base_pose_world])
         U = np.hstack([ro.qddot_rad_s2[:-1], ro.base_cmd[:-1]])
         # The laps the open plan's heading winds over the path: the loop closes on those.
-        winding = int(np.round((X[-1, -1] - X[0, -1]) / (2 * np.pi)))
+        winding = _laps(X[:, -1])
         built, cold_build = self._get(key, "cold")
         build_time += cold_build
         tr = built.tr
@@ -364,7 +368,7 @@ class Planner:
         assert rc.base_pose_world is not None and rc.qddot_rad_s2 is not None
         assert rc.base_cmd is not None
         base = rc.base_pose_world
-        winding = int(np.round((base[-1, 2] - base[0, 2]) / (2 * np.pi))) if problem.cyclic else 0
+        winding = _laps(base[:, 2]) if problem.cyclic else 0
         t0 = time.perf_counter()
         guess = from_coarse_plan(problem, idx, rc.q_rad, rc.qdot_rad_s, base,
                                  rc.qddot_rad_s2, rc.base_cmd, winding)

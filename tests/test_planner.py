@@ -229,11 +229,16 @@ def test_a_long_trajectory_planned_coarse_to_fine_holds_every_constraint() -> No
     assert r.metrics is not None and r.metrics.cyclic_residual <= 1e-6
 
 
+def _saved_case(name: str) -> PlanningProblem:
+    """A robustness case saved under bench/cases, as the benchmark plans it (60 s budget)."""
+    case = Case.load(Path(__file__).parents[1] / "bench" / "cases" / f"{name}.json")
+    return case.problem(max_solve_time_s=60.0)
+
+
 def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_last() -> None:
     # robustness case 088: a full-orientation floor polygon whose tool yaw turns at the
     # corners; every cold guess ends infeasible, a plan from every other sample solves
-    case = Case.load(Path(__file__).parents[1] / "bench" / "cases" / "088-floor_polygon.json")
-    problem = case.problem(max_solve_time_s=60.0)
+    problem = _saved_case("088-floor_polygon")
     assert coarse_indices(problem) is None  # too short for the usual coarse-to-fine
     idx = coarse_indices(problem, LAST_RESORT_MIN_INTERVALS, LAST_RESORT_MAX_COARSE_STEP_S,
                          LAST_RESORT_FACTORS)
@@ -248,8 +253,7 @@ def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_l
 def test_a_cyclic_path_whose_guesses_all_fail_is_closed_from_an_open_plan_at_last() -> None:
     # robustness case 132: a wall ellipse 4 m across from a fixed start 0.8 m away; every
     # cyclic guess ends at its iteration budget, the open path solves and its plan closes
-    case = Case.load(Path(__file__).parents[1] / "bench" / "cases" / "132-wall_ellipse.json")
-    problem = case.problem(max_solve_time_s=60.0)
+    problem = _saved_case("132-wall_ellipse")
     r = Planner().plan(problem)
     assert r.success, r.message
     assert "closed from an open plan" in r.message
