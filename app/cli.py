@@ -69,7 +69,9 @@ def _plan_local(raw: Any) -> tuple[int, dict[str, Any]]:
         return 422, {"status": "invalid_request", "message": f"{exc.field}: {exc.reason}",
                      "detail": [{"loc": field_loc(exc.field), "msg": exc.reason,
                                  "type": "value_error"}]}
-    outcome = plan_job(problem)
+    note = ("warm_start_plan_id needs the service (--url): planned cold"
+            if req.warm_start_plan_id is not None else "")
+    outcome = plan_job(problem, note=note)
     return outcome.http_status, json.loads(outcome.body)
 
 
@@ -101,6 +103,8 @@ def summary(code: int, body: dict[str, Any], wall_s: float) -> str:
         lines.append(f"solver: {s.get('iterations')} iterations ({s.get('ipopt_status')}), "
                      f"build {s.get('build_time_s', 0):.2f} s, "
                      f"solve {s.get('solve_time_s', 0):.2f} s")
+        if body.get("plan_id"):
+            lines.append(f"plan_id: {body['plan_id']} (warm_start_plan_id of a re-plan)")
     for d in (body.get("detail") or [])[:10]:
         lines.append(f"  {'.'.join(str(p) for p in d['loc'] if p != 'body')}: {d['msg']}")
     for d in (body.get("diagnostics") or [])[:10]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 import re
 from dataclasses import dataclass
 from typing import Any
@@ -178,7 +179,8 @@ def diagnostics(result: PlanResult) -> list[dict[str, Any]]:
 
 @dataclass
 class PlanOutcome:
-    """What a worker sends back: the HTTP status, the JSON body, and fields for the log line."""
+    """What a worker sends back: the HTTP status, the JSON body, and fields for the log line;
+    with a plan, its warm-start data (pickled, opaque to the HTTP process)."""
 
     http_status: int
     body: bytes
@@ -186,6 +188,8 @@ class PlanOutcome:
     iterations: int
     build_time_s: float
     solve_time_s: float
+    warm_start: bytes | None = None
+    warm_started: bool = False
 
 
 def result_to_body(result: PlanResult, problem: PlanningProblem) -> tuple[int, dict[str, Any]]:
@@ -217,12 +221,27 @@ def result_to_body(result: PlanResult, problem: PlanningProblem) -> tuple[int, d
     return 200, _finite_or_none(body)
 
 
-def plan_job(problem: PlanningProblem) -> PlanOutcome:
-    """Run the core on ``problem`` and pack the answer; runs inside a solver worker process."""
-    from solver.solve import plan  # imported here: workers pay the CasADi import, not the server
+def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
+             plan_id: str | None = None, note: str = "",
+             max_warm_start_bytes: int = 0) -> PlanOutcome:
+    """Run the core on ``problem`` and pack the answer; runs inside a solver worker process.
 
+    ``warm_start``: a blob of an earlier outcome to start from; ``plan_id``: the id to give this
+    plan, when its blob fits in ``max_warm_start_bytes`` (the outcome then carries the blob);
+    ``note``: appended to the message.
+    """
+    # imported here: workers pay the CasADi import, not the server
+    from solver.solve import plan
+    from solver.transcription import StructureKey
+
+    ws = pickle.loads(warm_start) if warm_start is not None else None  # noqa: S301 - our own
+    notes = [note] if note else []
+    if ws is not None and ws.key != StructureKey.of(problem):
+        notes.append("warm start ignored: that plan has another shape (sample count, modes or "
+                     "robot); planned cold")
+        ws = None
     try:
-        result = plan(problem)
+        result = plan(problem, warm_start=ws)
     except ProblemError as exc:  # a check only the core can make (it names the field)
         body = {"status": "invalid_request", "message": f"{exc.field}: {exc.reason}",
                 "detail": [{"loc": field_loc(exc.field), "msg": exc.reason,
@@ -230,11 +249,21 @@ def plan_job(problem: PlanningProblem) -> PlanOutcome:
                 "diagnostics": None, "solver": None, "known_robots": None}
         return PlanOutcome(http_status=422, body=dumps(body), status="invalid_request",
                            iterations=0, build_time_s=0.0, solve_time_s=0.0)
+    for text in notes:
+        result.message += f" [{text}]"
     code, body = result_to_body(result, problem)
+    blob = None
+    if code == 200 and plan_id is not None and result.warm_start is not None:
+        blob = pickle.dumps(result.warm_start, protocol=pickle.HIGHEST_PROTOCOL)
+        if len(blob) <= max_warm_start_bytes:
+            body["plan_id"] = plan_id  # only for a plan the server can keep
+        else:
+            blob = None
     return PlanOutcome(http_status=code, body=dumps(body), status=_status_value(result.status),
                        iterations=int(result.iterations),
                        build_time_s=float(result.build_time_s),
-                       solve_time_s=float(result.solve_time_s))
+                       solve_time_s=float(result.solve_time_s), warm_start=blob,
+                       warm_started=result.warm_started)
 
 
 def dumps(body: Any) -> bytes:

@@ -45,6 +45,7 @@ from app.schemas import (
     RobotSummary,
 )
 from app.settings import Settings
+from app.warmstarts import WarmStartStore
 from app.workers import (
     JobFailedError,
     PoolBusyError,
@@ -281,6 +282,8 @@ def create_app(settings: Settings | None = None, pool: WorkerPool | None = None)
     )
     app.state.settings = settings
     app.state.pool = pool
+    app.state.warm_starts = WarmStartStore(settings.warm_start_plans,
+                                           int(settings.warm_start_mib * 2**20))
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST"], allow_headers=["*"],
@@ -395,8 +398,19 @@ def create_app(settings: Settings | None = None, pool: WorkerPool | None = None)
         timeout_s = (problem.max_solve_time_s + settings_.grace_s
                      + settings_.grace_per_sample_s * n)
         plan_log["budget_s"] = float(problem.max_solve_time_s)
+        store: WarmStartStore = request.app.state.warm_starts
+        blob, note = None, ""
+        if body.warm_start_plan_id is not None:
+            blob = store.get(body.warm_start_plan_id)
+            if not store.enabled:
+                note = "warm starts are off on this server (MMPLAN_WARM_START_*): planned cold"
+            elif blob is None:
+                note = (f"warm start plan {body.warm_start_plan_id} is unknown or expired: "
+                        "planned cold")
+        plan_id = store.new_id() if store.enabled else None
         try:
-            outcome: PlanOutcome = await pool.run(plan_job, problem, timeout_s=timeout_s)
+            outcome: PlanOutcome = await pool.run(plan_job, problem, blob, plan_id, note,
+                                                  store.max_bytes, timeout_s=timeout_s)
         except PoolBusyError as exc:
             plan_log["plan_status"] = "busy"
             return error(503, "busy", f"{exc}; retry in {settings_.retry_after_s} s",
@@ -423,7 +437,10 @@ def create_app(settings: Settings | None = None, pool: WorkerPool | None = None)
             return error(500, "internal_error", "the planner failed unexpectedly; the server "
                          f"log has the details under request_id={rid}")
         plan_log.update(plan_status=outcome.status, iterations=outcome.iterations,
-                        build_time_s=outcome.build_time_s, solve_time_s=outcome.solve_time_s)
+                        build_time_s=outcome.build_time_s, solve_time_s=outcome.solve_time_s,
+                        warm_start=outcome.warm_started)
+        if outcome.warm_start is not None and plan_id is not None:
+            store.put(plan_id, outcome.warm_start)
         return Response(outcome.body, status_code=outcome.http_status,
                         media_type="application/json")
 

@@ -117,7 +117,14 @@ class PlanRequest(_Strict):
         "one-time NLP build of a new request shape comes on top); capped by the server's "
         "setting")
     max_iterations: Annotated[int, Field(ge=1, le=100000)] | None = Field(
-        None, description="Ipopt iteration cap")
+        None, description="Ipopt iteration cap of each solve (default 1000; a cold plan's "
+        "first initial guess gets at most 400 of them and each further guess 250 before the "
+        "next is tried)")
+    warm_start_plan_id: Annotated[str, Field(pattern=r"^[0-9a-f]{32}$")] | None = Field(
+        None, description="the plan_id of an earlier plan of the same shape (sample count, "
+        "orientation and tracking mode, cyclic, robot) to start from: a re-plan of a nudged or "
+        "shifted path then takes a few iterations. An unknown or expired id, or a plan of "
+        "another shape, is planned cold and the message says so")
 
 
 # ----------------------------------------------------------------------------------- responses
@@ -231,6 +238,9 @@ class PlanResponse(BaseModel):
     diagnostics: list[DiagnosticOut] = Field(description="limits that bind and other notes")
     solver: SolverInfo
     ros: RosPlan
+    plan_id: str | None = Field(
+        None, description="names this plan for a later request's warm_start_plan_id (kept "
+        "while the server holds it: the most recent plans, see the warm_start_* settings)")
 
 
 class ErrorDetail(BaseModel):

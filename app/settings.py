@@ -35,6 +35,10 @@ class Settings(BaseSettings):
     grace_per_sample_s: float = Field(0.01, ge=0,
                                       description="more slack per sample: the build grows with N")
     retry_after_s: int = Field(5, ge=1, description="Retry-After sent with 503 when busy")
+    warm_start_plans: int = Field(64, ge=0, le=100000,
+                                  description="recent plans kept for warm_start_plan_id (0: none)")
+    warm_start_mib: float = Field(256.0, ge=0,
+                                  description="memory those plans may take, MiB")
     cors_origins: list[str] = Field(default_factory=list,
                                     description="allowed CORS origins (JSON list); none by default")
     log_level: str = Field("info")

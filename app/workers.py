@@ -35,6 +35,7 @@ log = logging.getLogger("mmplan.workers")
 
 
 WORKER_NICENESS = 5
+SOLVER_THREADS = "1"
 
 
 class PoolBusyError(Exception):
@@ -175,6 +176,13 @@ class WorkerPool:
             self._closed = False
             self._executor = ThreadPoolExecutor(max_workers=self.capacity,
                                                 thread_name_prefix="mmplan-pool")
+            # One BLAS/OpenMP thread per worker (the pool runs about one worker per core): a
+            # second thread gave no speed-up (1.9 s for a 1600-sample plan either way) but
+            # doubled the CPU time, taking the other worker's core. Set here, in the parent,
+            # because a spawned worker inherits the environment and its imports (NumPy,
+            # Pinocchio) start their thread pools before any of its own code runs.
+            for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+                os.environ.setdefault(var, SOLVER_THREADS)
             for _ in range(self.size):
                 worker = self._spawn()
                 self._idle.put(worker)

@@ -374,7 +374,7 @@ def run_kill_fault(url: str, server_pid: int, n_samples: int = 300) -> dict[str,
     }
 
 
-def run_budget(url: str, budgets_s: list[float], n_samples: int = 1200, workers: int = 2,
+def run_budget(url: str, budgets_s: list[float], n_samples: int = 2400, workers: int = 2,
                full: bool = False, repeats: int = 1) -> dict[str, Any]:
     """Solves whose budget is too short for them: where they stop and what they say.
 
@@ -453,7 +453,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--checkpoint", type=int, default=50)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-faults", action="store_true")
-    ap.add_argument("--budgets", default="0.5,1,2,4", help="time budgets (s) of the overrun test")
+    ap.add_argument("--budgets", default="0.5,1,2", help="time budgets (s) of the overrun test")
     ap.add_argument("--budget-repeats", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=1200.0, help="stop the load after this")
     args = ap.parse_args(argv)

@@ -5,7 +5,9 @@
 Plan time = initial guess + Ipopt solve + result (what a request pays once the NLP of its
 structure is built); the one-time build is reported apart. Warm: a re-plan of the same
 structure for a target shifted by 2 cm, warm-started from the previous plan (primal and
-dual). Runs in one process, one after another, so ratios compare like with like.
+dual). From its optimum: a cold solve (the cold plans' NLP and options) started at the cold
+plan's own optimum, primal values only: the floor of any cold plan, whatever its guess. Runs
+in one process, one after another, so ratios compare like with like.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from solver import PlanningProblem
-from solver.solve import Planner
+from solver.result import PlanResult
+from solver.solve import Planner, _laps
 from solver.trajectories import SEED_TRAJECTORIES, ellipse
 
 
@@ -44,6 +47,21 @@ def _row(results: list, build_s: float) -> dict:
     }
 
 
+def _from_optimum(planner: Planner, problem: PlanningProblem, plan: PlanResult,
+                  repeats: int) -> list[PlanResult]:
+    """Cold solves started at ``plan``'s own optimum, primal values only (no multipliers).
+
+    The best any initial guess could do: what a cold plan costs even with a perfect guess.
+    """
+    assert plan.warm_start is not None
+    built, _ = planner._get(plan.warm_start.key, "cold")  # the cold plans' own NLP
+    X, _ = built.tr.unpack(plan.warm_start.x)
+    zeros_x, zeros_g = np.zeros(built.tr.n_w), np.zeros(built.tr.n_g)
+    return [planner._attempt(problem, built, 0.0, time.perf_counter(), 0.0, plan.warm_start.x,
+                             zeros_x, zeros_g, _laps(X[:, -1]), plan.warm_start.q_posture, None)
+            for _ in range(repeats)]
+
+
 def bench_seed(repeats: int) -> dict:
     out = {}
     for name, make in SEED_TRAJECTORIES.items():
@@ -56,11 +74,14 @@ def bench_seed(repeats: int) -> dict:
         warm_first = planner.plan(shifted, warm_start=first)  # builds the warm-start NLP
         warm = [planner.plan(shifted, warm_start=first) for _ in range(repeats)]
         out[name] = {"cold": _row(cold, first.build_time_s),
-                     "warm": _row(warm, warm_first.build_time_s)}
+                     "warm": _row(warm, warm_first.build_time_s),
+                     "from_optimum": _row(_from_optimum(planner, problem, first, repeats), 0.0)}
         print(f"{name}: cold {out[name]['cold']['plan_time_median_s'] * 1e3:.0f} ms "
               f"({out[name]['cold']['iterations']} it), warm "
               f"{out[name]['warm']['plan_time_median_s'] * 1e3:.0f} ms "
-              f"({out[name]['warm']['iterations']} it), build {first.build_time_s:.2f} s",
+              f"({out[name]['warm']['iterations']} it), from its optimum "
+              f"{out[name]['from_optimum']['plan_time_median_s'] * 1e3:.0f} ms "
+              f"({out[name]['from_optimum']['iterations']} it), build {first.build_time_s:.2f} s",
               file=sys.stderr)
     return out
 

@@ -20,7 +20,8 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
 4. A fixed start pose is blended into that path over the time the turn and the drive need;
    fixed start joints seed the IK first (their elbow and wrist branch is the one to keep).
 5. Whole-body IK for all samples at once (damped Gauss-Newton over base x, y, phi and the
-   joints, vectorised across samples with one mapped CasADi call per iteration): positions
+   joints, vectorised across samples with one mapped CasADi call per iteration, evaluated
+   in place on numpy buffers): positions
    first, orientation ramped in, priors fading, each sample pulled towards its neighbours so
    one arm branch holds along the path. Seeds: the spec's nominal posture, then its other IK
    seeds if targets are missed (UR: wrist_2 near 0 for the top of the reach).
@@ -202,8 +203,44 @@ def _ik_function(robot: str, mode: OrientationMode, n_samples: int) -> ca.Functi
     elif mode is OrientationMode.TOOL_AXIS:
         res.append(_ROT_WEIGHT_M * (R[:, 2] - R_ref[:, 2]))
     r = ca.vertcat(*res)
-    f = ca.Function("ik_res", [z, p_ref, R_vec], [r, ca.jacobian(r, z)])
+    f = ca.Function("ik_res", [z, p_ref, R_vec], [r, ca.densify(ca.jacobian(r, z))])
     return f.map(n_samples, "serial")
+
+
+class _IKEvaluator:
+    """Evaluates an ``_ik_function`` on numpy arrays in place, through CasADi's buffer API.
+
+    Converting its DM outputs to numpy cost more than the evaluation itself (~1 ms per call
+    at 200 samples, 25 calls per IK).
+    """
+
+    def __init__(self, f: ca.Function, n_samples: int, p_ref: np.ndarray,
+                 R_cols: np.ndarray) -> None:
+        self._buf, self._eval = f.buffer()
+        self.nr = f.size1_out(0)
+        self.m = f.size1_in(0)
+        self._z = np.zeros((n_samples, self.m))
+        # CasADi keeps raw pointers to these arrays: they are only ever written in place, never
+        # replaced. Own copies, so new targets never land in the caller's arrays.
+        self._p = np.array(p_ref, dtype=float, order="C")  # (n_samples, 3)
+        self._R = np.array(R_cols, dtype=float, order="C")  # (n_samples, 9), column-major
+        self._r = np.zeros((n_samples, self.nr))
+        self._J = np.zeros((n_samples, self.m, self.nr))
+        for i, a in enumerate((self._z, self._p, self._R)):
+            self._buf.set_arg(i, memoryview(a))
+        self._buf.set_res(0, memoryview(self._r))
+        self._buf.set_res(1, memoryview(self._J))
+
+    def set_targets(self, p_ref: np.ndarray, R_cols: np.ndarray) -> None:
+        """New target positions (n_samples, 3) and column-major rotations (n_samples, 9)."""
+        self._p[...] = p_ref
+        self._R[...] = R_cols
+
+    def __call__(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals (n_samples, nr) and Jacobians (n_samples, nr, m) at the poses ``Z``."""
+        self._z[...] = Z
+        self._eval()
+        return self._r.copy(), self._J.transpose(0, 2, 1).copy()
 
 
 def _nominal_offset_base(robot: str, z_world: np.ndarray) -> np.ndarray:
@@ -234,9 +271,8 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
     p = problem.positions_world_m
     R_ref = problem.target_rotations()
     prior = Z.copy()
-    ik = _ik_function(problem.robot, problem.orientation, N + 1)
-    P_in = ca.DM(p.T)
-    R_in = ca.DM(np.stack([Rk.ravel(order="F") for Rk in R_ref], axis=1))
+    ik = _IKEvaluator(_ik_function(problem.robot, problem.orientation, N + 1), N + 1, p,
+                      np.stack([Rk.ravel(order="F") for Rk in R_ref]))
     lam_base = np.array([0.3, 0.3, 0.3])
     lam_q = np.full(n, 0.02)
     lam_smooth = 0.2
@@ -248,9 +284,7 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
     for it in range(iterations):
         if time.perf_counter() > deadline:
             break  # out of time: the solve will report the budget
-        r_dm, J_dm = ik(ca.DM(Z.T), P_in, R_in)
-        r = np.asarray(r_dm).T  # (N+1, nr)
-        J = np.asarray(J_dm).reshape(r.shape[1], N + 1, m).transpose(1, 0, 2)
+        r, J = ik(Z)  # (N+1, nr), (N+1, nr, m)
         pos_err = np.linalg.norm(r[:, :3], axis=1)
         # Continuation: reach the positions first, then bring the orientation in; straight
         # from the nominal posture the least squares stalls in local minima near the
@@ -341,7 +375,8 @@ def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
     assert lim is not None and problem.orientation is not None
     p = problem.positions_world_m
     R_ref = problem.target_rotations()
-    ik = _ik_function(problem.robot, problem.orientation, 1)
+    ik = _IKEvaluator(_ik_function(problem.robot, problem.orientation, 1), 1, p[:1],
+                      R_ref[0].ravel(order="F")[None, :])
     m = Z.shape[1]
     q_lo = np.asarray(lim.q_min_rad) + 1e-3
     q_hi = np.asarray(lim.q_max_rad) - 1e-3
@@ -354,16 +389,17 @@ def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
         z = out[k].copy() if k == 0 else np.concatenate([out[k, :3], out[k - 1, 3:]])
         anchor = z.copy()
         Rk = R_ref[k].ravel(order="F")
+        ik.set_targets(p[k], Rk)
         for _ in range(iterations):
-            r_dm, J_dm = ik(z, p[k], Rk)
-            r, J = np.asarray(r_dm).ravel(), np.asarray(J_dm)
+            r1, J1 = ik(z)
+            r, J = r1[0], J1[0]
             H = J.T @ J + np.diag(reg)
             dz = -np.linalg.solve(H, J.T @ r + reg * (z - anchor))
             dz[fixed[k]] = 0.0
             z += dz / max(1.0, float(np.max(np.abs(dz[3:]))) / 0.5)
             z[3:] = np.clip(z[3:], q_lo, q_hi)
-        r_dm, _ = ik(z, p[k], Rk)
-        err[k] = float(np.linalg.norm(np.asarray(r_dm).ravel()[:3]))
+        r1, _ = ik(z)
+        err[k] = float(np.linalg.norm(r1[0, :3]))
         out[k] = z
     return out, err
 
@@ -530,8 +566,10 @@ REFINE_MIN_INTERVALS = 300
 REFINE_MAX_COARSE_STEP_S = 0.25
 REFINE_FACTORS = (4, 3, 2)
 # A shorter path whose cold strategies all fail gets one more try coarse-to-fine, from every
-# other sample: a coarse plan finds other (and on the seed's paths cheaper) optima
-# (robustness case 088 solves only this way).
+# other sample: a coarse plan leads to other local optima (robustness case 088 solves only this
+# way). On the seed's paths they are no better: their objective is lower only through the
+# posture pull (towards the coarse plan instead of the IK guess); smoothness and base path are
+# within 20 % either way (third session).
 LAST_RESORT_MIN_INTERVALS = 40
 LAST_RESORT_MAX_COARSE_STEP_S = 0.5
 LAST_RESORT_FACTORS = (2,)

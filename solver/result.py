@@ -112,7 +112,8 @@ class PlanResult:
     metrics: Metrics | None = None
     diagnostics: list[Diagnostic] = field(default_factory=list)
     objective: float | None = None
-    warm_start: WarmStart | None = None
+    warm_start: WarmStart | None = None  # this plan's values, to warm-start a re-plan
+    warm_started: bool = False  # whether this plan came from a given warm start
     joint_names: tuple[str, ...] = ()
 
     @property

@@ -99,6 +99,11 @@ class _Budget(ca.Callback):
 
 
 _ALTERNATIVE_MAX_ITERATIONS = 250
+# The first guess gets more, but not all of max_iterations: a solve still going after 400
+# iterations does better giving way to the next guess. Capped (third session, 200 robustness
+# cases), 9 cases took another path, each faster (case 131 16 s instead of 34 s, 061 10 s
+# instead of 20 s), the same 189 of 190 solved, 445 s in all instead of 485 s.
+_FIRST_GUESS_MAX_ITERATIONS = 400
 
 
 # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
@@ -224,6 +229,7 @@ class Planner:
         if warm_start is not None and warm_start.key != key:
             warm_start = None  # a plan of another structure cannot seed this one
         build_time = 0.0
+        warm_note = ""
         if warm_start is not None:
             built, build_time = self._get(key, "warm")
             tr = built.tr
@@ -233,11 +239,15 @@ class Planner:
                                  warm_start.lam_x, warm_start.lam_g, winding,
                                  warm_start.q_posture, None)
             if warm.success or warm.status is Status.TIME_LIMIT:
+                warm.message += " [warm-started from the given plan]"
+                warm.warm_started = True
                 return warm
             # A warm start from a plan too different to help: plan cold.
+            warm_note = f" [the warm start ended {warm.status.value}: planned cold]"
         idx = coarse_indices(problem)
         refined, build_time, used = self._refine(problem, key, t_start, build_time, idx)
         if refined is not None:
+            refined.message += warm_note
             return refined
 
         built, cold_build = self._get(key, "cold")
@@ -255,8 +265,8 @@ class Planner:
             guess_time = time.perf_counter() - t0
             zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
             # Alternatives get a bounded effort: where they help they converge quickly.
-            max_it = problem.max_iterations if not tried else min(problem.max_iterations,
-                                                                   _ALTERNATIVE_MAX_ITERATIONS)
+            cap = _ALTERNATIVE_MAX_ITERATIONS if tried else _FIRST_GUESS_MAX_ITERATIONS
+            max_it = min(problem.max_iterations, cap)
             result = self._attempt(problem, built, build_time, t_start, guess_time,
                                    tr.pack(guess.X, guess.U), zeros_x, zeros_g,
                                    guess.winding, guess.X[:, : tr.n], guess.ik_error_m,
@@ -292,6 +302,7 @@ class Planner:
                 last.message += f" [after the initial guesses failed: {final.status.value}]"
                 last.iterations += final.iterations
                 final = last
+        final.message += warm_note
         final.solve_time_s = time.perf_counter() - t_start - build_time
         return final
 

@@ -12,6 +12,12 @@ first state reproduces every returned state (to the equality tolerance of the so
   smooth through omega = 0: the chord has length ``v h sinc(omega h / 2)`` along the mean
   heading ``phi + omega h / 2``. The nonholonomic constraint holds by construction.
 
+The Hessian of the Lagrangian is block diagonal over the stages and the constraint Jacobian
+block banded; both are assembled from per-stage SX derivatives (``_stage_derivatives``), which
+build in 0.03-0.4 s at any N and evaluate as fast as an expanded SX graph (CasADi's own
+derivatives of the whole NLP took 0.6 s to build at N = 100, and above 600 intervals, where the
+graph had to stay MX, evaluated 3-10x slower).
+
 Everything that varies between requests of one structure is a parameter (step lengths,
 reference poses, weights) or a bound (limits, tolerances, a fixed start, the winding number of a
 cyclic heading), so one built solver serves every request with the same sample count and modes.
@@ -31,6 +37,7 @@ from solver.problem import OrientationMode, PlanningProblem, TrackingMode
 
 INF = float("inf")
 
+# Only for CasADi's own derivatives (``block_derivatives=False``, the tests' reference).
 EXPAND_MAX_INTERVALS = 600
 
 # A warm start begins near the previous optimum with its multipliers: a small barrier and
@@ -93,16 +100,38 @@ def _sinc(u: ca.SX) -> ca.SX:
     return ca.if_else(small, 1.0 - u * u / 6.0, ca.sin(u) / u_safe)
 
 
+@dataclass(frozen=True)
+class _StageSymbols:
+    """The SX pieces of one stage that the block derivatives are built from."""
+
+    xs: ca.SX
+    us: ca.SX
+    hs: ca.SX
+    p_ref: ca.SX
+    R9: ca.SX
+    qref: ca.SX
+    node_wt: ca.SX
+    wts: ca.SX
+    ori_scale: ca.SX
+    node_cost: ca.SX
+    ctrl_cost: ca.SX
+    track: list[ca.SX]
+    step: ca.Function
+
+
 class Transcription:
     """The NLP of one :class:`StructureKey`, with index maps to fill bounds and read results.
 
     ``start`` picks how its solves begin (Ipopt options fixed at build): ``"cold"`` from an
     initial guess, ``"warm"`` from a previous plan with its multipliers, ``"refine"`` from a
-    coarser plan resampled onto this grid (see ``START_OPTIONS``).
+    coarser plan resampled onto this grid (see ``START_OPTIONS``). ``block_derivatives=False``
+    leaves the derivatives to CasADi (slower; kept as the reference the block ones are tested
+    against).
     """
 
     def __init__(self, key: StructureKey, start: str = "cold",
-                 callback_factory: Callable[[int, int, int], ca.Callback] | None = None) -> None:
+                 callback_factory: Callable[[int, int, int], ca.Callback] | None = None,
+                 block_derivatives: bool = True) -> None:
         t0 = time.perf_counter()
         self.key = key
         kin = kinematics_for(key.robot)
@@ -152,9 +181,9 @@ class Transcription:
         track = ca.Function("track", [xs, p_ref, R_ref], [e_pos, e_ori])
 
         # ---- decision vector and parameters -----------------------------------------------
-        # MX with mapped SX stage functions: the graph does not grow with N, so the NLP and its
-        # derivatives build in a fraction of a second at any sample count, while each stage
-        # still evaluates as compiled-in-memory SX.
+        # MX with mapped SX stage functions: the graph does not grow with N, so the NLP builds
+        # in a fraction of a second at any sample count, while each stage still evaluates as
+        # SX. Its derivatives are assembled from stage blocks too (``_stage_derivatives``).
         w = ca.MX.sym("w", self.n_w)
         W = ca.reshape(w[:N * stride], stride, N)
         Xs = ca.horzcat(W[:self.nx, :], w[N * stride:])  # nx x (N+1)
@@ -231,11 +260,21 @@ class Transcription:
             self.g_acc_wrap = np.arange(rows, rows + 2)
             rows += 2
         self.n_g = rows
-        nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}
+        g_all = ca.vertcat(*g)
+        nlp = {"x": w, "p": p, "f": cost, "g": g_all}
         opts: dict[str, object] = dict(IPOPT_OPTIONS)
-        # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with N
-        # (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
-        opts.setdefault("expand", N <= EXPAND_MAX_INTERVALS)
+        if block_derivatives:
+            # Derivatives assembled from per-stage SX blocks (see _stage_derivatives): they
+            # build in a fraction of a second at any N and evaluate as fast as expanded SX.
+            stage = _StageSymbols(xs, us, hs, p_ref, R9, qref_s, nw_s, wts_s, os_s, node_cost,
+                                  ctrl_cost, outs if exact else [], step)
+            hess, jac = self._stage_derivatives(stage, w, p, g_all, Xs, Us, h, P_ref, R_refs,
+                                                Q_ref, node_wt, wts, ori_scale)
+            opts.update({"hess_lag": hess, "jac_g": jac, "expand": False})
+        else:
+            # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with
+            # N (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
+            opts.setdefault("expand", N <= EXPAND_MAX_INTERVALS)
         opts.update(START_OPTIONS[start])  # how the solves of this instance begin
         self.n_p = int(p.shape[0])
         self.callback = None
@@ -245,6 +284,118 @@ class Transcription:
         self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
         self.has_ori = has_ori
         self.build_time_s = time.perf_counter() - t0
+
+    def _stage_derivatives(self, s: _StageSymbols, w: ca.MX, p: ca.MX, g_all: ca.MX, Xs: ca.MX,
+                           Us: ca.MX, h: ca.MX, P_ref: ca.MX, R_refs: ca.MX, Q_ref: ca.MX,
+                           node_wt: ca.MX, wts: ca.MX, ori_scale: ca.MX
+                           ) -> tuple[ca.Function, ca.Function]:
+        """Hessian of the Lagrangian and constraint Jacobian, assembled from stage blocks.
+
+        The decision vector is ``[z_0, ..., z_{N-1}, X_N]`` with ``z_k = (X_k, U_k)``. Every
+        nonlinear term (node and control costs, tracking at node k, the step of interval k)
+        depends on one ``z_k`` only (the defect is linear in ``X_{k+1}``), so the Hessian is
+        block diagonal: one SX function per block, mapped over the stages, its nonzeros laid
+        side by side. The Jacobian's nonzeros are the mapped stage Jacobians and the constant
+        entries of the linear constraints, permuted into column-major order. Exact, not an
+        approximation: a test compares both with CasADi's own derivatives.
+        """
+        nx, N = self.nx, self.N
+        xs, us, hs = s.xs, s.us, s.hs
+        z = ca.vertcat(xs, us)
+        track = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
+        n_tr = int(track.numel())  # tracking rows per node: 0 in weighted mode
+        defect = -s.step(xs, us, hs) / hs  # the stage's nonlinear part of (X_{k+1} - step) / h
+        sigma = ca.SX.sym("sigma")
+        lam_tr = ca.SX.sym("lam_tr", n_tr)
+        lam_dyn = ca.SX.sym("lam_dyn", nx)
+        node_in = [s.p_ref, s.R9, s.qref, s.node_wt, s.wts, s.ori_scale]
+        tracked = ca.dot(lam_tr, track) if n_tr else ca.SX(0)
+        L_stage = sigma * (s.node_cost + s.ctrl_cost) + tracked + ca.dot(lam_dyn, defect)
+        L_last = sigma * s.node_cost + tracked
+        H_stage = ca.triu(ca.hessian(L_stage, z)[0])
+        H_last = ca.triu(ca.hessian(L_last, xs)[0])
+        f_stage = ca.Function("hess_stage", [xs, us, hs, *node_in, sigma, lam_tr, lam_dyn],
+                              [H_stage.nz[:]])
+        f_last = ca.Function("hess_last", [xs, *node_in, sigma, lam_tr], [H_last.nz[:]])
+
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", self.n_g)
+        t0 = int(self.g_pos[0, 0]) if n_tr else 0
+        Lt = ca.reshape(lam_g[t0:t0 + n_tr * (N + 1)], n_tr, N + 1)
+        d0 = int(self.g_dyn[0, 0])
+        Ld = ca.reshape(lam_g[d0:d0 + nx * N], nx, N)
+        Xk, Uk, X_N = Xs[:, :N], Us, Xs[:, N]
+        nodes = [P_ref, R_refs, Q_ref, node_wt]
+        first = [a[:, :N] for a in nodes]
+        last = [a[:, N] for a in nodes]
+        H_nz = ca.vertcat(
+            ca.vec(f_stage.map(N)(Xk, Uk, h, *first, wts, ori_scale, lam_f, Lt[:, :N], Ld)),
+            f_last(X_N, *last, wts, ori_scale, lam_f, Lt[:, N]))
+        sp_H = ca.diagcat(*([H_stage.sparsity()] * N), H_last.sparsity())
+        hess = ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [ca.MX(sp_H, H_nz)],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+        # ---- Jacobian: (row, column, value) per entry, values in one vector -------------------
+        J_tr = ca.jacobian(track, xs)
+        J_dyn = ca.jacobian(defect, z)
+        f_jtr = ca.Function("jac_track", [xs, s.p_ref, s.R9], [J_tr.nz[:]])
+        f_jdyn = ca.Function("jac_defect", [xs, us, hs], [J_dyn.nz[:]])
+        rows: list[np.ndarray] = []
+        cols: list[np.ndarray] = []
+        vals: list[ca.MX] = []
+        n = self.n
+        if n_tr:
+            r, c = (np.array(v) for v in J_tr.sparsity().get_triplet())
+            rows.append((self.g_pos[:, :1] + r[None, :]).ravel())  # node k's rows: contiguous
+            cols.append((self._x_start[:, None] + c[None, :]).ravel())
+            vals.append(ca.vec(f_jtr.map(N + 1)(Xs, P_ref, R_refs)))
+        r, c = (np.array(v) for v in J_dyn.sparsity().get_triplet())
+        rows.append((self.g_dyn[:, :1] + r[None, :]).ravel())
+        cols.append((self._x_start[:N, None] + c[None, :]).ravel())
+        vals.append(ca.vec(f_jdyn.map(N)(Xk, Uk, h)))
+        rows.append(self.g_dyn.ravel())  # d defect_k / d X_{k+1} = I / h_k
+        cols.append((self._x_start[1:, None] + np.arange(nx)[None, :]).ravel())
+        vals.append(ca.vec(ca.repmat(1.0 / h, nx, 1)))
+        const_r: list[np.ndarray] = []
+        const_c: list[np.ndarray] = []
+        const_v: list[np.ndarray] = []
+
+        def linear(r_: np.ndarray, c_: np.ndarray, v_: float) -> None:
+            const_r.append(np.asarray(r_).ravel())
+            const_c.append(np.asarray(c_).ravel())
+            const_v.append(np.full(np.asarray(r_).size, v_))
+
+        if N >= 2:
+            base_u = self._u_start[:, None] + n + np.arange(2)[None, :]
+            linear(self.g_acc, base_u[:-1], -1.0)
+            linear(self.g_acc, base_u[1:], 1.0)
+        if self.key.cyclic:
+            linear(self.g_cyc, self._x_start[N] + np.arange(nx), 1.0)
+            linear(self.g_cyc, self._x_start[0] + np.arange(nx), -1.0)
+            linear(self.g_acc_wrap, self._u_start[0] + n + np.arange(2), 1.0)
+            linear(self.g_acc_wrap, self._u_start[N - 1] + n + np.arange(2), -1.0)
+        if const_r:
+            rows.append(np.concatenate(const_r))
+            cols.append(np.concatenate(const_c))
+            vals.append(ca.MX(ca.DM(np.concatenate(const_v))))
+        row = np.concatenate(rows)
+        col = np.concatenate(cols)
+        v = ca.vertcat(*vals)
+        # Column-major order of the entries; an entry met twice is summed (with one interval, a
+        # cyclic path's U_0 - U_{N-1} meets U_0 twice).
+        key = col.astype(np.int64) * self.n_g + row
+        uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        sp_J = ca.Sparsity.triplet(self.n_g, self.n_w, row[first].tolist(),
+                                   col[first].tolist())
+        if uniq.size == key.size:
+            J_nz = v[np.argsort(key, kind="stable").tolist()]
+        else:
+            S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
+                                          list(range(key.size))), 1.0)
+            J_nz = ca.mtimes(S, v)
+        jac = ca.Function("nlp_jac_g", [w, p], [g_all, ca.MX(sp_J, J_nz)], ["x", "p"],
+                          ["g", "jac_g_x"])
+        return hess, jac
 
     # ---- packing -----------------------------------------------------------------------------
     def pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:

@@ -156,6 +156,58 @@ def test_plan_ellipse_200_layout_and_cache(client):
     assert r2.json()["solver"]["build_time_s"] == 0.0
 
 
+def test_a_replan_naming_a_plan_id_is_warm_started_and_takes_fewer_iterations(client):
+    req = client.get("/examples/ellipse").json()
+    first = client.post("/plan", json=req).json()
+    plan_id = first["plan_id"]
+    assert isinstance(plan_id, str) and len(plan_id) == 32
+    # the next layer of a print: the same path 2 cm higher
+    shifted = json.loads(json.dumps(req))
+    shifted["trajectory"]["positions"] = [[x, y, z + 0.02]
+                                          for x, y, z in req["trajectory"]["positions"]]
+    cold = client.post("/plan", json=shifted).json()
+    warm = client.post("/plan", json={**shifted, "warm_start_plan_id": plan_id}).json()
+    assert warm["status"] in ("solved", "solved_acceptable"), warm["message"]
+    assert "warm-started" in warm["message"] and "warm-started" not in cold["message"]
+    assert warm["solver"]["iterations"] < cold["solver"]["iterations"] / 2
+    assert warm["metrics"]["position_error_norm_max_m"] <= 1e-3 * math.sqrt(3) + 1e-6
+    # every plan gets its own id, and a warm-started plan can seed the next one
+    assert len({plan_id, cold["plan_id"], warm["plan_id"]}) == 3
+
+
+def test_an_unknown_plan_id_or_another_shape_is_planned_cold_and_says_so(client):
+    req = line_request()
+    r = client.post("/plan", json={**req, "warm_start_plan_id": "0" * 32})
+    assert r.status_code == 200, r.text
+    assert "unknown or expired: planned cold" in r.json()["message"]
+    other = client.post("/plan", json=line_request(n=31)).json()["plan_id"]
+    r = client.post("/plan", json={**req, "warm_start_plan_id": other})
+    assert r.status_code == 200, r.text
+    assert "another shape" in r.json()["message"]
+
+
+@pytest.mark.parametrize("limits", [{"warm_start_plans": 0}, {"warm_start_mib": 1e-4}])
+def test_no_plan_id_is_handed_out_for_a_plan_the_server_cannot_keep(pool, limits):
+    settings = SETTINGS.model_copy(update=limits)
+    with TestClient(create_app(settings, pool=pool)) as c:
+        r = c.post("/plan", json=line_request())
+        assert r.status_code == 200, r.text
+        assert r.json().get("plan_id") is None
+        if limits.get("warm_start_plans") == 0:
+            r = c.post("/plan", json={**line_request(), "warm_start_plan_id": "0" * 32})
+            assert "warm starts are off" in r.json()["message"]
+
+
+def test_workers_run_blas_and_openmp_single_threaded(pool):
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        assert pool.run_sync(os.getenv, var, timeout_s=30) == os.environ.get(var, "1")
+
+
+def test_a_malformed_plan_id_is_422_naming_the_field(client):
+    out = _invalid(client, {**line_request(), "warm_start_plan_id": "../../etc/passwd"})
+    assert ["body", "warm_start_plan_id"] in _locs(out)
+
+
 def test_plan_options_are_passed_through(client):
     req = line_request(orientation="tool_axis", boundary="rest",
                        weights={"smoothness": 2.0, "base_motion": 5.0},

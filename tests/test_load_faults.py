@@ -59,9 +59,9 @@ def test_sigkill_mid_solve_gives_that_request_a_clean_500_and_the_pool_recovers(
 
 
 def test_solve_over_its_budget_stops_within_10_percent_and_says_so(svc):
-    # 1200 samples need ~3 s here (coarse-to-fine); a 2 s budget stops them (the NLPs of
+    # 2400 samples need ~3 s here (coarse-to-fine); a 2 s budget stops them (the NLPs of
     # every level are built beforehand)
-    res = run_budget(svc["url"], [2.0], n_samples=1200)
+    res = run_budget(svc["url"], [2.0], n_samples=2400)
     (run,) = res["runs"]
     print(f"\nbudget {run['budget_s']} s: {run['status']} after {run['solve_time_s']:.3f} s "
           f"({run['over_budget_pct']:+.1f}%), request {run['request_wall_s']} s")

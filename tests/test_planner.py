@@ -175,6 +175,26 @@ def test_fixed_start_joints_are_held() -> None:
     assert plan_violations(problem, r) == []
 
 
+def test_initial_guesses_and_the_ik_repair_leave_the_request_untouched() -> None:
+    # The IK evaluates on its own numpy buffers; a view of the request's arrays among them
+    # once wrote targets into the request (robustness: 11 cases failed before this).
+    from solver.guess import _sequential_ik
+
+    t, p, o = line((0.6, 0.4, 1.2), (1.4, 0.9, 1.5), 4.0, 41)  # open: first != last sample
+    problem = PlanningProblem(t, p, o)
+    positions, orientations = p.copy(), problem.orientations_xyzw.copy()
+    guess = None
+    for strategy in guess_strategies(problem):
+        guess = initial_guess(problem, strategy)
+    assert guess is not None
+    Z = np.hstack([guess.X[:, 12:15], guess.X[:, :6]])
+    Z_repaired, err = _sequential_ik(problem, Z, np.zeros(Z.shape, dtype=bool), math.inf)
+    assert np.array_equal(problem.positions_world_m, positions)
+    assert np.array_equal(problem.orientations_xyzw, orientations)
+    # and the repair still solves the IK from the last guess' poses
+    assert float(np.max(err)) < 1e-2
+
+
 def test_a_repeated_structure_reuses_the_built_nlp_and_a_warm_start_saves_iterations() -> None:
     planner = Planner()
     t, p, o = ellipse(n_samples=81)
@@ -185,8 +205,21 @@ def test_a_repeated_structure_reuses_the_built_nlp_and_a_warm_start_saves_iterat
     assert again.success and again.build_time_s == 0.0
     warm = planner.plan(moved, warm_start=cold)
     assert warm.success, warm.message
+    assert warm.warm_started and "warm-started" in warm.message
+    assert not again.warm_started
     assert warm.iterations < again.iterations
     assert plan_violations(moved, warm) == []
+
+
+def test_a_warm_start_that_fails_falls_back_to_a_cold_plan_and_says_so() -> None:
+    planner = Planner()
+    t, p, o = ellipse(n_samples=81)
+    cold = planner.plan(PlanningProblem(t, p, o, cyclic=True))
+    # Another path of the same shape, and too few iterations for the warm start to finish.
+    far = PlanningProblem(t, p + np.array([0.3, -0.2, 0.1]), o, cyclic=True, max_iterations=2)
+    result = planner.plan(far, warm_start=cold)
+    assert not result.warm_started
+    assert "the warm start ended max_iterations: planned cold" in result.message
 
 
 def test_short_trajectories_are_planned_directly_long_ones_coarse_first() -> None:

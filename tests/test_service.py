@@ -101,6 +101,7 @@ def test_cli_example_and_plan_via_url(server, tmp_path):
     assert "status: solved" in res.stderr and "position error: max" in res.stderr
     plan = json.loads(out_path.read_text())
     assert len(plan["joints"]["positions"]) == 100
+    assert f"plan_id: {plan['plan_id']}" in res.stderr
 
 
 def test_cli_plan_in_process_and_its_exit_codes(tmp_path):
