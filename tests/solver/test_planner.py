@@ -264,7 +264,7 @@ def test_a_long_trajectory_planned_coarse_to_fine_holds_every_constraint() -> No
 
 def _saved_case(name: str) -> PlanningProblem:
     """A robustness case saved under bench/cases, as the benchmark plans it (60 s budget)."""
-    case = Case.load(Path(__file__).parents[1] / "bench" / "cases" / f"{name}.json")
+    case = Case.load(Path(__file__).parents[2] / "bench" / "cases" / f"{name}.json")
     return case.problem(max_solve_time_s=60.0)
 
 

@@ -18,7 +18,7 @@ import pytest
 from app.examples import example
 from solver.trajectories import ellipse
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from app.openapi_export import spec
 
-COMMITTED = Path(__file__).resolve().parents[1] / "openapi" / "openapi.json"
+COMMITTED = Path(__file__).resolve().parents[2] / "openapi" / "openapi.json"
 
 
 def test_openapi_json_matches_the_app():

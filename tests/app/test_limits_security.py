@@ -383,7 +383,7 @@ def test_the_service_is_still_well_after_all_this(http):
 # the first test below checks that the running service serves exactly it). It is loaded at
 # import because schemathesis' fixture-based loader does not work with this pytest; the cases
 # go to the running service through base_url.
-COMMITTED = Path(__file__).resolve().parents[1] / "openapi" / "openapi.json"
+COMMITTED = Path(__file__).resolve().parents[2] / "openapi" / "openapi.json"
 SCHEMA = schemathesis.openapi.from_dict(json.loads(COMMITTED.read_text()))
 # A body valid by the schema may still be a plan request the service must refuse (times not
 # increasing, a cyclic path that is not closed, a target out of reach): 422, documented, is an
