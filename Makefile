@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m pip install -q -e '.[dev,eval]'
 	touch $(STAMP)
 
 serve: $(STAMP)
@@ -32,4 +32,4 @@ clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info
 
 report: $(STAMP)
-	$(BIN)/python -m solver.report --out docs/report
+	$(BIN)/python -m evaluation.report --out docs/report

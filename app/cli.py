@@ -151,7 +151,7 @@ def _example(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from solver import report
+    from evaluation import report
 
     argv = ["--out", args.out] + (["--quick"] if args.quick else [])
     return int(report.main(argv))

@@ -23,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from robots.frames import laps
 from solver import PlanningProblem
 from solver.result import PlanResult
-from solver.solve import Planner, _laps
+from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse
 
 
@@ -58,7 +59,7 @@ def _from_optimum(planner: Planner, problem: PlanningProblem, plan: PlanResult,
     X, _ = built.tr.unpack(plan.warm_start.x)
     zeros_x, zeros_g = np.zeros(built.tr.n_w), np.zeros(built.tr.n_g)
     return [planner._attempt(problem, built, 0.0, time.perf_counter(), 0.0, plan.warm_start.x,
-                             zeros_x, zeros_g, _laps(X[:, -1]), plan.warm_start.q_posture, None)
+                             zeros_x, zeros_g, laps(X[:, -1]), plan.warm_start.q_posture, None)
             for _ in range(repeats)]
 
 

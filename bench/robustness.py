@@ -4,10 +4,10 @@
     python -m bench.robustness --quick            # 12 small cases, a couple of minutes
     python -m bench.robustness --only 017,045     # re-run some cases of the suite
 
-Cases come from ``solver.generate.generate_cases(n, seed)`` (reachable ones in exact tracking
+Cases come from ``evaluation.generate.generate_cases(n, seed)`` (reachable ones in exact tracking
 mode with the default tolerances, plus ~5 % that are truly unreachable). Each case is planned
 with ``solver.plan``; a returned plan (``success``) is re-checked independently with
-``solver.recheck.plan_violations``. A reachable case counts as solved when the plan succeeds
+``evaluation.recheck.plan_violations``. A reachable case counts as solved when the plan succeeds
 and passes the re-check; an unreachable case counts as correct when it comes back as
 ``Status.UNREACHABLE`` naming exactly its offending time stamps. Every failure must carry a
 reason (a message and at least one diagnostic). Rows are appended to ``<out>.jsonl`` as they
@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
+from evaluation.generate import Case, generate_case, generate_cases
+from evaluation.recheck import plan_violations
 from solver import Status, plan
-from solver.generate import Case, generate_case, generate_cases
-from solver.recheck import plan_violations
 
 BUCKETS = ((50, 100), (101, 300), (301, 1000), (1001, 3000))
 

@@ -16,17 +16,13 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from robots.frames import rot_z
 from robots.spec import RobotSpec, get_robot
 
 try:  # pragma: no cover - only on conda-forge installs
     import pinocchio.casadi as cpin  # type: ignore[import-not-found]
 except ImportError:  # the PyPI wheels
     cpin = None
-
-
-def rot_z(phi: float) -> np.ndarray:
-    c, s = np.cos(phi), np.sin(phi)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _sx_axis_rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:

@@ -41,9 +41,10 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from robots.frames import laps, rotate_xy, unicycle_step
 from robots.kinematics import kinematics_for
 from robots.spec import get_robot
-from solver.metrics import ee_poses_world, unicycle_step
+from solver.metrics import ee_poses_world
 from solver.problem import OrientationMode, PlanningProblem
 
 _HEADING_SMOOTHING_S = 0.5
@@ -120,7 +121,7 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     if abs(side_vote) > 1e-3 * len(t):
         vote = side_vote
     else:
-        lengths = [float(np.sum(np.linalg.norm(np.diff(xy - _rot(th, offset_base), axis=0),
+        lengths = [float(np.sum(np.linalg.norm(np.diff(xy - rotate_xy(th, offset_base), axis=0),
                                                axis=1))) for th in (theta, theta + np.pi)]
         drive_vote = float(np.sum(fwd * d))
         vote = lengths[1] - lengths[0] if abs(lengths[1] - lengths[0]) > 0.05 else drive_vote
@@ -253,11 +254,6 @@ def _nominal_offset_base(robot: str, z_world: np.ndarray) -> np.ndarray:
     return np.column_stack([np.full_like(z_world, shoulder[0]), shoulder[1] + lateral])
 
 
-def _rot(phi: np.ndarray, v: np.ndarray) -> np.ndarray:
-    c, s = np.cos(phi), np.sin(phi)
-    return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
-
-
 def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iterations: int,
                 deadline: float = float("inf")) -> tuple[np.ndarray, np.ndarray]:
     """Damped Gauss-Newton on z = (x, y, phi, q) for every sample at once.
@@ -331,10 +327,6 @@ def _principal_angle(xy: np.ndarray) -> float:
     return float(np.arctan2(evecs[1, -1], evecs[0, -1]))
 
 
-def _laps(angles: np.ndarray) -> int:
-    return int(np.round((angles[-1] - angles[0]) / (2 * np.pi)))
-
-
 def guess_strategies(problem: PlanningProblem) -> list[str]:
     """The base-path strategies to try, most promising first.
 
@@ -359,7 +351,7 @@ def guess_strategies(problem: PlanningProblem) -> list[str]:
         yaw = np.unwrap(np.arctan2(R[:, 1, axis], R[:, 0, axis]))
         offset = _nominal_offset_base(problem.robot, problem.positions_world_m[:, 2])
         heading = _headings(problem, R[:, :2, 2], offset)
-        if _laps(heading) != _laps(yaw):
+        if laps(heading) != laps(yaw):
             return ["line", "park", "follow"]
     return ["follow", "line", "park", *last]
 
@@ -439,7 +431,7 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
         else:
             phi0 = _principal_angle(xy)
         phi = np.full(N + 1, phi0)
-        centre_offset = _rot(phi[:1], offset.mean(axis=0, keepdims=True))[0]
+        centre_offset = rotate_xy(phi[:1], offset.mean(axis=0, keepdims=True))[0]
         base_xy = np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
     elif strategy == "line":
         theta = _principal_angle(xy)
@@ -447,13 +439,13 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
         if tool_dir is not None and float(np.sum(tool_dir @ left)) < 0:
             theta += np.pi
         phi = np.full(N + 1, theta)
-        b = xy - _rot(phi, offset)
+        b = xy - rotate_xy(phi, offset)
         direction = np.array([np.cos(theta), np.sin(theta)])
         centre = b.mean(axis=0)
         base_xy = centre + np.outer((b - centre) @ direction, direction)
     elif strategy == "follow":
         phi = _headings(problem, tool_dir, offset)
-        base_xy = xy - _rot(phi, offset)
+        base_xy = xy - rotate_xy(phi, offset)
     else:
         raise ValueError(f"unknown guess strategy {strategy!r}")
 

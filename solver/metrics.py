@@ -6,31 +6,12 @@ baselines'. Frames: world; units: SI (errors in metres and degrees).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from robots.frames import integrate_unicycle, wrap_angle
 from robots.kinematics import kinematics_for
 from solver.problem import OrientationMode, PlanningProblem
 from solver.result import Diagnostic, Metrics
-
-
-def unicycle_step(pose: np.ndarray, v: float, omega: float, h: float) -> np.ndarray:
-    """Exact pose after holding (v, omega) for h seconds from ``pose`` = (x, y, phi)."""
-    x, y, phi = (float(c) for c in pose)
-    u = 0.5 * omega * h
-    sinc = 1.0 - u * u / 6.0 if u * u < 1e-8 else math.sin(u) / u
-    chord = v * h * sinc
-    return np.array([x + chord * math.cos(phi + u), y + chord * math.sin(phi + u), phi + 2 * u])
-
-
-def integrate_base_commands(pose0: np.ndarray, base_cmd: np.ndarray, t_s: np.ndarray
-                            ) -> np.ndarray:
-    """Poses (N+1, 3) reached by holding row k of ``base_cmd`` over [t_k, t_k+1)."""
-    poses = [np.asarray(pose0, dtype=float)]
-    for k, h in enumerate(np.diff(t_s)):
-        poses.append(unicycle_step(poses[-1], base_cmd[k, 0], base_cmd[k, 1], float(h)))
-    return np.stack(poses)
 
 
 def ee_poses_world(robot: str, q_rad: np.ndarray, base_pose_world: np.ndarray
@@ -55,10 +36,6 @@ def orientation_errors_deg(R_des: np.ndarray, R: np.ndarray, mode: OrientationMo
     else:
         c = (np.einsum("kij,kij->k", R_des, R) - 1.0) / 2.0
     return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
-
-
-def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 def compute_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarray,
@@ -180,7 +157,7 @@ def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarr
         limit("base_angular_acceleration_limit", dv[:, 1], -lim.omega_accel_max_rad_s2,
               lim.omega_accel_max_rad_s2, t[1:-1])
     # The commands, held and integrated exactly, must reproduce the returned poses.
-    replay = integrate_base_commands(base_pose_world[0], base_cmd, t)
+    replay = integrate_unicycle(base_pose_world[0], base_cmd, t)
     drift = np.linalg.norm(replay[:, :2] - base_pose_world[:, :2], axis=1)
     if np.max(drift) > 1e-6:
         bad = drift > 1e-6

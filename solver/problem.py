@@ -14,6 +14,7 @@ from enum import Enum
 
 import numpy as np
 
+from robots.frames import quat_xyzw_to_matrix
 from robots.spec import Limits, get_robot
 
 
@@ -221,33 +222,6 @@ class PlanningProblem:
         if self.orientations_xyzw is None:
             return np.repeat(np.eye(3)[None], self.t_s.size, axis=0)
         return quat_xyzw_to_matrix(self.orientations_xyzw)
-
-
-def quat_xyzw_to_matrix(qs: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) from unit quaternions (..., 4) in [x, y, z, w] order."""
-    q = np.asarray(qs, dtype=float)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    R = np.empty(q.shape[:-1] + (3, 3))
-    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    R[..., 0, 1] = 2 * (x * y - z * w)
-    R[..., 0, 2] = 2 * (x * z + y * w)
-    R[..., 1, 0] = 2 * (x * y + z * w)
-    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    R[..., 1, 2] = 2 * (y * z - x * w)
-    R[..., 2, 0] = 2 * (x * z - y * w)
-    R[..., 2, 1] = 2 * (y * z + x * w)
-    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
-
-
-def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions (..., 4) [x, y, z, w] with w >= 0 from rotation matrices (..., 3, 3)."""
-    from scipy.spatial.transform import Rotation
-
-    Rm = np.asarray(R, dtype=float)
-    quat = Rotation.from_matrix(Rm.reshape(-1, 3, 3)).as_quat()
-    quat *= np.where(quat[:, 3:4] < 0, -1.0, 1.0)
-    return quat.reshape(Rm.shape[:-2] + (4,))
 
 
 def rotation_angle_deg(R_des: np.ndarray, R: np.ndarray, mode: OrientationMode) -> float:

@@ -17,6 +17,7 @@ from collections import OrderedDict
 import casadi as ca
 import numpy as np
 
+from robots.frames import laps, matrix_to_quat_xyzw
 from robots.kinematics import kinematics_for
 from robots.spec import get_robot
 from solver.guess import (
@@ -29,7 +30,7 @@ from solver.guess import (
     initial_guess,
 )
 from solver.metrics import check_plan, compute_metrics, ee_poses_world
-from solver.problem import Boundary, PlanningProblem, matrix_to_quat_xyzw
+from solver.problem import Boundary, PlanningProblem
 from solver.result import Diagnostic, PlanResult, Status, WarmStart, status_from_ipopt
 from solver.transcription import StructureKey, Transcription
 
@@ -111,11 +112,6 @@ _COARSE_BUDGET_SHARE = 0.5
 # Below this much budget left, a coarse plan cut short by its share seeds the full solve
 # rather than giving way to the cold strategies.
 _COLD_FALLBACK_MIN_S = 10.0
-
-
-def _laps(phi_rad: np.ndarray) -> int:
-    """Whole turns a heading series winds from its first to its last value."""
-    return int(np.round((phi_rad[-1] - phi_rad[0]) / (2 * np.pi)))
 
 
 class _Built:
@@ -234,7 +230,7 @@ class Planner:
             built, build_time = self._get(key, "warm")
             tr = built.tr
             X_ws, _ = tr.unpack(warm_start.x)
-            winding = _laps(X_ws[:, -1])
+            winding = laps(X_ws[:, -1])
             warm = self._attempt(problem, built, build_time, t_start, 0.0, warm_start.x,
                                  warm_start.lam_x, warm_start.lam_g, winding,
                                  warm_start.q_posture, None)
@@ -328,7 +324,7 @@ class Planner:
         X = np.hstack([ro.q_rad, ro.qdot_rad_s, ro.base_pose_world])
         U = np.hstack([ro.qddot_rad_s2[:-1], ro.base_cmd[:-1]])
         # The laps the open plan's heading winds over the path: the loop closes on those.
-        winding = _laps(X[:, -1])
+        winding = laps(X[:, -1])
         built, cold_build = self._get(key, "cold")
         build_time += cold_build
         tr = built.tr
@@ -379,7 +375,7 @@ class Planner:
         assert rc.base_pose_world is not None and rc.qddot_rad_s2 is not None
         assert rc.base_cmd is not None
         base = rc.base_pose_world
-        winding = _laps(base[:, 2]) if problem.cyclic else 0
+        winding = laps(base[:, 2]) if problem.cyclic else 0
         t0 = time.perf_counter()
         guess = from_coarse_plan(problem, idx, rc.q_rad, rc.qdot_rad_s, base,
                                  rc.qddot_rad_s2, rc.base_cmd, winding)

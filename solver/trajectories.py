@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.problem import matrix_to_quat_xyzw
+from robots.frames import matrix_to_quat_xyzw
 
 SEED_ROTATION = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
 TOOL_DOWN_ROTATION = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])

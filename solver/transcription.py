@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from robots.frames import unicycle_step_sx
 from robots.kinematics import kinematics_for
 from solver.problem import OrientationMode, PlanningProblem, TrackingMode
 
@@ -93,13 +94,6 @@ class StructureKey:
                             problem.tracking.mode, bool(problem.cyclic))
 
 
-def _sinc(u: ca.SX) -> ca.SX:
-    """sin(u)/u with a Taylor branch near 0 (both branches are finite everywhere)."""
-    small = u * u < 1e-8
-    u_safe = ca.if_else(small, 1.0, u)
-    return ca.if_else(small, 1.0 - u * u / 6.0, ca.sin(u) / u_safe)
-
-
 @dataclass(frozen=True)
 class _StageSymbols:
     """The SX pieces of one stage that the block derivatives are built from."""
@@ -152,15 +146,8 @@ class Transcription:
         hs = ca.SX.sym("h")
         q, qd, pose = xs[:n], xs[n:2 * n], xs[2 * n:]
         qdd, v, om = us[:n], us[n], us[n + 1]
-        half = 0.5 * om * hs
-        chord = v * hs * _sinc(half)
-        x_next = ca.vertcat(
-            q + qd * hs + 0.5 * qdd * hs * hs,
-            qd + qdd * hs,
-            pose[0] + chord * ca.cos(pose[2] + half),
-            pose[1] + chord * ca.sin(pose[2] + half),
-            pose[2] + 2 * half,
-        )
+        x_next = ca.vertcat(q + qd * hs + 0.5 * qdd * hs * hs, qd + qdd * hs,
+                            unicycle_step_sx(pose, v, om, hs))
         step = ca.Function("step", [xs, us, hs], [x_next])
 
         p_base, R_base = kin.fk_base(q)

@@ -2,7 +2,7 @@
 
     python -m bench.cases.reproduce bench/cases/*.json [--variants] [--max-solve-time 60]
 
-Each JSON file is a ``solver.generate.Case`` (``Case.save``), optionally with an
+Each JSON file is a ``evaluation.generate.Case`` (``Case.save``), optionally with an
 ``"overrides"`` object of PlanningProblem fields (``max_iterations``, ``position_tolerance_m``,
 ``orientation_tolerance_deg``). ``--variants`` also plans the case without its fixed start and
 in the other orientation modes: a variant that is more constrained yet solves shows the case is
@@ -15,9 +15,9 @@ import argparse
 import json
 from pathlib import Path
 
+from evaluation.generate import Case
+from evaluation.recheck import plan_violations
 from solver import OrientationMode, Tracking, plan
-from solver.generate import Case
-from solver.recheck import plan_violations
 
 
 def _overrides(path: Path) -> dict:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from evaluation.baselines.ik_per_waypoint import ik_pose, solve_ik_per_waypoint
+from evaluation.baselines.thesis_slsqp import bernstein_basis, solve_thesis_slsqp
+from evaluation.execution import replay_result
 from robots.kinematics import kinematics_for
-from solver.baselines.ik_per_waypoint import ik_pose, solve_ik_per_waypoint
-from solver.baselines.thesis_slsqp import bernstein_basis, solve_thesis_slsqp
-from solver.execution import replay_result
 from solver.problem import PlanningProblem
 from solver.result import Status
 from solver.trajectories import ellipse

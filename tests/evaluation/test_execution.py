@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from robots.kinematics import kinematics_for
-from solver.execution import (
+from evaluation.execution import (
     integrate_base,
     quintic_coefficients,
     replay,
     sample_quintic_trajectory,
-    unicycle_step,
     waypoint_accelerations,
 )
-from solver.problem import PlanningProblem, matrix_to_quat_xyzw
+from robots.frames import matrix_to_quat_xyzw, unicycle_step
+from robots.kinematics import kinematics_for
+from solver.problem import PlanningProblem
 
 
 def test_constant_arc_is_exact() -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from solver import report
+from evaluation import report
 
 KEYS = ("solve_time_s", "iterations", "max_position_error_m", "rmse_position_m",
         "max_orientation_error_deg", "smoothness", "min_manipulability",
@@ -76,7 +76,7 @@ def test_main_needs_an_output_directory() -> None:
 
 def test_cli_report_passes_its_options_to_the_report(monkeypatch, tmp_path: Path) -> None:
     from app import cli
-    from solver import report
+    from evaluation import report
 
     seen: list[list[str]] = []
     monkeypatch.setattr(report, "main", lambda argv: seen.append(argv) or 0)

@@ -13,8 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from solver import OrientationMode, ProblemError, Status, Tracking, plan
-from solver.generate import (
+from evaluation.generate import (
     ACROSS_RANGE_M,
     DURATION_RANGE_S,
     FLOOR_HEIGHTS_M,
@@ -29,7 +28,8 @@ from solver.generate import (
     generate_case,
     generate_cases,
 )
-from solver.recheck import plan_violations, world_ee
+from evaluation.recheck import plan_violations, world_ee
+from solver import OrientationMode, ProblemError, Status, Tracking, plan
 
 SMALL = settings(max_examples=14, deadline=None, derandomize=True, database=None,
                  suppress_health_check=[HealthCheck.too_slow])

@@ -8,7 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robots.kinematics import Kinematics, kinematics_for, rot_z
+from robots.frames import rot_z
+from robots.kinematics import Kinematics, kinematics_for
 from robots.make_urdf import UR5E, UR10E, ArmDH, arm_on_mir100_urdf
 from robots.spec import REGISTRY, UnknownRobotError, get_robot
 

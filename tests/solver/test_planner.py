@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from evaluation.generate import Case
+from evaluation.recheck import plan_violations
 from solver import (
     Boundary,
     FixedStart,
@@ -21,7 +23,6 @@ from solver import (
     Weights,
     plan,
 )
-from solver.generate import Case
 from solver.guess import (
     LAST_RESORT_FACTORS,
     LAST_RESORT_MAX_COARSE_STEP_S,
@@ -34,7 +35,6 @@ from solver.guess import (
 )
 from solver.metrics import ee_poses_world
 from solver.problem import rotation_angle_deg
-from solver.recheck import plan_violations
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
 

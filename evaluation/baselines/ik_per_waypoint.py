@@ -24,9 +24,10 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from robots.kinematics import kinematics_for, rot_z
+from evaluation.baselines.common import finish_result
+from robots.frames import rot_z
+from robots.kinematics import kinematics_for
 from robots.spec import get_robot
-from solver.baselines.common import finish_result
 from solver.problem import OrientationMode, PlanningProblem
 from solver.result import PlanResult, Status
 

@@ -39,6 +39,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
+from robots.frames import unicycle_step
 from robots.kinematics import kinematics_for
 from solver.problem import OrientationMode, PlanningProblem, rotation_angle_deg
 from solver.result import PlanResult
@@ -110,21 +111,6 @@ def waypoint_accelerations(qddot: np.ndarray, accel: str) -> np.ndarray:
 
 
 # ---- base: zero-order-held unicycle commands --------------------------------------------------
-def unicycle_step(pose: np.ndarray, v: float, omega: float, dt: float) -> np.ndarray:
-    """The pose [x, y, phi] after driving the exact arc of constant (v, omega) for ``dt``."""
-    x, y, phi = pose
-    dphi = omega * dt
-    if abs(dphi) > 1e-9:
-        r = v / omega
-        x += r * (math.sin(phi + dphi) - math.sin(phi))
-        y -= r * (math.cos(phi + dphi) - math.cos(phi))
-    else:  # straight line (second-order accurate in the tiny turn)
-        mid = phi + 0.5 * dphi
-        x += v * dt * math.cos(mid)
-        y += v * dt * math.sin(mid)
-    return np.array([x, y, phi + dphi])
-
-
 def integrate_base(t_s: np.ndarray, base_cmd: np.ndarray, pose0: np.ndarray,
                    times: np.ndarray, base_rate_hz: float = BASE_RATE_HZ,
                    lag_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -1,7 +1,7 @@
 """The evaluation report: the seed's evidence (tables, weight sweep, cyclicity, plots) for mmplan
 and the two baselines, measured in one run.
 
-``python -m solver.report --out DIR [--quick]`` (or ``mmplan report``, ``make report``) writes
+``python -m evaluation.report --out DIR [--quick]`` (or ``mmplan report``, ``make report``) writes
 ``DIR/report.md``, ``DIR/report.json`` and PNG figures. ``--quick`` skips the SLSQP baseline and
 the fine-grid plans and shortens the sweep and the cyclicity study (for CI); its JSON has the
 same keys, with ``null`` for what was skipped. Progress goes to stderr.
@@ -12,7 +12,7 @@ Set-up (also written into the report):
   ticks; every method plans the same samples;
 - mmplan: exact tracking, 0.1 mm position and 0.5 deg orientation tolerance, cyclic;
   ``mmplan_fine`` plans the same paths sampled every 40 ms (501 samples);
-- execution: :mod:`solver.execution` with the base controller at 50 Hz, the arm's spline
+- execution: :mod:`evaluation.execution` with the base controller at 50 Hz, the arm's spline
   controller at 500 Hz, errors against the seed's analytic paths at the same instants.
 """
 
@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from solver.baselines.ik_per_waypoint import solve_ik_per_waypoint
-from solver.baselines.thesis_slsqp import solve_thesis_slsqp
-from solver.execution import Execution, replay_result
+from evaluation.baselines.ik_per_waypoint import solve_ik_per_waypoint
+from evaluation.baselines.thesis_slsqp import solve_thesis_slsqp
+from evaluation.execution import Execution, replay_result
 from solver.problem import PlanningProblem, Tracking, TrackingMode, Weights
 from solver.result import PlanResult
 from solver.trajectories import TOOL_DOWN_ROTATION, ellipse, horizontal_circle, infinity, triangle

@@ -12,15 +12,11 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from robots.frames import rot_z
 from robots.spec import get_robot
 from solver.problem import OrientationMode
 
 _PIN: dict[str, tuple] = {}
-
-
-def _rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def pin_model(robot: str) -> tuple:
@@ -38,7 +34,7 @@ def arm_ik(robot: str, base_pose: np.ndarray, p_world: np.ndarray, R_world: np.n
     """Damped least-squares arm IK with the base fixed; returns q, position and angle errors."""
     model, data, fid, _ = pin_model(robot)
     x, y, phi = base_pose
-    Rz = _rot_z(phi)
+    Rz = rot_z(phi)
     p_b = Rz.T @ (np.asarray(p_world) - np.array([x, y, 0.0]))
     R_b = Rz.T @ R_world
     q = np.array(q_seed, dtype=float)

@@ -68,14 +68,9 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
-from solver.ik import arm_ik, pin_model
-from solver.problem import (
-    Boundary,
-    FixedStart,
-    OrientationMode,
-    PlanningProblem,
-    matrix_to_quat_xyzw,
-)
+from evaluation.ik import arm_ik, pin_model
+from robots.frames import matrix_to_quat_xyzw, rot_z
+from solver.problem import Boundary, FixedStart, OrientationMode, PlanningProblem
 
 ROBOT = "ur5e_mir100"
 SAMPLES_RANGE = (50, 3000)
@@ -107,11 +102,6 @@ UNREACHABLE_KINDS = ("unreachable_above", "unreachable_below", "unreachable_ceil
 CLOSED_KINDS = {"wall_ellipse", "wall_fourier", "wall_polygon", "floor_ellipse",
                 "floor_fourier", "floor_polygon"}
 CORNER_KINDS = {"wall_polygon", "wall_raster", "floor_polygon", "floor_raster"}
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 @dataclass

@@ -1,7 +1,9 @@
 """An independent re-check of a returned plan: Pinocchio FK, limits, command replay, cycles.
 
-Deliberately shares no code with ``solver.metrics``: it recomputes everything from the
-returned arrays with Pinocchio and numpy, so a bug in the planner's own checks cannot hide.
+Deliberately shares no code with ``solver.metrics`` nor ``robots.frames``: it keeps its own
+copies of the rotation about z, the quaternion conversion and the unicycle replay, and
+recomputes everything from the returned arrays with Pinocchio and numpy, so a bug in the
+planner's own checks or helpers cannot hide.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from robots.spec import get_robot
-from solver.problem import OrientationMode, PlanningProblem, quat_xyzw_to_matrix
+from solver.problem import OrientationMode, PlanningProblem
 from solver.result import PlanResult
 
 _MODELS: dict[str, tuple[pin.Model, pin.Data, int]] = {}
@@ -24,6 +26,12 @@ def _model(robot: str) -> tuple[pin.Model, pin.Data, int]:
         model = pin.buildModelFromUrdf(str(spec.urdf_path))
         _MODELS[robot] = (model, model.createData(), model.getFrameId(spec.ee_frame))
     return _MODELS[robot]
+
+
+def _quat_xyzw_to_matrix(quats: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) rotations of unit quaternions [x, y, z, w] (Pinocchio's own conversion)."""
+    return np.stack([pin.Quaternion(float(w), float(x), float(y), float(z)).normalized()
+                     .toRotationMatrix() for x, y, z, w in np.asarray(quats, dtype=float)])
 
 
 def world_ee(robot: str, q: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -74,7 +82,7 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
     assert q.shape == (t.size, n) and cmd.shape == (t.size, 2) and base.shape == (t.size, 3)
     pos_tol = problem.tracking.position_tolerance_m if pos_tol is None else pos_tol
     ori_tol = problem.tracking.orientation_tolerance_deg if ori_tol_deg is None else ori_tol_deg
-    R_des = (quat_xyzw_to_matrix(problem.orientations_xyzw)
+    R_des = (_quat_xyzw_to_matrix(problem.orientations_xyzw)
              if problem.orientations_xyzw is not None else None)
     worst_p, worst_o = 0.0, 0.0
     for k in range(t.size):

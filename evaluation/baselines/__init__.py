@@ -1,16 +1,16 @@
 """Baselines mmplan is measured against, each taking a :class:`~solver.problem.PlanningProblem`.
 
-- :mod:`solver.baselines.thesis_slsqp`: the seed's method (Bernstein polynomials, penalties,
+- :mod:`evaluation.baselines.thesis_slsqp`: the seed's method (Bernstein polynomials, penalties,
   SciPy SLSQP), reimplemented with exact CasADi gradients.
-- :mod:`solver.baselines.ik_per_waypoint`: the seed's KDL comparison, a Newton-Raphson pose IK
+- :mod:`evaluation.baselines.ik_per_waypoint`: the seed's KDL comparison, a Newton-Raphson pose IK
   per waypoint on a given base trajectory.
 
 Both return a :class:`~solver.result.PlanResult` whose ``qddot_rad_s2`` rows are accelerations
 *at* the time stamps (not held over the interval as mmplan's are): replay them with
-``solver.execution.replay_result(..., accel="point")``.
+``evaluation.execution.replay_result(..., accel="point")``.
 """
 
-from solver.baselines.ik_per_waypoint import solve_ik_per_waypoint
-from solver.baselines.thesis_slsqp import solve_thesis_slsqp
+from evaluation.baselines.ik_per_waypoint import solve_ik_per_waypoint
+from evaluation.baselines.thesis_slsqp import solve_thesis_slsqp
 
 __all__ = ["solve_ik_per_waypoint", "solve_thesis_slsqp"]

@@ -37,8 +37,8 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
+from evaluation.baselines.common import finish_result
 from robots.kinematics import kinematics_for
-from solver.baselines.common import finish_result
 from solver.problem import Boundary, OrientationMode, PlanningProblem
 from solver.result import PlanResult, Status
 

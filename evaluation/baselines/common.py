@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from robots.frames import matrix_to_quat_xyzw
 from robots.kinematics import kinematics_for
 from robots.spec import get_robot
 from solver.metrics import compute_metrics
-from solver.problem import PlanningProblem, matrix_to_quat_xyzw
+from solver.problem import PlanningProblem
 from solver.result import PlanResult, Status
 
 
