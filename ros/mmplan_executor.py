@@ -149,9 +149,11 @@ class BaseSchedule:
         return self.v_omega[k] if k >= 0 else (0.0, 0.0)
 
     def tick_times(self, rate_hz: float) -> list[float]:
-        """Publication times (s after T0) at rate_hz from 0 through the last command."""
+        """Publication times (s after T0) at rate_hz from 0, and the last command's own time
+        (off the grid, else it would never go out)."""
         count = int(math.floor(self.end_s * rate_hz + 1e-9)) + 1
-        return [k / rate_hz for k in range(count)]
+        ticks = [k / rate_hz for k in range(count)]
+        return ticks if ticks[-1] >= self.end_s - 1e-9 else [*ticks, self.end_s]
 
 
 def planned_base_path(plan: dict[str, Any]) -> list[tuple[float, float, float, float]]:

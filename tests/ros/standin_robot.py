@@ -4,7 +4,8 @@
 It serves a control_msgs/FollowJointTrajectory action (``--arm succeed|abort|reject``),
 publishes sensor_msgs/JointState on /joint_states and nav_msgs/Odometry on /odom at 50 Hz, and
 records what the executor sends: every geometry_msgs/Twist on /cmd_vel with its wall-clock
-receive time, the latched nav_msgs/Path, the goal and when it ended. Records are JSON lines in
+receive time, the goal and when it ended, and the nav_msgs/Path on --path-topic, subscribed
+only once the goal has arrived (so only a latched path is seen). Records are JSON lines in
 ``--out``, flushed as they come. It touches ``--ready`` once its action server is up and its
 subscribers are registered.
 
@@ -64,8 +65,10 @@ def on_path(rec: Recorder, msg: PathMsg) -> None:
 class ArmServer:
     """FollowJointTrajectory with a scripted outcome."""
 
-    def __init__(self, name: str, mode: str, abort_after_s: float, rec: Recorder) -> None:
+    def __init__(self, name: str, mode: str, abort_after_s: float, rec: Recorder,
+                 path_topic: str) -> None:
         self.mode, self.abort_after_s, self.rec = mode, abort_after_s, rec
+        self.path_topic, self.path_sub = path_topic, None
         self.server = actionlib.ActionServer(name, FollowJointTrajectoryAction,
                                              goal_cb=self.on_goal, auto_start=False)
         self.server.start()
@@ -73,6 +76,11 @@ class ArmServer:
     def on_goal(self, handle: Any) -> None:
         goal = handle.get_goal()
         traj = goal.trajectory
+        if self.path_sub is None:
+            # subscribed only now, after the executor published its path: a latched path
+            # still arrives, a plain one would not
+            self.path_sub = rospy.Subscriber(self.path_topic, PathMsg,
+                                             lambda m: on_path(self.rec, m))
         self.rec.write("goal", t_recv=time.time(), stamp=_stamp_s(traj.header.stamp),
                        joint_names=list(traj.joint_names),
                        points=[[list(p.positions), list(p.velocities),
@@ -144,8 +152,7 @@ def main() -> None:
     rec = Recorder(args.out)
     rospy.Subscriber("/cmd_vel", Twist, lambda m: on_twist(rec, m), queue_size=1000,
                      tcp_nodelay=True)
-    rospy.Subscriber(args.path_topic, PathMsg, lambda m: on_path(rec, m))
-    ArmServer(args.action, args.arm, args.abort_after, rec)
+    ArmServer(args.action, args.arm, args.abort_after, rec, args.path_topic)
     args.ready.touch()
     publish_state(args)
 
