@@ -538,12 +538,14 @@ class ControllerReplay:
     plan_vs_quintic_tool_max_m: float  # the same at the tool (on the plan's own base)
     t_plan_vs_quintic_max_s: float
     tracking_plan_own: TrackingErrors  # the plan's own continuous motion, exact base arcs
+    tracking_controller_exact_base: TrackingErrors  # JTC joints, base on the exact arcs
     tracking_controller: TrackingErrors  # JTC joints, base ticked at 50 Hz
     tracking_controller_ramped_base: TrackingErrors  # JTC joints, MiR-ramped base
     base_command_step_max_m_s: float
     base_command_step_max_rad_s: float
     base_lag_ticked_max_m: float  # base position vs the plan's exact arcs
-    base_lag_ramped_max_m: float
+    base_lag_ramped_max_m: float  # ramped base starting at the first command
+    base_lag_ramped_from_rest_max_m: float  # ramped base starting at rest
     base_heading_lag_ramped_max_rad: float
     singularities: Singularities
     acceleration_sign_flip_run_max: int
@@ -579,6 +581,7 @@ def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_
     q_quint, _, _ = controller_sample(motion, t, "quintic")
     bases = {name: replay_base(motion, t, ctrl) for name, ctrl in
              (("exact", EXACT_BASE), ("ticked", TICKED_BASE), ("ramped", MIR_RAMPED_BASE))}
+    bases["from_rest"] = replay_base(motion, t, MIR_RAMPED_BASE, from_rest=True)
     kin = tool_kinematics(motion.robot)
     p_plan_b, R_plan_b = kin.tool_base(q_plan)
     p_ctrl_b, R_ctrl_b = kin.tool_base(q_ctrl)
@@ -590,7 +593,7 @@ def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_
         return tracking_errors(ref, t, *to_world(p_b, R_b, bases[base].pose_world))
 
     lag = {n: np.linalg.norm(bases[n].pose_world[:, :2] - exact[:, :2], axis=1)
-           for n in ("ticked", "ramped")}
+           for n in ("ticked", "ramped", "from_rest")}
     steps = np.abs(np.diff(motion.base_cmd_world[:-1], axis=0)) if motion.t_s.size > 2 else (
         np.zeros((1, 2)))
     last_speed = (float(np.abs(motion.ros_qd_rad_s[-1]).max())
@@ -605,12 +608,14 @@ def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_
         plan_vs_quintic_tool_max_m=float(d_tool.max()),
         t_plan_vs_quintic_max_s=float(t[np.argmax(d_tool)]),
         tracking_plan_own=track(p_plan_b, R_plan_b, "exact"),
+        tracking_controller_exact_base=track(p_ctrl_b, R_ctrl_b, "exact"),
         tracking_controller=track(p_ctrl_b, R_ctrl_b, "ticked"),
         tracking_controller_ramped_base=track(p_ctrl_b, R_ctrl_b, "ramped"),
         base_command_step_max_m_s=float(steps[:, 0].max()),
         base_command_step_max_rad_s=float(steps[:, 1].max()),
         base_lag_ticked_max_m=float(lag["ticked"].max()),
         base_lag_ramped_max_m=float(lag["ramped"].max()),
+        base_lag_ramped_from_rest_max_m=float(lag["from_rest"].max()),
         base_heading_lag_ramped_max_rad=float(
             np.abs(bases["ramped"].pose_world[:, 2] - exact[:, 2]).max()),
         singularities=singularity_margins(motion.robot, t, q_plan, motion.q_rad),
