@@ -10,7 +10,8 @@
 3. picks a common start T0 = now + ``~start_delay``, sends the FollowJointTrajectory goal
    stamped T0 (with the UR driver's tolerances unless the answer has its own) and from T0
    publishes geometry_msgs/Twist on ``~cmd_vel`` at ``~rate`` Hz, each time the latest base
-   command whose time_from_start <= now - T0, then a zero Twist; the planned base path goes
+   command whose time_from_start <= now - T0 (and at each command's own time), then a zero
+   Twist; the planned base path goes
    out once, latched, as nav_msgs/Path on ``~planned_path``;
 4. stops the base (zero Twist) at once when the goal is rejected, aborted or preempted.
 
@@ -149,11 +150,11 @@ class BaseSchedule:
         return self.v_omega[k] if k >= 0 else (0.0, 0.0)
 
     def tick_times(self, rate_hz: float) -> list[float]:
-        """Publication times (s after T0) at rate_hz from 0, and the last command's own time
-        (off the grid, else it would never go out)."""
+        """Publication times (s after T0): every 1/rate_hz from 0 through the last command,
+        and each command's own time, so that a command goes out when it is due, not up to a
+        period later (and the last one, off the grid, at all)."""
         count = int(math.floor(self.end_s * rate_hz + 1e-9)) + 1
-        ticks = [k / rate_hz for k in range(count)]
-        return ticks if ticks[-1] >= self.end_s - 1e-9 else [*ticks, self.end_s]
+        return sorted({k / rate_hz for k in range(count)} | set(self.t_s))
 
 
 def planned_base_path(plan: dict[str, Any]) -> list[tuple[float, float, float, float]]:

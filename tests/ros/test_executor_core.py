@@ -36,14 +36,16 @@ def test_command_at_is_the_latest_command_due(elapsed_s, expected):
 
 def test_ticks_run_from_t0_through_the_last_command_at_the_rate():
     ticks = SCHEDULE.tick_times(50.0)
-    assert ticks[0] == 0.0 and ticks[-1] == pytest.approx(0.4) and len(ticks) == 21
-    assert all(b - a == pytest.approx(0.02) for a, b in zip(ticks, ticks[1:], strict=False))
+    assert ticks[0] == 0.0 and ticks[-1] == pytest.approx(0.4)
+    assert all(0 < b - a <= 0.02 + 1e-12 for a, b in zip(ticks, ticks[1:], strict=False))
 
 
-def test_a_last_command_off_the_rate_grid_still_gets_its_own_tick():
-    schedule = ex.BaseSchedule([_cmd(0.0, 0.1, 0.0), _cmd(0.41, 0.3, 0.0)])
+def test_every_command_gets_a_tick_at_its_own_time_off_the_rate_grid():
+    schedule = ex.BaseSchedule([_cmd(0.0, 0.1, 0.0), _cmd(0.205, 0.2, 0.0),
+                                _cmd(0.41, 0.3, 0.0)])
     ticks = schedule.tick_times(50.0)
-    assert ticks[-2:] == pytest.approx([0.4, 0.41])
+    assert schedule.t_s[1] in ticks and ticks[-1] == schedule.t_s[-1]
+    assert ticks[-2] == pytest.approx(0.4)
     assert schedule.command_at(ticks[-1]) == (0.3, 0.0)
 
 

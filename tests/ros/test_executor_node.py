@@ -95,6 +95,8 @@ def test_executor_runs_the_plan_from_the_robots_state_and_stops_the_base(
             assert elapsed_s - cmds[k + 1][0] <= COMMAND_LATENCY_MAX_S
     delays_ms = {k: 1e3 * (first_seen[k] - cmds[k][0]) for k in first_seen}
     assert sorted(first_seen) == list(range(len(cmds))), "every command must go out"
+    print(f"command delays: max {max(delays_ms.values()):.1f} ms, "
+          f"mean {sum(delays_ms.values()) / len(delays_ms):.1f} ms over {len(delays_ms)}")
     assert max(delays_ms.values()) <= 1e3 * COMMAND_LATENCY_MAX_S, delays_ms
     assert end["outcome"] == "succeeded"
 
@@ -136,6 +138,7 @@ def test_rejected_goal_stops_the_base_at_once_and_exits_1(
     twists = robot.events("twist")
     assert twists and all(t["v"] == t["omega"] == 0.0 for t in twists), \
         "a rejected goal must not move the base"
+    print(f"stop after reject: {1e3 * (twists[0]['t_recv'] - end['t']):.1f} ms")
     assert twists[0]["t_recv"] - end["t"] <= STOP_LATENCY_MAX_S
     assert "base stopped" in res.stderr
 
@@ -152,6 +155,7 @@ def test_aborted_goal_stops_the_base_within_100_ms_and_exits_1(
     # a command the node sent while the abort was on its way may still arrive; then a zero
     stop = next(i for i, t in enumerate(twists)
                 if t["t_recv"] >= end["t"] and t["v"] == t["omega"] == 0.0)
+    print(f"stop after abort: {1e3 * (twists[stop]['t_recv'] - end['t']):.1f} ms")
     assert twists[stop]["t_recv"] - end["t"] <= STOP_LATENCY_MAX_S
     assert all(t["v"] == t["omega"] == 0.0 for t in twists[stop:]), "nothing may move it again"
 
