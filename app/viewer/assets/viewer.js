@@ -191,10 +191,12 @@ class Plot {
       g.strokeStyle = hl.color || '#7d8894'; g.setLineDash([5, 4]); g.lineWidth = 1.2;
       const y = Y(hl.y, hl.axis);
       g.beginPath(); g.moveTo(left, y); g.lineTo(left + w, y); g.stroke();
-      if (hl.label) {
+      if (hl.label) { // labels of the right axis' lines go to the right
         g.setLineDash([]); g.fillStyle = hl.color || '#7d8894';
-        g.textAlign = 'left'; g.textBaseline = y < top + 14 ? 'top' : 'bottom';
-        g.fillText(hl.label, left + 4, y + (y < top + 14 ? 2 : -2));
+        const onRight = hl.axis === 'right';
+        g.textAlign = onRight ? 'right' : 'left';
+        g.textBaseline = y < top + 14 ? 'top' : 'bottom';
+        g.fillText(hl.label, onRight ? left + w - 4 : left + 4, y + (y < top + 14 ? 2 : -2));
       }
     }
     for (const line of s.lines) {
@@ -583,6 +585,8 @@ function buildPlots(scene, seek) {
 function start(scene) {
   document.body.classList.add('loaded');
   header(scene);
+  $('key-requested').hidden = !scene.paths.requested;
+  $('key-obstacles').hidden = scene.obstacles.length === 0;
   const frames = scene.frames;
   const s = scene.series;
   const t0 = frames.t_s[0], t1 = frames.t_s[frames.t_s.length - 1];
@@ -758,6 +762,7 @@ function start(scene) {
     ready: true, scene, state,
     setTime: (t) => { setTime(t, true); renderer.render(world, camera); },
     toolWorldPosition: () => robot.toolWorld(),
+    setRobotVisible: (visible) => { robot.root.visible = visible; renderer.render(world, camera); },
     play, pause,
   };
 }
