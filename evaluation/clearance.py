@@ -70,6 +70,16 @@ class ClearanceResult:
     def ok(self) -> bool:
         return not self.violations
 
+    def by_kind(self) -> dict[str, tuple[float, tuple[str, str], float]]:
+        """Per kind (self, body, floor, obstacle): smallest distance, its pair and time. The
+        overall minimum is often a designed gap between two wrist housings (millimetres)."""
+        out: dict[str, tuple[float, tuple[str, str], float]] = {}
+        for pair, (d, t) in self.pair_minima.items():
+            kind = self.kinds.get(pair, "")
+            if kind not in out or d < out[kind][0]:
+                out[kind] = (d, pair, t)
+        return out
+
     def minimum(self, a: str, b: str) -> tuple[float, float]:
         """(distance m, time s) of pair (a, b), in either order."""
         return self.pair_minima.get((a, b)) or self.pair_minima[(b, a)]
@@ -77,6 +87,8 @@ class ClearanceResult:
     def as_dict(self) -> dict:
         return {"min_clearance_m": self.min_clearance_m, "pair": list(self.pair),
                 "t_s": self.t_s, "n_times": self.n_times, "elapsed_s": self.elapsed_s,
+                "by_kind": {k: {"distance_m": d, "pair": list(p), "t_s": t}
+                            for k, (d, p, t) in self.by_kind().items()},
                 "pair_minima": [{"a": a, "b": b, "kind": self.kinds.get((a, b), ""),
                                  "distance_m": d, "t_s": t}
                                 for (a, b), (d, t) in sorted(self.pair_minima.items())],

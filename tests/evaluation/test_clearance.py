@@ -95,6 +95,7 @@ def test_the_forearm_down_through_the_top_module_is_inside_the_mir() -> None:
     assert result.minimum("forearm_link_1", "mir_body")[0] < -0.05
     assert result.minimum("forearm_link_1", "top_module")[0] < -0.05
     assert result.min_clearance_m < -0.05
+    assert result.by_kind()["body"][0] < -0.05 < result.by_kind()["floor"][0]
     assert not result.ok
     nominal = np.array(get_robot("ur5e_mir100").q_nominal_rad)
     assert checker.check_states(np.zeros(1), nominal[None, :], ZERO_BASE).ok
