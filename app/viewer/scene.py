@@ -355,4 +355,5 @@ def scene_data(plan: dict[str, Any], request: dict[str, Any] | None = None, *,
                   "requested_t_s": _round(req_traj["times"], 4) if req_positions else None,
                   "base": _round(np.asarray(base_poses, float)[:, :3], 4)},
         "obstacles": _obstacles(request),
+        "clearance_margin_m": ((request or {}).get("collision") or {}).get("clearance_m"),
     }

@@ -173,6 +173,14 @@ def test_offline_page_draws_the_robot_moves_it_and_loads_nothing(driver, planned
     time.sleep(1.0)
     t_s = driver.execute_script("window.mmplanViewer.pause(); return window.mmplanViewer.state.t")
     assert 0.5 < t_s < 2.5
+    # a cyclic plan runs on into its next lap
+    driver.execute_script("const v = window.mmplanViewer;"
+                          "v.setTime(v.scene.frames.t_s.at(-1) - 0.2); v.play()")
+    time.sleep(0.8)
+    lap, t_s = driver.execute_script("const v = window.mmplanViewer; v.pause();"
+                                     "return [v.state.lap, v.state.t]")
+    assert lap == 2 and 0.1 < t_s < 1.5
+    assert driver.find_element("id", "lap").text == "lap 2"
     driver.save_screenshot("/tmp/mmplan-viewer.png")
     urls = _requests(driver)
     assert all(u.startswith(("file:", "data:", "blob:")) for u in urls), urls

@@ -571,10 +571,15 @@ function buildPlots(scene, seek) {
     ], hlines: [{ y: 0, color: '#aab4be', fit: false }], symmetric: true };
   plots.push(['plot-base', base]);
 
-  const clear = { title: 'Clearance', yLabel: 'clearance (m)', lines: [], hlines: [] };
+  const clear = { title: 'Clearance', yLabel: 'clearance (mm)', lines: [], hlines: [], yMin: 0 };
   if (s.clearance_m) {
-    clear.lines.push({ label: 'smallest distance', color: C.clearance, t: s.t_s, y: s.clearance_m });
+    clear.lines.push({ label: 'smallest distance', color: C.clearance, t: s.t_s,
+      y: s.clearance_m.map((v) => 1e3 * v) });
     clear.hlines.push({ y: 0, label: 'contact', color: C.obstacle });
+    if (scene.clearance_margin_m != null) {
+      const mm = 1e3 * scene.clearance_margin_m;
+      clear.hlines.push({ y: mm, label: `margin ${fmt(mm, 0)} mm`, color: C.clearance });
+    }
   } else {
     clear.note = 'this plan carries no clearance figures';
   }
