@@ -14,6 +14,7 @@ from evaluation.controller import (  # noqa: E402
     TICKED_BASE,
     Reference,
     motion_from_answer,
+    replay_controllers,
     to_world,
     tool_kinematics,
 )
@@ -130,7 +131,10 @@ def test_feed_forward_servos_track_a_short_plan_within_a_millimetre_below_rating
     with_ff = replay_physics(motion, ref, base=MIR_RAMPED_BASE)
     without = replay_physics(motion, ref, base=MIR_RAMPED_BASE, feed_forward=False)
     assert with_ff.tool_vs_plan_max_m < 1e-3
-    assert with_ff.tracking.position_error_at_samples_max_m < 1e-3
+    # against the request, physics adds next to nothing to the ideal joints on the same base
+    ideal = replay_controllers(motion, ref).tracking_controller_ramped_base
+    assert abs(with_ff.tracking.position_error_between_max_m
+               - ideal.position_error_between_max_m) < 1e-4
     assert with_ff.base_error_max_m < 1e-4
     assert without.tool_vs_plan_max_m > 5 * with_ff.tool_vs_plan_max_m  # gravity sag and lag
     assert with_ff.torque_to_rating_max < 1.0
