@@ -357,3 +357,23 @@ def scene_data(plan: dict[str, Any], request: dict[str, Any] | None = None, *,
         "obstacles": _obstacles(request),
         "clearance_margin_m": ((request or {}).get("collision") or {}).get("clearance_m"),
     }
+
+
+def link_origins_world(plan: dict[str, Any], sample: int, urdf_path: Path | None = None
+                       ) -> tuple[list[str], np.ndarray, list[tuple[int, int]]]:
+    """The robot as a stick figure at one sample, for static pictures (the report's PNGs):
+    link names, their origins in the world (n x 3, m) and the parent-child edges between them."""
+    from robots.spec import get_robot
+
+    spec = get_robot(plan["robot"])
+    robot = load_robot_model(urdf_path or spec.urdf_path)
+    joint_names = list(plan.get("joint_names") or spec.arm_joints)
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data,
+                                _q_full(model, joint_names, plan["joints"]["positions"][sample]))
+    base_w = base_placement_world(plan["base"]["poses"][sample])
+    skeleton = _skeleton(model)
+    names = [p["name"] for p in skeleton["points"]]
+    origins = np.array([(base_w * data.oMf[model.getFrameId(n)]).translation for n in names])
+    return names, origins, [tuple(e) for e in skeleton["edges"]]

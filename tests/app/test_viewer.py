@@ -18,7 +18,7 @@ from fastapi.testclient import TestClient
 from app import cli, examples
 from app.viewer import PlanDataError, render_html, render_service_page, scene_data
 from app.viewer.router import router
-from app.viewer.scene import frame_indices
+from app.viewer.scene import frame_indices, link_origins_world
 from robots.spec import get_robot
 
 
@@ -235,3 +235,14 @@ def test_service_scene_route_draws_a_posted_plan(client, planned):
     assert res.status_code == 422 and "infeasible" in res.json()["message"]
     res = client.post("/viewer/scene", json={"plan": {**plan, "robot": "r2d2"}})
     assert res.status_code == 404 and "ur5e_mir100" in res.json()["known_robots"]
+
+
+def test_stick_figure_for_pictures_ends_at_the_tool(planned):
+    plan, _ = planned
+    k = len(plan["times"]) // 3
+    names, origins, edges = link_origins_world(plan, k)
+    assert origins.shape == (len(names), 3)
+    tool = get_robot(plan["robot"]).ee_frame
+    assert np.linalg.norm(origins[names.index(tool)] - plan["end_effector"]["positions"][k]) < 1e-9
+    assert origins[0] == pytest.approx([*plan["base"]["poses"][k][:2], 0.0])
+    assert len(edges) == len(names) - 1
