@@ -215,3 +215,20 @@ def test_view_of_a_failed_plan_is_exit_2(tmp_path, capsys):
     code, err = _run(capsys, ["view", str(failed)])
     assert code == cli.EXIT_INVALID and "infeasible" in err and not (tmp_path /
                                                                        "failed.html").exists()
+
+
+def test_export_command_is_registered_only_when_its_module_is_there(monkeypatch):
+    import importlib.util
+
+    real_find_spec = importlib.util.find_spec
+
+    def without_export(name: str, *args: object):
+        return None if name == "app.rosbag_export" else real_find_spec(name, *args)
+
+    def commands() -> set[str]:
+        parser = cli.build_parser()
+        return set(next(a for a in parser._actions if a.dest == "command").choices)
+
+    monkeypatch.setattr(importlib.util, "find_spec", without_export)
+    assert {"plan", "view", "serve", "example", "report"} <= commands()
+    assert "export" not in commands()
