@@ -247,6 +247,11 @@ def replay_physics(motion: PlanMotion, ref: Reference, *, rule: str = "auto",
     qpos_d, qvel_d, qacc_d = _desired(motion, t, rule, base)
     data.qpos[:], data.qvel[:] = qpos_d[0], qvel_d[0]
     kp, kd = _servo_gains(model, data, servo_bandwidth_hz, base_bandwidth_hz)
+    # The servo's damping -kd qd as the joints' own damping, which MuJoCo integrates
+    # implicitly: where a joint's inertia falls far below the one its gains were set for (the
+    # pan joint with the arm folded over it), an explicit damping term would go unstable.
+    model.dof_damping[:] = kd
+    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
     qpos = np.empty_like(qpos_d)
     tau = np.empty_like(qpos_d)
     for j in range(t.size):
@@ -255,9 +260,9 @@ def replay_physics(motion: PlanMotion, ref: Reference, *, rule: str = "auto",
         if feed_forward:
             ideal.qpos[:], ideal.qvel[:], ideal.qacc[:] = qpos_d[j], qvel_d[j], qacc_d[j]
             mujoco.mj_inverse(model, ideal)
-            ff = ideal.qfrc_inverse.copy()
-        tau[j] = ff + kp * (qpos_d[j] - data.qpos) + kd * (qvel_d[j] - data.qvel)
-        data.qfrc_applied[:] = tau[j]
+            ff = ideal.qfrc_inverse - kd * qvel_d[j]  # mj_inverse also countered the damping
+        data.qfrc_applied[:] = ff + kp * (qpos_d[j] - data.qpos) + kd * qvel_d[j]
+        tau[j] = data.qfrc_applied - kd * data.qvel  # what the servo applies in all
         mujoco.mj_step(model, data)
     return _measure(motion, ref, t, qpos, qpos_d, tau, source, rule, servo_bandwidth_hz,
                     feed_forward)
