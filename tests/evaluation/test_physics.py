@@ -149,3 +149,34 @@ def test_a_base_velocity_step_kicks_the_shoulder_more_than_a_ramped_one() -> Non
     # unramped ticks change the base's velocity within one millisecond step: a rigid base's
     # kick, several times the ramped base's load on the shoulder
     assert stepped.torque_max_nm[1] > 2 * ramped.torque_max_nm[1]
+
+
+def test_a_planned_seed_ellipse_stays_stable_and_below_ratings_in_physics() -> None:
+    # the seed's ellipse folds the arm over the pan axis (its inertia falls to a fifteenth of
+    # the one the gains are set for): an explicitly integrated servo damping diverged there
+    from solver import PlanningProblem, plan
+    from solver.trajectories import ellipse
+
+    t, p, o = ellipse()
+    r = plan(PlanningProblem(t, p, o, cyclic=True))
+    assert r.success, r.message
+    q, qd, qdd = (np.asarray(a) for a in (r.q_rad, r.qdot_rad_s, r.qddot_rad_s2))
+    points = [{"positions": q[k].tolist(), "velocities": qd[k].tolist(),
+               "accelerations": qdd[k].tolist(),
+               "time_from_start": {"sec": int(t[k]), "nanosec": round((t[k] % 1) * 1e9)}}
+              for k in range(t.size)]
+    motion = motion_from_answer({
+        "robot": ROBOT, "times": t.tolist(),
+        "joints": {"positions": q.tolist(), "velocities": qd.tolist(),
+                   "accelerations": qdd.tolist()},
+        "base": {"poses": np.asarray(r.base_pose_world).tolist(),
+                 "velocities": np.asarray(r.base_cmd).tolist()},
+        "ros": {"joint_trajectory": {"points": points}}})
+    from scipy.spatial.transform import Rotation
+
+    ref = Reference(t_s=t, positions_world_m=p, rotations_world=Rotation.from_quat(o).as_matrix(),
+                    mode="full")
+    rep = replay_physics(motion, ref)
+    assert rep.tool_vs_plan_max_m < 1e-3
+    assert max(rep.joint_error_max_rad) < 1e-3
+    assert rep.torque_to_rating_max < 1.0
