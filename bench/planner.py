@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-from robots.frames import laps
 from solver import PlanningProblem
 from solver.result import PlanResult
 from solver.solve import Planner
@@ -41,9 +40,10 @@ def _row(results: list, build_s: float) -> dict:
         "guess_time_median_s": statistics.median(r.guess_time_s for r in results),
         "iterations": last.iterations,
         "build_time_s": build_s,
-        "max_position_error_m": last.metrics.position_error_norm_max_m if last.metrics else None,
+        "max_position_error_m": (last.metrics.position_error_norm_max_m
+                                 if last.has_trajectory else None),
         "max_orientation_error_deg": (last.metrics.orientation_error_max_deg
-                                      if last.metrics else None),
+                                      if last.has_trajectory else None),
         "status": last.status.value,
     }
 
@@ -55,11 +55,7 @@ def _from_optimum(planner: Planner, problem: PlanningProblem, plan: PlanResult,
     The best any initial guess could do: what a cold plan costs even with a perfect guess.
     """
     assert plan.warm_start is not None
-    built, _ = planner._get(plan.warm_start.key, "cold")  # the cold plans' own NLP
-    X, _ = built.tr.unpack(plan.warm_start.x)
-    zeros_x, zeros_g = np.zeros(built.tr.n_w), np.zeros(built.tr.n_g)
-    return [planner._attempt(problem, built, 0.0, time.perf_counter(), 0.0, plan.warm_start.x,
-                             zeros_x, zeros_g, laps(X[:, -1]), plan.warm_start.q_posture, None)
+    return [planner.plan_from_point(problem, plan.warm_start.x, plan.warm_start.q_posture)
             for _ in range(repeats)]
 
 

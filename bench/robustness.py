@@ -64,7 +64,7 @@ def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
         build_time_s=round(float(r.build_time_s), 4),
         guess_time_s=round(float(r.guess_time_s), 4), message=r.message,
         diagnostics=[d.as_dict() for d in r.diagnostics])
-    if r.metrics is not None:
+    if r.has_trajectory:
         row["max_position_error_m"] = float(r.metrics.position_error_norm_max_m)
         row["max_orientation_error_deg"] = float(r.metrics.orientation_error_max_deg)
         row["base_path_length_m"] = float(r.metrics.base_path_length_m)

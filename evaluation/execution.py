@@ -40,7 +40,6 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
 from robots.frames import unicycle_step
-from robots.kinematics import kinematics_for
 from solver.problem import OrientationMode, PlanningProblem, rotation_angle_deg
 from solver.result import PlanResult
 
@@ -209,7 +208,7 @@ def replay(problem: PlanningProblem, t_s: np.ndarray, q: np.ndarray, qdot: np.nd
     q_sp, _, _ = sample_quintic_trajectory(t_s, q, qdot, a_way, times)
     poses, _ = integrate_base(t_s, base_cmd, np.asarray(base_pose)[0], times,
                               base_rate_hz=base_rate_hz, lag_s=base_lag_s)
-    kin = kinematics_for(problem.robot)
+    kin = problem.robot
     ee = np.empty((m, 3))
     rot = np.empty((m, 3, 3))
     for j in range(m):

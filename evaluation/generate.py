@@ -70,6 +70,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from evaluation.ik import arm_ik, pin_model
 from robots.frames import matrix_to_quat_xyzw, rot_z
+from robots.model import load_robot
 from solver.problem import Boundary, FixedStart, OrientationMode, PlanningProblem
 
 ROBOT = "ur5e_mir100"
@@ -132,7 +133,7 @@ class Case:
         """The :class:`PlanningProblem` of this case (keyword arguments override options)."""
         kwargs: dict = dict(
             t_s=self.t_s, positions_world_m=self.positions_world_m,
-            orientations_xyzw=self.orientations_xyzw, robot=ROBOT,
+            orientations_xyzw=self.orientations_xyzw, robot=load_robot(ROBOT),
             orientation=self.orientation, cyclic=self.cyclic, boundary=self.boundary,
             start=self.start)
         kwargs.update(overrides)

@@ -13,19 +13,14 @@ import numpy as np
 import pinocchio as pin
 
 from robots.frames import rot_z
-from robots.spec import get_robot
+from robots.model import load_robot
 from solver.problem import OrientationMode
-
-_PIN: dict[str, tuple] = {}
 
 
 def pin_model(robot: str) -> tuple:
-    """(Pinocchio model, data, end-effector frame id, spec) of ``robot``, loaded once."""
-    if robot not in _PIN:
-        spec = get_robot(robot)
-        model = pin.buildModelFromUrdf(str(spec.urdf_path))
-        _PIN[robot] = (model, model.createData(), model.getFrameId(spec.ee_frame), spec)
-    return _PIN[robot]
+    """(Pinocchio model, data, end-effector frame id, spec) of ``robot``'s one RobotModel."""
+    kin = load_robot(robot)
+    return kin.model, kin.data, kin.ee_frame_id, kin.spec
 
 
 def arm_ik(robot: str, base_pose: np.ndarray, p_world: np.ndarray, R_world: np.ndarray,

@@ -86,7 +86,7 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
              if problem.orientations_xyzw is not None else None)
     worst_p, worst_o = 0.0, 0.0
     for k in range(t.size):
-        p, R = world_ee(problem.robot, q[k], base[k])
+        p, R = world_ee(problem.robot.name, q[k], base[k])
         worst_p = max(worst_p, float(np.linalg.norm(p - problem.positions_world_m[k])))
         if R_des is not None and problem.orientation is OrientationMode.FULL:
             c = (np.trace(R_des[k].T @ R) - 1) / 2

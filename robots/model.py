@@ -1,4 +1,9 @@
-"""Kinematics of a robot spec: the Pinocchio model (numeric) and the same chain in CasADi SX.
+"""The robot model, built once per robot and passed down: spec, Pinocchio model, CasADi FK.
+
+A :class:`RobotModel` holds a robot's spec (joint names, limits, mount, frames), its Pinocchio
+model and data (numeric kinematics) and the same chain in CasADi SX; :func:`load_robot` builds
+each registered robot once per process. The planner, the service and the evaluation take this
+object, never a robot's name.
 
 Frames: ``*_base`` is the mobile base frame (the URDF root), ``*_world`` the world frame with the
 base at pose (x, y, phi): ``p_world = [x, y, 0] + Rz(phi) p_base``, ``R_world = Rz(phi) R_base``.
@@ -17,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from robots.frames import rot_z
-from robots.spec import RobotSpec, get_robot
+from robots.spec import Limits, RobotSpec, get_robot
 
 try:  # pragma: no cover - only on conda-forge installs
     import pinocchio.casadi as cpin  # type: ignore[import-not-found]
@@ -43,8 +48,23 @@ _AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]),
          "Z": np.array([0.0, 0.0, 1.0])}
 
 
-class Kinematics:
-    """Forward kinematics of one robot spec's arm, in the base frame, numeric and symbolic."""
+def _sx_joint_motion(jm: pin.JointModel, qj: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The rotation and translation a one-dof joint adds at angle or offset ``qj``."""
+    kind = jm.shortname()
+    if kind.startswith("JointModelR") and kind[-1] in _AXES and "Unbounded" not in kind:
+        return _sx_axis_rotation(_AXES[kind[-1]], qj), ca.SX.zeros(3)
+    if kind == "JointModelRevoluteUnaligned":
+        return _sx_axis_rotation(np.asarray(jm.axis).ravel(), qj), ca.SX.zeros(3)
+    if kind.startswith("JointModelP") and kind[-1] in _AXES:
+        return ca.SX.eye(3), ca.SX(_AXES[kind[-1]]) * qj
+    if kind == "JointModelPrismaticUnaligned":
+        return ca.SX.eye(3), ca.SX(np.asarray(jm.axis).ravel()) * qj
+    raise NotImplementedError(f"joint type {kind} is not supported")
+
+
+class RobotModel:
+    """One robot: its spec and the arm's forward kinematics in the base frame, numeric and
+    symbolic (build with :func:`load_robot`)."""
 
     def __init__(self, spec: RobotSpec) -> None:
         self.spec = spec
@@ -58,10 +78,31 @@ class Kinematics:
             raise ValueError(f"{spec.name}: URDF has no frame {spec.ee_frame!r}")
         self.ee_frame_id = self.model.getFrameId(spec.ee_frame)
         self.data = self.model.createData()
+        self._height_range: tuple[float, float] | None = None
         q = ca.SX.sym("q", self.model.nq)
         p, R = self._sx_fk(q)
         # p_base (3), R_base (3x3), both of the end-effector frame in the base frame.
         self.fk_base = ca.Function("fk_base", [q], [p, R], ["q"], ["p", "R"])
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def limits(self) -> Limits:
+        """The robot's default limits (a problem may override them)."""
+        return self.spec.limits
+
+    @property
+    def arm_joints(self) -> tuple[str, ...]:
+        return self.spec.arm_joints
+
+    @property
+    def n_joints(self) -> int:
+        return self.spec.n_joints
+
+    def __repr__(self) -> str:
+        return f"RobotModel({self.spec.name!r})"
 
     # ---- symbolic -------------------------------------------------------------------------
     def _sx_fk(self, q: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -71,6 +112,11 @@ class Kinematics:
             cpin.framesForwardKinematics(cmodel, cdata, q)
             oMf = cdata.oMf[self.ee_frame_id]
             return oMf.translation, oMf.rotation
+        rot, pos = self._sx_joint_placements(q)
+        return self._sx_frame(rot, pos, self.ee_frame_id)
+
+    def _sx_joint_placements(self, q: ca.SX) -> tuple[list[ca.SX], list[ca.SX]]:
+        """Rotations and origins of every joint frame in the base frame (index 0: the root)."""
         model = self.model
         rot: list[ca.SX] = [ca.SX.eye(3)]
         pos: list[ca.SX] = [ca.SX.zeros(3)]
@@ -80,25 +126,27 @@ class Kinematics:
             parent = model.parents[j]
             R_pj = rot[parent] @ ca.SX(M.rotation)
             p_pj = pos[parent] + rot[parent] @ ca.SX(M.translation)
-            qj = q[jm.idx_q]
-            kind = jm.shortname()
-            if kind.startswith("JointModelR") and kind[-1] in _AXES and "Unbounded" not in kind:
-                R_j, t_j = _sx_axis_rotation(_AXES[kind[-1]], qj), ca.SX.zeros(3)
-            elif kind == "JointModelRevoluteUnaligned":
-                R_j, t_j = _sx_axis_rotation(np.asarray(jm.axis).ravel(), qj), ca.SX.zeros(3)
-            elif kind.startswith("JointModelP") and kind[-1] in _AXES:
-                R_j, t_j = ca.SX.eye(3), ca.SX(_AXES[kind[-1]]) * qj
-            elif kind == "JointModelPrismaticUnaligned":
-                R_j, t_j = ca.SX.eye(3), ca.SX(np.asarray(jm.axis).ravel()) * qj
-            else:
-                raise NotImplementedError(f"joint type {kind} is not supported")
+            R_j, t_j = _sx_joint_motion(jm, q[jm.idx_q])
             rot.append(R_pj @ R_j)
             pos.append(p_pj + R_pj @ t_j)
-        frame = model.frames[self.ee_frame_id]
+        return rot, pos
+
+    def _sx_frame(self, rot: list[ca.SX], pos: list[ca.SX], frame_id: int
+                  ) -> tuple[ca.SX, ca.SX]:
+        frame = self.model.frames[frame_id]
         j = frame.parentJoint
         R = rot[j] @ ca.SX(frame.placement.rotation)
         p = pos[j] + rot[j] @ ca.SX(frame.placement.translation)
         return p, R
+
+    def points_base_sx(self, q: ca.SX, points: list[tuple[str, np.ndarray]]) -> ca.SX:
+        """Base-frame positions (3 x K, SX) of points given in link frames: (link, xyz in m)."""
+        rot, pos = self._sx_joint_placements(q)
+        cols = []
+        for link, xyz in points:
+            p, R = self._sx_frame(rot, pos, self.model.getFrameId(link))
+            cols.append(p + R @ ca.SX(np.asarray(xyz, dtype=float)))
+        return ca.horzcat(*cols)
 
     # ---- numeric --------------------------------------------------------------------------
     def ee_base(self, q_rad: np.ndarray) -> pin.SE3:
@@ -154,14 +202,14 @@ class Kinematics:
         (plus a small margin, see the caller) is out of reach for every base pose, since the
         base only moves in the floor plane.
         """
-        return _height_range(self.spec.name)
+        if self._height_range is None:
+            self._height_range = _height_range(self)
+        return self._height_range
 
 
-@cache
-def _height_range(name: str) -> tuple[float, float]:
+def _height_range(kin: RobotModel) -> tuple[float, float]:
     from scipy.optimize import minimize
 
-    kin = kinematics_for(name)
     lim = kin.spec.limits
     bounds = list(zip(lim.q_min_rad, lim.q_max_rad, strict=True))
     rng = np.random.default_rng(0)
@@ -182,6 +230,7 @@ def _height_range(name: str) -> tuple[float, float]:
 
 
 @cache
-def kinematics_for(name: str) -> Kinematics:
-    """One :class:`Kinematics` per registered robot and process (building it costs ~10 ms)."""
-    return Kinematics(get_robot(name))
+def load_robot(name: str) -> RobotModel:
+    """The :class:`RobotModel` of a registered robot, built once per process (~10 ms);
+    raises :class:`~robots.spec.UnknownRobotError`."""
+    return RobotModel(get_robot(name))

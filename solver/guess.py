@@ -42,10 +42,11 @@ import casadi as ca
 import numpy as np
 
 from robots.frames import laps, rotate_xy, unicycle_step
-from robots.kinematics import kinematics_for
-from robots.spec import get_robot
+from robots.model import RobotModel
 from solver.metrics import ee_poses_world
 from solver.problem import OrientationMode, PlanningProblem
+from solver.result import Strategy
+from solver.tuning import CoarseGrid
 
 _HEADING_SMOOTHING_S = 0.5
 _JOINT_JUMP_RAD = 0.5  # a joint moving this much between neighbouring IK samples: a flip
@@ -185,9 +186,8 @@ def _drive_headings(vel: np.ndarray, fallback_rad: float,
 
 
 @lru_cache(maxsize=16)  # one per sample count: bounded, like the planner's NLP cache
-def _ik_function(robot: str, mode: OrientationMode, n_samples: int) -> ca.Function:
+def _ik_function(kin: RobotModel, mode: OrientationMode, n_samples: int) -> ca.Function:
     """Mapped residual and Jacobian of the whole-body pose error, z = (x, y, phi, q)."""
-    kin = kinematics_for(robot)
     n = kin.model.nq
     z = ca.SX.sym("z", 3 + n)
     p_ref = ca.SX.sym("p_ref", 3)
@@ -244,9 +244,8 @@ class _IKEvaluator:
         return self._r.copy(), self._J.transpose(0, 2, 1).copy()
 
 
-def _nominal_offset_base(robot: str, z_world: np.ndarray) -> np.ndarray:
+def _nominal_offset_base(kin: RobotModel, z_world: np.ndarray) -> np.ndarray:
     """Where the end effector sits in the base frame (x, y) for targets at heights z."""
-    kin = kinematics_for(robot)
     shoulder = kin.shoulder_base()
     comfortable = 0.5 * kin.reach_bound_m()
     dz = z_world - shoulder[2]
@@ -327,7 +326,7 @@ def _principal_angle(xy: np.ndarray) -> float:
     return float(np.arctan2(evecs[1, -1], evecs[0, -1]))
 
 
-def guess_strategies(problem: PlanningProblem) -> list[str]:
+def guess_strategies(problem: PlanningProblem) -> list[Strategy]:
     """The base-path strategies to try, most promising first.
 
     ``follow``: heading along the path tangent (modulo pi); ``line``: constant heading along
@@ -342,9 +341,10 @@ def guess_strategies(problem: PlanningProblem) -> list[str]:
     # tool_axis leaves the turn about the tool axis free, and an IK that may turn it can
     # wander between wrist branches along the path; the request's own quaternions give one
     # consistent turn (robustness case 061 solves only from it): the last resort.
-    last = ["follow_tool_yaw"] if problem.orientation is OrientationMode.TOOL_AXIS else []
+    S = Strategy
+    last = [S.FOLLOW_TOOL_YAW] if problem.orientation is OrientationMode.TOOL_AXIS else []
     if radius <= _PARK_RADIUS_M:
-        return ["park", "follow", "line", *last]
+        return [S.PARK, S.FOLLOW, S.LINE, *last]
     if problem.cyclic and problem.orientation is OrientationMode.FULL:
         R = problem.target_rotations()
         axis = int(np.argmin(np.abs(R[0, 2, :])))  # the tool axis closest to horizontal
@@ -352,8 +352,8 @@ def guess_strategies(problem: PlanningProblem) -> list[str]:
         offset = _nominal_offset_base(problem.robot, problem.positions_world_m[:, 2])
         heading = _headings(problem, R[:, :2, 2], offset)
         if laps(heading) != laps(yaw):
-            return ["line", "park", "follow"]
-    return ["follow", "line", "park", *last]
+            return [S.LINE, S.PARK, S.FOLLOW]
+    return [S.FOLLOW, S.LINE, S.PARK, *last]
 
 
 def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
@@ -396,19 +396,21 @@ def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
     return out, err
 
 
-def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations: int = 25,
+def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW,
+                  iterations: int = 25,
                   deadline: float = float("inf")) -> Guess:
     """A guess of every state and control of ``problem`` (see the module docstring).
 
     ``deadline`` (``time.perf_counter()`` seconds) cuts the IK short when the budget is spent.
     """
-    if strategy == "follow_tool_yaw":
+    strategy = Strategy(strategy)
+    if strategy is Strategy.FOLLOW_TOOL_YAW:
         # The same problem with its full orientations held (a copy: the checks of a cyclic
         # full-mode problem, a closed yaw, need not hold for a tool_axis request).
         held = copy.copy(problem)
         held.orientation = OrientationMode.FULL
-        return initial_guess(held, "follow", iterations, deadline)
-    spec = get_robot(problem.robot)
+        return initial_guess(held, Strategy.FOLLOW, iterations, deadline)
+    spec = problem.robot.spec
     lim = problem.limits
     assert lim is not None and problem.orientation is not None
     n = spec.n_joints
@@ -424,7 +426,7 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
     # 1-3: headings and base path.
     xy = p[:, :2]
     offset = _nominal_offset_base(problem.robot, p[:, 2])
-    if strategy == "park":
+    if strategy is Strategy.PARK:
         if tool_dir is not None and np.linalg.norm(tool_dir.mean(axis=0)) > 1e-3:
             u = tool_dir.mean(axis=0)
             phi0 = float(np.arctan2(u[1], u[0]) - np.pi / 2)
@@ -433,7 +435,7 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
         phi = np.full(N + 1, phi0)
         centre_offset = rotate_xy(phi[:1], offset.mean(axis=0, keepdims=True))[0]
         base_xy = np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
-    elif strategy == "line":
+    elif strategy is Strategy.LINE:
         theta = _principal_angle(xy)
         left = np.array([-np.sin(theta), np.cos(theta)])
         if tool_dir is not None and float(np.sum(tool_dir @ left)) < 0:
@@ -443,7 +445,7 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
         direction = np.array([np.cos(theta), np.sin(theta)])
         centre = b.mean(axis=0)
         base_xy = centre + np.outer((b - centre) @ direction, direction)
-    elif strategy == "follow":
+    elif strategy is Strategy.FOLLOW:
         phi = _headings(problem, tool_dir, offset)
         base_xy = xy - rotate_xy(phi, offset)
     else:
@@ -551,38 +553,21 @@ def initial_guess(problem: PlanningProblem, strategy: str = "follow", iterations
     return Guess(X=X, U=U, winding=winding, ik_error_m=pos_err)
 
 
-# Coarse-to-fine: a long trajectory is first planned on every m-th sample, and that plan,
-# resampled exactly, starts the full solve (a cold start at N = 1600 took 97 iterations, the
-# refinement 11). The coarse step stays short enough that the coarse plan is a fair copy.
-REFINE_MIN_INTERVALS = 300
-REFINE_MAX_COARSE_STEP_S = 0.25
-REFINE_FACTORS = (4, 3, 2)
-# A shorter path whose cold strategies all fail gets one more try coarse-to-fine, from every
-# other sample: a coarse plan leads to other local optima (robustness case 088 solves only this
-# way). On the seed's paths they are no better: their objective is lower only through the
-# posture pull (towards the coarse plan instead of the IK guess); smoothness and base path are
-# within 20 % either way (third session).
-LAST_RESORT_MIN_INTERVALS = 40
-LAST_RESORT_MAX_COARSE_STEP_S = 0.5
-LAST_RESORT_FACTORS = (2,)
-
-
-def coarse_indices(problem: PlanningProblem, min_intervals: int = REFINE_MIN_INTERVALS,
-                   max_step_s: float = REFINE_MAX_COARSE_STEP_S,
-                   factors: tuple[int, ...] = REFINE_FACTORS) -> np.ndarray | None:
+def coarse_indices(problem: PlanningProblem, grid: CoarseGrid) -> np.ndarray | None:
     """Sample indices of a coarser grid to plan first, or None to plan ``problem`` directly.
 
-    Keeps the first and last samples (so a closed path stays closed and a fixed start stays
-    first), spreading the others evenly, about every m-th sample for the largest factor m in
-    ``factors`` whose coarse step (s) stays within ``max_step_s``; None below
-    ``min_intervals``.
+    Coarse-to-fine: a long trajectory is first planned on every m-th sample, and that plan,
+    resampled exactly, starts the full solve. Keeps the first and last samples (so a closed
+    path stays closed and a fixed start stays first), spreading the others evenly, about every
+    m-th sample for the largest factor m in ``grid.factors`` whose coarse step (s) stays within
+    ``grid.max_step_s`` (so the coarse plan is a fair copy); None below ``grid.min_intervals``.
     """
     n_intervals = problem.n_intervals
-    if n_intervals < min_intervals:
+    if n_intervals < grid.min_intervals:
         return None
     h_s = float(np.median(np.diff(problem.t_s)))
-    for m in factors:
-        if m * h_s <= max_step_s:
+    for m in grid.factors:
+        if m * h_s <= grid.max_step_s:
             n_coarse = int(np.ceil(n_intervals / m))
             return np.unique(np.round(np.linspace(0, n_intervals, n_coarse + 1)).astype(int))
     return None

@@ -9,15 +9,14 @@ from __future__ import annotations
 import numpy as np
 
 from robots.frames import integrate_unicycle, wrap_angle
-from robots.kinematics import kinematics_for
+from robots.model import RobotModel
 from solver.problem import OrientationMode, PlanningProblem
 from solver.result import Diagnostic, Metrics
 
 
-def ee_poses_world(robot: str, q_rad: np.ndarray, base_pose_world: np.ndarray
+def ee_poses_world(kin: RobotModel, q_rad: np.ndarray, base_pose_world: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
     """End-effector positions (N+1, 3) and rotations (N+1, 3, 3) in the world (Pinocchio)."""
-    kin = kinematics_for(robot)
     ps, Rs = [], []
     for q, b in zip(q_rad, base_pose_world, strict=True):
         p, R = kin.ee_world(q, b)
@@ -44,7 +43,7 @@ def compute_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.
                     ee_rotation_world: np.ndarray | None = None) -> Metrics:
     """Metrics of a plan on ``problem``'s time stamps (``qddot`` row k held on [t_k, t_k+1))."""
     assert problem.orientation is not None and problem.limits is not None
-    kin = kinematics_for(problem.robot)
+    kin = problem.robot
     t = problem.t_s
     h = np.diff(t)
     if ee_position_world_m is None or ee_rotation_world is None:

@@ -15,7 +15,8 @@ from enum import Enum
 import numpy as np
 
 from robots.frames import quat_xyzw_to_matrix
-from robots.spec import Limits, get_robot
+from robots.model import RobotModel, load_robot
+from robots.spec import Limits
 
 
 class ProblemError(ValueError):
@@ -91,6 +92,94 @@ class FixedStart:
     q_rad: tuple[float, ...] | None = None
 
 
+MAX_OBSTACLES = 32
+
+
+class ObstacleShape(str, Enum):
+    BOX = "box"  # edges size_m, turned by yaw_rad about world z
+    SPHERE = "sphere"  # radius_m
+    CYLINDER = "cylinder"  # upright: radius_m, height_m
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An obstacle in the world frame, metres and radians; ``center_m`` is its middle."""
+
+    shape: ObstacleShape
+    center_m: tuple[float, float, float]
+    size_m: tuple[float, float, float] | None = None  # box
+    yaw_rad: float = 0.0  # box
+    radius_m: float | None = None  # sphere, cylinder
+    height_m: float | None = None  # cylinder
+
+    def check(self, field_name: str) -> None:
+        """Raises :class:`ProblemError` naming ``field_name`` (e.g. environment.obstacles.0)."""
+        _finite_vector(f"{field_name}.center", self.center_m, 3)
+        if not math.isfinite(self.yaw_rad):
+            raise ProblemError(f"{field_name}.yaw", "must be finite")
+        needs = {ObstacleShape.BOX: ("size_m",), ObstacleShape.SPHERE: ("radius_m",),
+                 ObstacleShape.CYLINDER: ("radius_m", "height_m")}[ObstacleShape(self.shape)]
+        for name in needs:
+            value = getattr(self, name)
+            label = f"{field_name}.{name.removesuffix('_m')}"
+            if value is None:
+                raise ProblemError(label, f"a {ObstacleShape(self.shape).value} needs it")
+            values = _finite_vector(label, value, 3) if name == "size_m" else [value]
+            if any(not math.isfinite(v) or v <= 0 or v > 100 for v in values):
+                raise ProblemError(label, "must be finite, > 0 and at most 100 m")
+
+
+@dataclass(frozen=True)
+class Environment:
+    """What the robot must keep clear of besides itself: the floor (z = 0) and obstacles."""
+
+    floor: bool = True
+    obstacles: tuple[Obstacle, ...] = ()
+
+    def check(self) -> None:
+        if len(self.obstacles) > MAX_OBSTACLES:
+            raise ProblemError("environment.obstacles",
+                               f"at most {MAX_OBSTACLES} obstacles, got {len(self.obstacles)}")
+        for i, obstacle in enumerate(self.obstacles):
+            obstacle.check(f"environment.obstacles.{i}")
+
+
+@dataclass(frozen=True)
+class Collision:
+    """Clearance the plan keeps, at every sample and between samples (metres).
+
+    ``clearance_m`` from the robot's own body (the MiR, the top module), the floor and every
+    obstacle, the base included; ``self_clearance_m`` between two of the arm's links (with
+    ``self_collision``); the tool's spheres keep ``tool_clearance_m`` from obstacles and the
+    floor instead, and none at samples where the requested tool point itself is that close
+    to one (the task puts the tool there: printing on a table, painting the floor).
+    """
+
+    enabled: bool = True
+    clearance_m: float = 0.02
+    self_collision: bool = True
+    tool_clearance_m: float = 0.0
+    # Between two arm links the spheres themselves are the margin: they enclose every link's
+    # shapes, over them by up to 35 mm along the link tubes (robots/geometry.py).
+    self_clearance_m: float = 0.0
+
+    def check(self) -> None:
+        for name in ("clearance_m", "tool_clearance_m", "self_clearance_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 0.5):
+                raise ProblemError(f"collision.{name}", f"must be in [0, 0.5] m, got {value}")
+
+
+def _finite_vector(field_name: str, value: object, n: int) -> list[float]:
+    try:
+        values = [float(v) for v in value]  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise ProblemError(field_name, f"must be {n} numbers") from None
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise ProblemError(field_name, f"must be {n} finite numbers")
+    return values
+
+
 @dataclass
 class PlanningProblem:
     """An end-effector pose trajectory to plan a whole-body motion for.
@@ -103,7 +192,7 @@ class PlanningProblem:
     t_s: np.ndarray
     positions_world_m: np.ndarray
     orientations_xyzw: np.ndarray | None = None
-    robot: str = "ur5e_mir100"
+    robot: RobotModel = field(default_factory=lambda: load_robot("ur5e_mir100"))
     orientation: OrientationMode | None = None
     cyclic: bool = False
     boundary: Boundary = Boundary.REST
@@ -111,11 +200,16 @@ class PlanningProblem:
     weights: Weights = field(default_factory=Weights)
     tracking: Tracking = field(default_factory=Tracking)
     limits: Limits | None = None
+    environment: Environment = field(default_factory=Environment)
+    collision: Collision = field(default_factory=Collision)
     max_solve_time_s: float = 60.0
     max_iterations: int = 1000
 
     def __post_init__(self) -> None:
-        spec = get_robot(self.robot)  # raises UnknownRobotError
+        if not isinstance(self.robot, RobotModel):
+            raise TypeError(f"robot must be a RobotModel (robots.model.load_robot), got "
+                            f"{type(self.robot).__name__}")
+        spec = self.robot.spec
         t = np.asarray(self.t_s, dtype=float).ravel()
         if t.size < 2:
             raise ProblemError("trajectory.times", "needs at least 2 time stamps")
@@ -160,6 +254,8 @@ class PlanningProblem:
         self.boundary = Boundary(self.boundary)
         self.weights.check()
         self.tracking.check()
+        self.environment.check()
+        self.collision.check()
         if self.limits is None:
             self.limits = spec.limits
         self._check_limits(spec.n_joints)

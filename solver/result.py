@@ -2,12 +2,15 @@
 
 Rows are per time stamp. Commands are zero-order hold: row k of ``qddot_rad_s2`` and
 ``base_cmd`` is held from ``t_s[k]`` to ``t_s[k+1]``; the last row is the command after the last
-sample (zeros at rest, the first row when cyclic).
+sample (zeros at rest, the first row when cyclic). Everything here is immutable: a result is
+built once, from the solve's data, and never changed afterwards. A :class:`PlanResult` has a
+:class:`Trajectory` (whose arrays are never None) whenever a solve produced one, successful or
+not; ``attempts`` records each strategy the planner tried, as data.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
@@ -40,22 +43,22 @@ def status_from_ipopt(return_status: str) -> Status:
     return _IPOPT_STATUS.get(return_status, Status.NUMERICAL_ERROR)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Diagnostic:
     """One reason a plan failed or one thing that binds: what, at which time stamps, how much."""
 
     kind: str  # e.g. "unreachable", "position_error", "joint_speed_limit"
     message: str
-    t_s: list[float] = field(default_factory=list)
+    t_s: tuple[float, ...] | list[float] = ()
     value: float | None = None  # the worst value (m, deg, rad/s, ...)
     limit: float | None = None
 
     def as_dict(self) -> dict[str, object]:
-        return {"kind": self.kind, "message": self.message, "t_s": self.t_s,
+        return {"kind": self.kind, "message": self.message, "t_s": list(self.t_s),
                 "value": self.value, "limit": self.limit}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Metrics:
     """Quality figures of a plan, recomputed from the returned trajectories with Pinocchio."""
 
@@ -80,7 +83,7 @@ class Metrics:
         return dict(self.__dict__)
 
 
-@dataclass
+@dataclass(frozen=True)
 class WarmStart:
     """Primal and dual values of a solve, to warm-start a re-solve of the same structure."""
 
@@ -91,26 +94,71 @@ class WarmStart:
     q_posture: np.ndarray  # the posture reference the solve used
 
 
-@dataclass
+class Strategy(str, Enum):
+    """The ways the planner makes a plan, each tried as one or more attempts."""
+
+    WARM = "warm"  # from a previous plan's primal and dual values
+    COARSE_TO_FINE = "coarse_to_fine"  # refined from a plan of every few samples
+    FOLLOW = "follow"  # cold, base heading along the path tangent
+    LINE = "line"  # cold, constant heading along the path's principal direction
+    PARK = "park"  # cold, base standing still
+    FOLLOW_TOOL_YAW = "follow_tool_yaw"  # cold, follow with the IK held to the full quaternions
+    LAST_RESORT_COARSE = "last_resort_coarse"  # coarse-to-fine from every other sample
+    LAST_RESORT_OPEN = "last_resort_open"  # a cyclic path planned open, then its loop closed
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One solve of the planner: which strategy, how it ended, its Ipopt iterations, its wall
+    time (initial guess and solve, seconds) and the number of samples it planned."""
+
+    strategy: Strategy
+    status: Status
+    iterations: int
+    seconds: float
+    n_samples: int
+
+    def as_dict(self) -> dict[str, object]:
+        return {"strategy": self.strategy.value, "status": self.status.value,
+                "iterations": self.iterations, "seconds": self.seconds,
+                "n_samples": self.n_samples}
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A plan's motion and its metrics: one row per time stamp, none of it ever None.
+
+    ``base_pose_world`` is (x, y, phi) in the world; ``base_cmd`` (v m/s, omega rad/s) row k is
+    held from t_k to t_k+1; the end-effector pose is from Pinocchio FK of the returned joints.
+    """
+
+    t_s: np.ndarray
+    q_rad: np.ndarray  # (N+1, n)
+    qdot_rad_s: np.ndarray
+    qddot_rad_s2: np.ndarray
+    base_pose_world: np.ndarray  # (N+1, 3)
+    base_cmd: np.ndarray  # (N+1, 2)
+    ee_position_world_m: np.ndarray
+    ee_orientation_xyzw: np.ndarray
+    metrics: Metrics
+
+
+@dataclass(frozen=True)
 class PlanResult:
+    """The outcome of planning one problem (see the module docstring)."""
+
     success: bool
     status: Status
     message: str
-    iterations: int
-    build_time_s: float  # one-time NLP build (0 when the cached NLP was reused)
-    solve_time_s: float  # the rest of the plan: initial guess + Ipopt
+    iterations: int  # Ipopt iterations of every attempt
+    build_time_s: float  # one-time NLP builds (0 when the cached NLPs were reused)
+    solve_time_s: float  # the rest of the plan: initial guesses + Ipopt
     guess_time_s: float
     ipopt_status: str
     t_s: np.ndarray
-    q_rad: np.ndarray | None = None  # (N+1, n)
-    qdot_rad_s: np.ndarray | None = None
-    qddot_rad_s2: np.ndarray | None = None
-    base_pose_world: np.ndarray | None = None  # (N+1, 3) x, y, phi
-    base_cmd: np.ndarray | None = None  # (N+1, 2) v m/s, omega rad/s
-    ee_position_world_m: np.ndarray | None = None
-    ee_orientation_xyzw: np.ndarray | None = None
-    metrics: Metrics | None = None
-    diagnostics: list[Diagnostic] = field(default_factory=list)
+    trajectory: Trajectory | None = None
+    diagnostics: tuple[Diagnostic, ...] = ()
+    attempts: tuple[Attempt, ...] = ()
     objective: float | None = None
     warm_start: WarmStart | None = None  # this plan's values, to warm-start a re-plan
     warm_started: bool = False  # whether this plan came from a given warm start
@@ -118,4 +166,42 @@ class PlanResult:
 
     @property
     def has_trajectory(self) -> bool:
-        return self.q_rad is not None
+        return self.trajectory is not None
+
+    def _traj(self) -> Trajectory:
+        if self.trajectory is None:
+            raise AttributeError(f"a {self.status.value} result has no trajectory")
+        return self.trajectory
+
+    # Shorthands for the trajectory's fields (AttributeError when there is none).
+    @property
+    def q_rad(self) -> np.ndarray:
+        return self._traj().q_rad
+
+    @property
+    def qdot_rad_s(self) -> np.ndarray:
+        return self._traj().qdot_rad_s
+
+    @property
+    def qddot_rad_s2(self) -> np.ndarray:
+        return self._traj().qddot_rad_s2
+
+    @property
+    def base_pose_world(self) -> np.ndarray:
+        return self._traj().base_pose_world
+
+    @property
+    def base_cmd(self) -> np.ndarray:
+        return self._traj().base_cmd
+
+    @property
+    def ee_position_world_m(self) -> np.ndarray:
+        return self._traj().ee_position_world_m
+
+    @property
+    def ee_orientation_xyzw(self) -> np.ndarray:
+        return self._traj().ee_orientation_xyzw
+
+    @property
+    def metrics(self) -> Metrics:
+        return self._traj().metrics

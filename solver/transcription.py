@@ -33,7 +33,8 @@ import casadi as ca
 import numpy as np
 
 from robots.frames import unicycle_step_sx
-from robots.kinematics import kinematics_for
+from robots.model import RobotModel
+from solver.clearance import ClearanceKey, ClearanceModel
 from solver.problem import OrientationMode, PlanningProblem, TrackingMode
 
 INF = float("inf")
@@ -86,17 +87,24 @@ class StructureKey:
     orientation: OrientationMode
     tracking: TrackingMode
     cyclic: bool
+    clearance: ClearanceKey = ClearanceKey()
 
     @staticmethod
     def of(problem: PlanningProblem) -> StructureKey:
         assert problem.orientation is not None
-        return StructureKey(problem.robot, problem.n_intervals, problem.orientation,
-                            problem.tracking.mode, bool(problem.cyclic))
+        return StructureKey(problem.robot.name, problem.n_intervals, problem.orientation,
+                            problem.tracking.mode, bool(problem.cyclic),
+                            ClearanceKey.of(problem))
 
 
 @dataclass(frozen=True)
 class _StageSymbols:
-    """The SX pieces of one stage that the block derivatives are built from."""
+    """The SX pieces of one stage that the block derivatives are built from.
+
+    ``node_rows``: the constraint rows at a node (tracking in exact mode, then clearance), a
+    function of the state; ``mid_rows``: the clearance rows at the interval's midpoint state,
+    a function of the state, control and step.
+    """
 
     xs: ca.SX
     us: ca.SX
@@ -107,10 +115,30 @@ class _StageSymbols:
     node_wt: ca.SX
     wts: ca.SX
     ori_scale: ca.SX
+    obs: ca.SX
     node_cost: ca.SX
     ctrl_cost: ca.SX
     track: list[ca.SX]
+    mid_rows: ca.SX
     step: ca.Function
+
+
+@dataclass(frozen=True)
+class _NLPSymbols:
+    """The MX decision vector, its stage views and the parameters of the whole NLP."""
+
+    w: ca.MX
+    Xs: ca.MX  # nx x (N+1)
+    Us: ca.MX  # nu x N
+    h: ca.MX
+    P_ref: ca.MX
+    R_refs: ca.MX
+    wts: ca.MX
+    Q_ref: ca.MX
+    node_wt: ca.MX
+    ori_scale: ca.MX
+    obs: ca.MX
+    p: ca.MX
 
 
 class Transcription:
@@ -123,14 +151,41 @@ class Transcription:
     against).
     """
 
-    def __init__(self, key: StructureKey, start: str = "cold",
+    def __init__(self, key: StructureKey, robot: RobotModel, start: str = "cold",
                  callback_factory: Callable[[int, int, int], ca.Callback] | None = None,
                  block_derivatives: bool = True) -> None:
         t0 = time.perf_counter()
+        if robot.name != key.robot:
+            raise ValueError(f"the key is of robot {key.robot!r}, the model of {robot.name!r}")
         self.key = key
-        kin = kinematics_for(key.robot)
-        n = kin.model.nq
-        N = key.n_intervals
+        self.clearance = ClearanceModel(robot, key.clearance)
+        self._layout(robot.model.nq, key.n_intervals)
+        st = self._stage_symbols(robot)
+        sym = self._nlp_symbols()
+        cost = self._cost(st, sym)
+        g_all = self._constraints(st, sym)
+        nlp = {"x": sym.w, "p": sym.p, "f": cost, "g": g_all}
+        opts: dict[str, object] = dict(IPOPT_OPTIONS)
+        if block_derivatives:
+            # Derivatives assembled from per-stage SX blocks (see _stage_derivatives): they
+            # build in a fraction of a second at any N and evaluate as fast as expanded SX.
+            hess, jac = self._stage_derivatives(st, sym, g_all)
+            opts.update({"hess_lag": hess, "jac_g": jac, "expand": False})
+        else:
+            # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with
+            # N (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
+            opts.setdefault("expand", self.N <= EXPAND_MAX_INTERVALS)
+        opts.update(START_OPTIONS[start])  # how the solves of this instance begin
+        self.n_p = int(sym.p.shape[0])
+        self.callback = None
+        if callback_factory is not None:
+            self.callback = callback_factory(self.n_w, self.n_g, self.n_p)
+            opts.update({"iteration_callback": self.callback, "iteration_callback_step": 1})
+        self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
+        self.build_time_s = time.perf_counter() - t0
+
+    def _layout(self, n: int, N: int) -> None:
+        """Sizes and where each stage's states and controls sit in the decision vector."""
         self.n = n
         self.nx = 2 * n + 3
         self.nu = n + 2
@@ -139,8 +194,12 @@ class Transcription:
         self.n_w = (N + 1) * self.nx + N * self.nu
         self._x_start = np.arange(N + 1) * stride
         self._u_start = np.arange(N) * stride + self.nx
+        self.has_ori = self.key.orientation is not OrientationMode.FREE
+        self.exact = self.key.tracking is TrackingMode.EXACT
 
-        # ---- stage functions (SX), inlined at every stage -----------------------------------
+    def _stage_symbols(self, kin: RobotModel) -> _StageSymbols:
+        """The SX functions of one stage, inlined at every stage (see :class:`_StageSymbols`)."""
+        n, key = self.n, self.key
         xs = ca.SX.sym("x", self.nx)
         us = ca.SX.sym("u", self.nu)
         hs = ca.SX.sym("h")
@@ -156,81 +215,113 @@ class Transcription:
         p_world = ca.vertcat(pose[0], pose[1], 0) + Rz @ p_base
         R_world = Rz @ R_base
         p_ref = ca.SX.sym("p_ref", 3)
-        R_ref = ca.SX.sym("R_ref", 3, 3)
-        e_pos = p_world - p_ref
+        R9 = ca.SX.sym("R9", 9)
+        R_ref = ca.reshape(R9, 3, 3)
+        ep = p_world - p_ref
         if key.orientation is OrientationMode.FULL:
             # 3 - tr(Rd^T R) = 2 (1 - cos angle): zero only at the target, no 180-degree twin.
-            e_ori = 3.0 - ca.sum1(ca.sum2(R_ref * R_world))
+            eo = 3.0 - ca.sum1(ca.sum2(R_ref * R_world))
         elif key.orientation is OrientationMode.TOOL_AXIS:
-            e_ori = 1.0 - ca.dot(R_ref[:, 2], R_world[:, 2])
+            eo = 1.0 - ca.dot(R_ref[:, 2], R_world[:, 2])
         else:
-            e_ori = ca.SX(0)
-        track = ca.Function("track", [xs, p_ref, R_ref], [e_pos, e_ori])
+            eo = ca.SX(0)
+        wts_s = ca.SX.sym("wts", 5)
+        qref_s = ca.SX.sym("qref", n)
+        nw_s = ca.SX.sym("nw")
+        os_s = ca.SX.sym("os")
+        obs = ca.SX.sym("obs", self.clearance.n_nlp_par)
+        node_cost = wts_s[4] * nw_s * ca.sumsqr(xs[:n] - qref_s)
+        if not self.exact:
+            node_cost += wts_s[2] * nw_s * (ca.sumsqr(ep) + os_s * eo)
+        ctrl_cost = hs * (wts_s[0] * ca.sumsqr(us[:n])
+                          + wts_s[1] * (us[n] ** 2 + wts_s[3] * us[n + 1] ** 2))
+        track = ([ep, eo] if self.has_ori else [ep]) if self.exact else []
+        mid_rows = ca.SX(0, 1)
+        if self.clearance.n_nlp_rows:
+            clr = self.clearance.nlp_function()
+            track.append(clr(xs, obs))
+            half = 0.5 * hs
+            x_mid = ca.vertcat(q + qd * half + 0.5 * qdd * half * half, qd + qdd * half,
+                               unicycle_step_sx(pose, v, om, half))
+            mid_rows = clr(x_mid, obs)
+        return _StageSymbols(xs, us, hs, p_ref, R9, qref_s, nw_s, wts_s, os_s, obs, node_cost,
+                             ctrl_cost, track, mid_rows, step)
 
-        # ---- decision vector and parameters -----------------------------------------------
-        # MX with mapped SX stage functions: the graph does not grow with N, so the NLP builds
-        # in a fraction of a second at any sample count, while each stage still evaluates as
-        # SX. Its derivatives are assembled from stage blocks too (``_stage_derivatives``).
+    def _nlp_symbols(self) -> _NLPSymbols:
+        """The decision vector and parameters.
+
+        MX with mapped SX stage functions: the graph does not grow with N, so the NLP builds
+        in a fraction of a second at any sample count, while each stage still evaluates as
+        SX. Its derivatives are assembled from stage blocks too (``_stage_derivatives``).
+        """
+        N, n, stride = self.N, self.n, self.nx + self.nu
         w = ca.MX.sym("w", self.n_w)
         W = ca.reshape(w[:N * stride], stride, N)
-        Xs = ca.horzcat(W[:self.nx, :], w[N * stride:])  # nx x (N+1)
-        Us = W[self.nx:, :]  # nu x N
+        Xs = ca.horzcat(W[:self.nx, :], w[N * stride:])
+        Us = W[self.nx:, :]
         h = ca.MX.sym("h", 1, N)
         P_ref = ca.MX.sym("P_ref", 3, N + 1)
-        has_ori = key.orientation is not OrientationMode.FREE
         R_refs = ca.MX.sym("R_ref", 9, N + 1)
         wts = ca.MX.sym("weights", 5)  # w1, w2, w3, c, posture
         Q_ref = ca.MX.sym("Q_ref", n, N + 1)  # posture reference per node
         node_wt = ca.MX.sym("node_wt", 1, N + 1)  # trapezoid weights of the nodes, seconds
         ori_scale = ca.MX.sym("ori_scale")  # m^2 per unit of e_ori in the weighted cost
-        p = ca.vertcat(ca.vec(h), ca.vec(P_ref), ca.vec(R_refs) if has_ori else ca.MX(0, 1),
-                       wts, ca.vec(node_wt), ori_scale, ca.vec(Q_ref))
-        if not has_ori:
+        obs = ca.MX.sym("clearance", self.clearance.n_nlp_par)
+        p = ca.vertcat(ca.vec(h), ca.vec(P_ref),
+                       ca.vec(R_refs) if self.has_ori else ca.MX(0, 1), wts, ca.vec(node_wt),
+                       ori_scale, ca.vec(Q_ref), obs)
+        if not self.has_ori:
             R_refs = ca.repmat(ca.vec(ca.DM.eye(3)), 1, N + 1)
+        return _NLPSymbols(w, Xs, Us, h, P_ref, R_refs, wts, Q_ref, node_wt, ori_scale, obs, p)
 
-        # ---- stage costs ----------------------------------------------------------------------
-        exact = key.tracking is TrackingMode.EXACT
-        R9 = ca.SX.sym("R9", 9)
-        ep, eo = track(xs, p_ref, ca.reshape(R9, 3, 3))
-        wts_s = ca.SX.sym("wts", 5)
-        qref_s = ca.SX.sym("qref", n)
-        nw_s = ca.SX.sym("nw")
-        os_s = ca.SX.sym("os")
-        node_cost = wts_s[4] * nw_s * ca.sumsqr(xs[:n] - qref_s)
-        if not exact:
-            node_cost += wts_s[2] * nw_s * (ca.sumsqr(ep) + os_s * eo)
-        node_fn = ca.Function("node_cost", [xs, p_ref, R9, qref_s, nw_s, wts_s, os_s],
-                              [node_cost]).map(N + 1)
-        ctrl_cost = hs * (wts_s[0] * ca.sumsqr(us[:n])
-                          + wts_s[1] * (us[n] ** 2 + wts_s[3] * us[n + 1] ** 2))
-        ctrl_fn = ca.Function("ctrl_cost", [us, hs, wts_s], [ctrl_cost]).map(N)
-        cost = (ca.sum2(node_fn(Xs, P_ref, R_refs, Q_ref, node_wt, wts, ori_scale))
-                + ca.sum2(ctrl_fn(Us, h, wts)))
+    def _cost(self, st: _StageSymbols, sym: _NLPSymbols) -> ca.MX:
+        N = self.N
+        node_fn = ca.Function("node_cost", [st.xs, st.p_ref, st.R9, st.qref, st.node_wt,
+                                            st.wts, st.ori_scale], [st.node_cost]).map(N + 1)
+        ctrl_fn = ca.Function("ctrl_cost", [st.us, st.hs, st.wts], [st.ctrl_cost]).map(N)
+        return (ca.sum2(node_fn(sym.Xs, sym.P_ref, sym.R_refs, sym.Q_ref, sym.node_wt, sym.wts,
+                                sym.ori_scale))
+                + ca.sum2(ctrl_fn(sym.Us, sym.h, sym.wts)))
 
-        # ---- constraints, in blocks -----------------------------------------------------------
+    def _constraints(self, st: _StageSymbols, sym: _NLPSymbols) -> ca.MX:
+        """All constraints in blocks, with the index maps ``g_*`` that bounds() fills."""
+        N, n, nx = self.N, self.n, self.nx
+        Xs, Us = sym.Xs, sym.Us
         g: list[ca.MX] = []
         rows = 0
         self.g_pos = np.zeros((N + 1, 3), dtype=int) - 1
         self.g_ori = np.zeros(N + 1, dtype=int) - 1
-        if exact:
-            n_tr = 4 if has_ori else 3
-            outs = [ep, eo] if has_ori else [ep]
-            track_fn = ca.Function("track_g", [xs, p_ref, R9], [ca.vertcat(*outs)]).map(N + 1)
-            g.append(ca.vec(track_fn(Xs, P_ref, R_refs)))
-            base = rows + np.arange(N + 1)[:, None] * n_tr
-            self.g_pos = base + np.arange(3)[None, :]
-            if has_ori:
-                self.g_ori = base[:, 0] + 3
-            rows += n_tr * (N + 1)
-        x_next_s = ca.SX.sym("x_next", self.nx)
+        self.g_clr = np.zeros((N + 1, 0), dtype=int)
+        n_node = sum(int(t.numel()) for t in st.track)
+        self._g_node0 = rows
+        if n_node:
+            node_fn = ca.Function("node_g", [st.xs, st.p_ref, st.R9, st.obs],
+                                  [ca.vertcat(*st.track)]).map(N + 1)
+            g.append(ca.vec(node_fn(Xs, sym.P_ref, sym.R_refs, sym.obs)))
+            base = rows + np.arange(N + 1)[:, None] * n_node
+            n_tr = (4 if self.has_ori else 3) if self.exact else 0
+            if self.exact:
+                self.g_pos = base + np.arange(3)[None, :]
+                if self.has_ori:
+                    self.g_ori = base[:, 0] + 3
+            self.g_clr = base + n_tr + np.arange(self.clearance.n_nlp_rows)[None, :]
+            rows += n_node * (N + 1)
+        x_next_s = ca.SX.sym("x_next", nx)
         # Defects divided by the step length (rates, not increments): with fine time grids the
         # raw increments couple accelerations to positions by h^2 / 2 only, and Ipopt's
         # steps degenerate (650 samples over 14 s took 500+ iterations before this).
-        defect = ca.Function("defect", [xs, us, hs, x_next_s],
-                             [(x_next_s - step(xs, us, hs)) / hs]).map(N)
-        g.append(ca.vec(defect(Xs[:, :N], Us, h, Xs[:, 1:])))
-        self.g_dyn = rows + np.arange(N)[:, None] * self.nx + np.arange(self.nx)[None, :]
-        rows += self.nx * N
+        defect = ca.Function("defect", [st.xs, st.us, st.hs, x_next_s],
+                             [(x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs]).map(N)
+        g.append(ca.vec(defect(Xs[:, :N], Us, sym.h, Xs[:, 1:])))
+        self.g_dyn = rows + np.arange(N)[:, None] * nx + np.arange(nx)[None, :]
+        rows += nx * N
+        n_mid = int(st.mid_rows.numel())
+        self.g_mid = np.zeros((N, 0), dtype=int)
+        if n_mid:
+            mid_fn = ca.Function("mid_g", [st.xs, st.us, st.hs, st.obs], [st.mid_rows]).map(N)
+            g.append(ca.vec(mid_fn(Xs[:, :N], Us, sym.h, sym.obs)))
+            self.g_mid = rows + np.arange(N)[:, None] * n_mid + np.arange(n_mid)[None, :]
+            rows += n_mid * N
         # Base accelerations on successive commands (bounds scale with time).
         self.g_acc = np.zeros((max(N - 1, 0), 2), dtype=int)
         if N >= 2:
@@ -239,110 +330,148 @@ class Transcription:
             rows += 2 * (N - 1)
         self.g_cyc = np.zeros(0, dtype=int)
         self.g_acc_wrap = np.zeros(0, dtype=int)
-        if key.cyclic:
+        if self.key.cyclic:
             g.append(Xs[:, N] - Xs[:, 0])
-            self.g_cyc = np.arange(rows, rows + self.nx)
-            rows += self.nx
+            self.g_cyc = np.arange(rows, rows + nx)
+            rows += nx
             g.append(Us[n:, 0] - Us[n:, N - 1])
             self.g_acc_wrap = np.arange(rows, rows + 2)
             rows += 2
         self.n_g = rows
-        g_all = ca.vertcat(*g)
-        nlp = {"x": w, "p": p, "f": cost, "g": g_all}
-        opts: dict[str, object] = dict(IPOPT_OPTIONS)
-        if block_derivatives:
-            # Derivatives assembled from per-stage SX blocks (see _stage_derivatives): they
-            # build in a fraction of a second at any N and evaluate as fast as expanded SX.
-            stage = _StageSymbols(xs, us, hs, p_ref, R9, qref_s, nw_s, wts_s, os_s, node_cost,
-                                  ctrl_cost, outs if exact else [], step)
-            hess, jac = self._stage_derivatives(stage, w, p, g_all, Xs, Us, h, P_ref, R_refs,
-                                                Q_ref, node_wt, wts, ori_scale)
-            opts.update({"hess_lag": hess, "jac_g": jac, "expand": False})
-        else:
-            # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with
-            # N (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
-            opts.setdefault("expand", N <= EXPAND_MAX_INTERVALS)
-        opts.update(START_OPTIONS[start])  # how the solves of this instance begin
-        self.n_p = int(p.shape[0])
-        self.callback = None
-        if callback_factory is not None:
-            self.callback = callback_factory(self.n_w, self.n_g, self.n_p)
-            opts.update({"iteration_callback": self.callback, "iteration_callback_step": 1})
-        self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
-        self.has_ori = has_ori
-        self.build_time_s = time.perf_counter() - t0
+        return ca.vertcat(*g)
 
-    def _stage_derivatives(self, s: _StageSymbols, w: ca.MX, p: ca.MX, g_all: ca.MX, Xs: ca.MX,
-                           Us: ca.MX, h: ca.MX, P_ref: ca.MX, R_refs: ca.MX, Q_ref: ca.MX,
-                           node_wt: ca.MX, wts: ca.MX, ori_scale: ca.MX
+    def _stage_derivatives(self, st: _StageSymbols, sym: _NLPSymbols, g_all: ca.MX
                            ) -> tuple[ca.Function, ca.Function]:
         """Hessian of the Lagrangian and constraint Jacobian, assembled from stage blocks.
 
         The decision vector is ``[z_0, ..., z_{N-1}, X_N]`` with ``z_k = (X_k, U_k)``. Every
-        nonlinear term (node and control costs, tracking at node k, the step of interval k)
-        depends on one ``z_k`` only (the defect is linear in ``X_{k+1}``), so the Hessian is
-        block diagonal: one SX function per block, mapped over the stages, its nonzeros laid
-        side by side. The Jacobian's nonzeros are the mapped stage Jacobians and the constant
-        entries of the linear constraints, permuted into column-major order. Exact, not an
-        approximation: a test compares both with CasADi's own derivatives.
+        nonlinear term (node and control costs, node rows at node k, the step and the
+        midpoint rows of interval k) depends on one ``z_k`` only (the defect is linear in
+        ``X_{k+1}``), so the Hessian is block diagonal: one SX function per block, mapped over
+        the stages, its nonzeros laid side by side. The Jacobian's nonzeros are the mapped
+        stage Jacobians and the constant entries of the linear constraints, permuted into
+        column-major order. Exact, not an approximation: a test compares both with CasADi's
+        own derivatives.
+        """
+        return self._hessian(st, sym), self._jacobian(st, sym, g_all)
+
+    def _lambda_blocks(self, lam_g: ca.MX, n_node: int, n_mid: int
+                       ) -> tuple[ca.MX, ca.MX, ca.MX]:
+        """The multipliers of the node rows (n_node x N+1), defects and midpoint rows."""
+        N, nx = self.N, self.nx
+        t0 = self._g_node0
+        Lt = ca.reshape(lam_g[t0:t0 + n_node * (N + 1)], n_node, N + 1)
+        d0 = int(self.g_dyn[0, 0])
+        Ld = ca.reshape(lam_g[d0:d0 + nx * N], nx, N)
+        m0 = int(self.g_mid[0, 0]) if n_mid else 0
+        Lm = ca.reshape(lam_g[m0:m0 + n_mid * N], n_mid, N)
+        return Lt, Ld, Lm
+
+    def _hessian(self, s: _StageSymbols, sym: _NLPSymbols) -> ca.Function:
+        """The Lagrangian's Hessian, without the clearance rows' curvature.
+
+        Those rows bind at few nodes if any, while their second derivatives through the
+        forward kinematics of every sphere cost 40x the rest of the Hessian (ellipse, 100
+        samples: 1.15 s against 0.03 s over 38 iterations); where they bind, Ipopt moves on
+        their exact Jacobian. The tracking rows keep their curvature.
         """
         nx, N = self.nx, self.N
         xs, us, hs = s.xs, s.us, s.hs
         z = ca.vertcat(xs, us)
-        track = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
-        n_tr = int(track.numel())  # tracking rows per node: 0 in weighted mode
+        node = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
+        n_node, n_mid = int(node.numel()), int(s.mid_rows.numel())
+        n_curved = n_node - self.clearance.n_nlp_rows  # tracking rows, which keep their curvature
         defect = -s.step(xs, us, hs) / hs  # the stage's nonlinear part of (X_{k+1} - step) / h
         sigma = ca.SX.sym("sigma")
-        lam_tr = ca.SX.sym("lam_tr", n_tr)
+        lam_tr = ca.SX.sym("lam_tr", n_node)
         lam_dyn = ca.SX.sym("lam_dyn", nx)
-        node_in = [s.p_ref, s.R9, s.qref, s.node_wt, s.wts, s.ori_scale]
-        tracked = ca.dot(lam_tr, track) if n_tr else ca.SX(0)
+        lam_mid = ca.SX.sym("lam_mid", n_mid)
+        node_in = [s.p_ref, s.R9, s.qref, s.node_wt, s.wts, s.ori_scale, s.obs]
+        tracked = (ca.dot(lam_tr[:n_curved], node[:n_curved]) if n_curved else ca.SX(0))
         L_stage = sigma * (s.node_cost + s.ctrl_cost) + tracked + ca.dot(lam_dyn, defect)
         L_last = sigma * s.node_cost + tracked
         H_stage = ca.triu(ca.hessian(L_stage, z)[0])
         H_last = ca.triu(ca.hessian(L_last, xs)[0])
-        f_stage = ca.Function("hess_stage", [xs, us, hs, *node_in, sigma, lam_tr, lam_dyn],
-                              [H_stage.nz[:]])
+        f_stage = ca.Function("hess_stage", [xs, us, hs, *node_in, sigma, lam_tr, lam_dyn,
+                                             lam_mid], [H_stage.nz[:]])
         f_last = ca.Function("hess_last", [xs, *node_in, sigma, lam_tr], [H_last.nz[:]])
 
         lam_f = ca.MX.sym("lam_f")
         lam_g = ca.MX.sym("lam_g", self.n_g)
-        t0 = int(self.g_pos[0, 0]) if n_tr else 0
-        Lt = ca.reshape(lam_g[t0:t0 + n_tr * (N + 1)], n_tr, N + 1)
-        d0 = int(self.g_dyn[0, 0])
-        Ld = ca.reshape(lam_g[d0:d0 + nx * N], nx, N)
-        Xk, Uk, X_N = Xs[:, :N], Us, Xs[:, N]
-        nodes = [P_ref, R_refs, Q_ref, node_wt]
+        Lt, Ld, Lm = self._lambda_blocks(lam_g, n_node, n_mid)
+        Xk, Uk, X_N = sym.Xs[:, :N], sym.Us, sym.Xs[:, N]
+        nodes = [sym.P_ref, sym.R_refs, sym.Q_ref, sym.node_wt]
         first = [a[:, :N] for a in nodes]
         last = [a[:, N] for a in nodes]
+        shared = [sym.wts, sym.ori_scale, sym.obs]
         H_nz = ca.vertcat(
-            ca.vec(f_stage.map(N)(Xk, Uk, h, *first, wts, ori_scale, lam_f, Lt[:, :N], Ld)),
-            f_last(X_N, *last, wts, ori_scale, lam_f, Lt[:, N]))
+            ca.vec(f_stage.map(N)(Xk, Uk, sym.h, *first, *shared, lam_f, Lt[:, :N], Ld, Lm)),
+            f_last(X_N, *last, *shared, lam_f, Lt[:, N]))
         sp_H = ca.diagcat(*([H_stage.sparsity()] * N), H_last.sparsity())
-        hess = ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [ca.MX(sp_H, H_nz)],
+        return ca.Function("nlp_hess_l", [sym.w, sym.p, lam_f, lam_g], [ca.MX(sp_H, H_nz)],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
-        # ---- Jacobian: (row, column, value) per entry, values in one vector -------------------
-        J_tr = ca.jacobian(track, xs)
-        J_dyn = ca.jacobian(defect, z)
-        f_jtr = ca.Function("jac_track", [xs, s.p_ref, s.R9], [J_tr.nz[:]])
-        f_jdyn = ca.Function("jac_defect", [xs, us, hs], [J_dyn.nz[:]])
+    def _jacobian(self, s: _StageSymbols, sym: _NLPSymbols, g_all: ca.MX) -> ca.Function:
+        """(row, column, value) per entry, values in one vector, then in column-major order."""
+        nx, N = self.nx, self.N
+        xs, us, hs = s.xs, s.us, s.hs
+        z = ca.vertcat(xs, us)
+        node = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
+        defect = -s.step(xs, us, hs) / hs
+        Xk, Uk = sym.Xs[:, :N], sym.Us
         rows: list[np.ndarray] = []
         cols: list[np.ndarray] = []
         vals: list[ca.MX] = []
-        n = self.n
-        if n_tr:
+        if node.numel():
+            J_tr = ca.jacobian(node, xs)
+            f_jtr = ca.Function("jac_node", [xs, s.p_ref, s.R9, s.obs], [J_tr.nz[:]])
             r, c = (np.array(v) for v in J_tr.sparsity().get_triplet())
-            rows.append((self.g_pos[:, :1] + r[None, :]).ravel())  # node k's rows: contiguous
+            first_row = self._g_node0 + np.arange(N + 1)[:, None] * int(node.numel())
+            rows.append((first_row + r[None, :]).ravel())  # node k's rows: contiguous
             cols.append((self._x_start[:, None] + c[None, :]).ravel())
-            vals.append(ca.vec(f_jtr.map(N + 1)(Xs, P_ref, R_refs)))
+            vals.append(ca.vec(f_jtr.map(N + 1)(sym.Xs, sym.P_ref, sym.R_refs, sym.obs)))
+        J_dyn = ca.jacobian(defect, z)
+        f_jdyn = ca.Function("jac_defect", [xs, us, hs], [J_dyn.nz[:]])
         r, c = (np.array(v) for v in J_dyn.sparsity().get_triplet())
         rows.append((self.g_dyn[:, :1] + r[None, :]).ravel())
         cols.append((self._x_start[:N, None] + c[None, :]).ravel())
-        vals.append(ca.vec(f_jdyn.map(N)(Xk, Uk, h)))
+        vals.append(ca.vec(f_jdyn.map(N)(Xk, Uk, sym.h)))
         rows.append(self.g_dyn.ravel())  # d defect_k / d X_{k+1} = I / h_k
         cols.append((self._x_start[1:, None] + np.arange(nx)[None, :]).ravel())
-        vals.append(ca.vec(ca.repmat(1.0 / h, nx, 1)))
+        vals.append(ca.vec(ca.repmat(1.0 / sym.h, nx, 1)))
+        if s.mid_rows.numel():
+            J_mid = ca.jacobian(s.mid_rows, z)
+            f_jmid = ca.Function("jac_mid", [xs, us, hs, s.obs], [J_mid.nz[:]])
+            r, c = (np.array(v) for v in J_mid.sparsity().get_triplet())
+            rows.append((self.g_mid[:, :1] + r[None, :]).ravel())
+            cols.append((self._x_start[:N, None] + c[None, :]).ravel())
+            vals.append(ca.vec(f_jmid.map(N)(Xk, Uk, sym.h, sym.obs)))
+        const_r, const_c, const_v = self._linear_entries()
+        if const_r.size:
+            rows.append(const_r)
+            cols.append(const_c)
+            vals.append(ca.MX(ca.DM(const_v)))
+        row = np.concatenate(rows)
+        col = np.concatenate(cols)
+        v = ca.vertcat(*vals)
+        # Column-major order of the entries; an entry met twice is summed (with one interval, a
+        # cyclic path's U_0 - U_{N-1} meets U_0 twice).
+        key = col.astype(np.int64) * self.n_g + row
+        uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        sp_J = ca.Sparsity.triplet(self.n_g, self.n_w, row[first].tolist(),
+                                   col[first].tolist())
+        if uniq.size == key.size:
+            J_nz = v[np.argsort(key, kind="stable").tolist()]
+        else:
+            S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
+                                          list(range(key.size))), 1.0)
+            J_nz = ca.mtimes(S, v)
+        return ca.Function("nlp_jac_g", [sym.w, sym.p], [g_all, ca.MX(sp_J, J_nz)],
+                           ["x", "p"], ["g", "jac_g_x"])
+
+    def _linear_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows, columns and values of the linear constraints' constant Jacobian entries."""
+        N, n, nx = self.N, self.n, self.nx
         const_r: list[np.ndarray] = []
         const_c: list[np.ndarray] = []
         const_v: list[np.ndarray] = []
@@ -361,28 +490,9 @@ class Transcription:
             linear(self.g_cyc, self._x_start[0] + np.arange(nx), -1.0)
             linear(self.g_acc_wrap, self._u_start[0] + n + np.arange(2), 1.0)
             linear(self.g_acc_wrap, self._u_start[N - 1] + n + np.arange(2), -1.0)
-        if const_r:
-            rows.append(np.concatenate(const_r))
-            cols.append(np.concatenate(const_c))
-            vals.append(ca.MX(ca.DM(np.concatenate(const_v))))
-        row = np.concatenate(rows)
-        col = np.concatenate(cols)
-        v = ca.vertcat(*vals)
-        # Column-major order of the entries; an entry met twice is summed (with one interval, a
-        # cyclic path's U_0 - U_{N-1} meets U_0 twice).
-        key = col.astype(np.int64) * self.n_g + row
-        uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-        sp_J = ca.Sparsity.triplet(self.n_g, self.n_w, row[first].tolist(),
-                                   col[first].tolist())
-        if uniq.size == key.size:
-            J_nz = v[np.argsort(key, kind="stable").tolist()]
-        else:
-            S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
-                                          list(range(key.size))), 1.0)
-            J_nz = ca.mtimes(S, v)
-        jac = ca.Function("nlp_jac_g", [w, p], [g_all, ca.MX(sp_J, J_nz)], ["x", "p"],
-                          ["g", "jac_g_x"])
-        return hess, jac
+        if not const_r:
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
+        return np.concatenate(const_r), np.concatenate(const_c), np.concatenate(const_v)
 
     # ---- packing -----------------------------------------------------------------------------
     def pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
@@ -417,7 +527,9 @@ class Transcription:
             parts.append(np.stack([Rk.ravel(order="F") for Rk in R], axis=1).ravel(order="F"))
         parts += [np.array([wt.smoothness, wt.base_motion, wt.tracking, wt.base_turn_m2,
                             wt.posture]),
-                  node_wt, np.array([ori_scale]), np.asarray(q_posture, dtype=float).ravel()]
+                  node_wt, np.array([ori_scale]), np.asarray(q_posture, dtype=float).ravel(),
+                  self.clearance.nlp_parameters(problem)
+                  if self.clearance.n_nlp_par else np.zeros(0)]
         return np.concatenate(parts)
 
     def bounds(self, problem: PlanningProblem, winding: int
@@ -465,6 +577,12 @@ class Transcription:
                          else 1.0 - np.cos(tol))
                 lbg[self.g_ori] = -INF
                 ubg[self.g_ori] = bound
+        if self.clearance.n_nlp_rows:
+            nodes, mids = self.clearance.lower_bounds(problem)
+            lbg[self.g_clr] = nodes
+            ubg[self.g_clr] = INF
+            lbg[self.g_mid] = mids
+            ubg[self.g_mid] = INF
         if N >= 2:
             h_mid = 0.5 * (h[:-1] + h[1:])
             a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])

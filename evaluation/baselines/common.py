@@ -9,17 +9,15 @@ from __future__ import annotations
 import numpy as np
 
 from robots.frames import matrix_to_quat_xyzw
-from robots.kinematics import kinematics_for
-from robots.spec import get_robot
 from solver.metrics import compute_metrics
 from solver.problem import PlanningProblem
-from solver.result import PlanResult, Status
+from solver.result import PlanResult, Status, Trajectory
 
 
 def forward_kinematics(problem: PlanningProblem, q: np.ndarray, base_pose: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
     """World end-effector positions (N+1, 3) and rotations (N+1, 3, 3) with Pinocchio."""
-    kin = kinematics_for(problem.robot)
+    kin = problem.robot
     pos = np.empty((q.shape[0], 3))
     rot = np.empty((q.shape[0], 3, 3))
     for k in range(q.shape[0]):
@@ -35,11 +33,11 @@ def finish_result(problem: PlanningProblem, *, success: bool, status: Status, me
     """A :class:`PlanResult` with end-effector trajectories and metrics filled in."""
     t_s = problem.t_s
     pos, rot = forward_kinematics(problem, q, base_pose)
+    trajectory = Trajectory(t_s.copy(), q, qdot, qddot, base_pose, base_cmd, pos,
+                            matrix_to_quat_xyzw(rot),
+                            compute_metrics(problem, q, qdot, qddot, base_pose, pos, rot))
     return PlanResult(
         success=success, status=status, message=message, iterations=iterations,
         build_time_s=build_time_s, solve_time_s=solve_time_s, guess_time_s=guess_time_s,
-        ipopt_status=solver_status, t_s=t_s.copy(), q_rad=q, qdot_rad_s=qdot,
-        qddot_rad_s2=qddot, base_pose_world=base_pose, base_cmd=base_cmd,
-        ee_position_world_m=pos, ee_orientation_xyzw=matrix_to_quat_xyzw(rot),
-        metrics=compute_metrics(problem, q, qdot, qddot, base_pose, pos, rot),
-        objective=objective, joint_names=tuple(get_robot(problem.robot).arm_joints))
+        ipopt_status=solver_status, t_s=t_s.copy(), trajectory=trajectory,
+        objective=objective, joint_names=tuple(problem.robot.arm_joints))

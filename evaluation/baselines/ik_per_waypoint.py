@@ -26,8 +26,6 @@ import pinocchio as pin
 
 from evaluation.baselines.common import finish_result
 from robots.frames import rot_z
-from robots.kinematics import kinematics_for
-from robots.spec import get_robot
 from solver.problem import OrientationMode, PlanningProblem
 from solver.result import PlanResult, Status
 
@@ -57,7 +55,7 @@ def ik_pose(problem: PlanningProblem, p_target_base: np.ndarray, R_target_base: 
             q_seed: np.ndarray, max_iter: int = MAX_ITER, eps: float = EPS,
             damping: float = DAMPING) -> tuple[np.ndarray, int, bool]:
     """Joint angles reaching a base-frame target from ``q_seed``: (q, iterations, converged)."""
-    kin = kinematics_for(problem.robot)
+    kin = problem.robot
     lim = problem.limits
     assert lim is not None
     lo, hi = np.asarray(lim.q_min_rad), np.asarray(lim.q_max_rad)
@@ -99,7 +97,7 @@ def solve_ik_per_waypoint(problem: PlanningProblem, base_pose_world: np.ndarray,
     base = np.asarray(base_pose_world, dtype=float)
     if base.shape != (problem.t_s.size, 3):
         raise ValueError(f"base_pose_world must be ({problem.t_s.size}, 3), got {base.shape}")
-    seed = np.asarray(get_robot(problem.robot).q_nominal_rad if q_seed is None else q_seed,
+    seed = np.asarray(problem.robot.spec.q_nominal_rad if q_seed is None else q_seed,
                       dtype=float)
     R_w = problem.target_rotations()
     n = problem.t_s.size

@@ -38,7 +38,6 @@ import numpy as np
 from scipy.optimize import minimize
 
 from evaluation.baselines.common import finish_result
-from robots.kinematics import kinematics_for
 from solver.problem import Boundary, OrientationMode, PlanningProblem
 from solver.result import PlanResult, Status
 
@@ -107,7 +106,7 @@ class ThesisSLSQP:
         self.B0, self.B1, self.B2 = b0, b1 / T, b2 / T**2  # physical-time derivatives
         self.n_coef = st.degree + 1
         self.n_var = N_CONFIG * self.n_coef
-        kin = kinematics_for(problem.robot)
+        kin = problem.robot
         lim = problem.limits
         assert lim is not None
         self.q_min = np.asarray(lim.q_min_rad, dtype=float)

@@ -8,7 +8,6 @@ import pytest
 from evaluation.baselines.ik_per_waypoint import ik_pose, solve_ik_per_waypoint
 from evaluation.baselines.thesis_slsqp import bernstein_basis, solve_thesis_slsqp
 from evaluation.execution import replay_result
-from robots.kinematics import kinematics_for
 from solver.problem import PlanningProblem
 from solver.result import Status
 from solver.trajectories import ellipse
@@ -56,7 +55,7 @@ def test_thesis_slsqp_converges_on_the_ellipse(slsqp_ellipse) -> None:
 
 def test_ik_solves_a_single_pose() -> None:
     problem = _ellipse_problem()
-    kin = kinematics_for(problem.robot)
+    kin = problem.robot
     q_true = np.array([1.4, -2.0, 1.7, 0.5, 1.5, 0.3])
     M = kin.ee_base(q_true)
     q, it, ok = ik_pose(problem, M.translation, M.rotation, q_true + 0.1)

@@ -15,7 +15,7 @@ from evaluation.execution import (
     waypoint_accelerations,
 )
 from robots.frames import matrix_to_quat_xyzw, unicycle_step
-from robots.kinematics import kinematics_for
+from robots.model import load_robot
 from solver.problem import PlanningProblem
 
 
@@ -115,7 +115,7 @@ def test_waypoint_accelerations_from_held_commands() -> None:
 
 def _driving_plan() -> tuple[PlanningProblem, dict[str, np.ndarray], np.ndarray]:
     """A plan whose joints hold still while the base drives a constant arc."""
-    kin = kinematics_for("ur5e_mir100")
+    kin = load_robot("ur5e_mir100")
     q = np.array([math.pi / 2, -2.0, 1.6, 0.4, math.pi / 2, 0.0])
     v, w, T = 0.3, 0.1, 4.0
     t_s = np.linspace(0.0, T, 21)

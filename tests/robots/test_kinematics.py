@@ -9,8 +9,8 @@ import pinocchio as pin
 import pytest
 
 from robots.frames import rot_z
-from robots.kinematics import Kinematics, kinematics_for
 from robots.make_urdf import UR5E, UR10E, ArmDH, arm_on_mir100_urdf
+from robots.model import RobotModel, load_robot
 from robots.spec import REGISTRY, UnknownRobotError, get_robot
 
 MOUNT = np.array([-0.26235, 0.1, 0.842])
@@ -38,7 +38,7 @@ def world_by_formula(arm: ArmDH, q: np.ndarray, base: np.ndarray) -> tuple[np.nd
 @pytest.mark.parametrize(("robot", "arm"), [("ur5e_mir100", UR5E), ("ur10e_mir100", UR10E)])
 def test_urdf_matches_the_dh_formula_at_random_configurations(robot: str, arm: ArmDH) -> None:
     rng = np.random.default_rng(1)
-    kin = kinematics_for(robot)
+    kin = load_robot(robot)
     for _ in range(100):
         q = rng.uniform(-math.pi, math.pi, 6)
         base = rng.uniform([-5, -5, -math.pi], [5, 5, math.pi])
@@ -57,7 +57,7 @@ def test_ur5e_uses_the_published_a2_not_the_seed_table_typo() -> None:
 
 @pytest.mark.parametrize("robot", sorted(REGISTRY))
 def test_casadi_fk_matches_pinocchio_at_100_random_configurations(robot: str) -> None:
-    kin = kinematics_for(robot)
+    kin = load_robot(robot)
     rng = np.random.default_rng(2)
     model = pin.buildModelFromUrdf(str(get_robot(robot).urdf_path))
     data = model.createData()
@@ -72,7 +72,7 @@ def test_casadi_fk_matches_pinocchio_at_100_random_configurations(robot: str) ->
 
 
 def test_tool_offset_robot_puts_its_end_effector_along_tool0_z() -> None:
-    plain, tool = kinematics_for("ur5e_mir100"), kinematics_for("ur5e_mir100_tool150")
+    plain, tool = load_robot("ur5e_mir100"), load_robot("ur5e_mir100_tool150")
     q = np.array([0.3, -1.2, 1.0, -0.4, 1.1, 0.7])
     M0, M1 = plain.ee_base(q), tool.ee_base(q)
     assert np.allclose(M1.translation, M0.translation + 0.15 * M0.rotation[:, 2], atol=1e-12)
@@ -95,11 +95,11 @@ def test_kinematics_rejects_a_spec_whose_frame_is_missing() -> None:
 
     bad = replace(get_robot("ur5e_mir100"), ee_frame="no_such_frame")
     with pytest.raises(ValueError, match="no_such_frame"):
-        Kinematics(bad)
+        RobotModel(bad)
 
 
 def test_manipulability_vanishes_at_the_wrist_singularity() -> None:
-    kin = kinematics_for("ur5e_mir100")
+    kin = load_robot("ur5e_mir100")
     assert kin.manipulability(np.array([0.0, -1.2, 1.0, -0.4, 0.0, 0.0])) < 1e-12
     assert kin.manipulability(np.array([0.0, -1.2, 1.0, -0.4, 1.2, 0.0])) > 1e-3
 

@@ -24,10 +24,6 @@ from solver import (
     plan,
 )
 from solver.guess import (
-    LAST_RESORT_FACTORS,
-    LAST_RESORT_MAX_COARSE_STEP_S,
-    LAST_RESORT_MIN_INTERVALS,
-    REFINE_MAX_COARSE_STEP_S,
     coarse_indices,
     from_coarse_plan,
     guess_strategies,
@@ -37,6 +33,7 @@ from solver.metrics import ee_poses_world
 from solver.problem import rotation_angle_deg
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
+from solver.tuning import TUNING
 
 
 @pytest.fixture(scope="module", params=sorted(SEED_TRAJECTORIES))
@@ -224,18 +221,18 @@ def test_a_warm_start_that_fails_falls_back_to_a_cold_plan_and_says_so() -> None
 
 def test_short_trajectories_are_planned_directly_long_ones_coarse_first() -> None:
     t, p, o = ellipse()  # the seed's 100 samples
-    assert coarse_indices(PlanningProblem(t, p, o, cyclic=True)) is None
+    assert coarse_indices(PlanningProblem(t, p, o, cyclic=True), TUNING.refine) is None
     t, p, o = ellipse(n_samples=1201)
-    idx = coarse_indices(PlanningProblem(t, p, o, cyclic=True))
+    idx = coarse_indices(PlanningProblem(t, p, o, cyclic=True), TUNING.refine)
     assert idx is not None and idx[0] == 0 and idx[-1] == 1200
     assert 250 <= idx.size <= 650  # every 2nd to 4th sample
-    assert np.max(np.diff(t[idx])) <= REFINE_MAX_COARSE_STEP_S + 1e-9
+    assert np.max(np.diff(t[idx])) <= TUNING.refine.max_step_s + 1e-9
 
 
 def test_a_coarse_plan_resampled_meets_the_fine_grid_at_every_coarse_state() -> None:
     t, p, o = ellipse(n_samples=301)
     problem = PlanningProblem(t, p, o, cyclic=True)
-    idx = coarse_indices(problem)
+    idx = coarse_indices(problem, TUNING.refine)
     assert idx is not None
     coarse = dataclasses.replace(problem, t_s=t[idx], positions_world_m=p[idx],
                                  orientations_xyzw=o[idx])
@@ -272,9 +269,8 @@ def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_l
     # robustness case 088: a full-orientation floor polygon whose tool yaw turns at the
     # corners; every cold guess ends infeasible, a plan from every other sample solves
     problem = _saved_case("088-floor_polygon")
-    assert coarse_indices(problem) is None  # too short for the usual coarse-to-fine
-    idx = coarse_indices(problem, LAST_RESORT_MIN_INTERVALS, LAST_RESORT_MAX_COARSE_STEP_S,
-                         LAST_RESORT_FACTORS)
+    assert coarse_indices(problem, TUNING.refine) is None  # too short for the usual coarse-to-fine
+    idx = coarse_indices(problem, TUNING.last_resort)
     assert idx is not None and idx.size == 78
     r = Planner().plan(problem)
     assert r.success, r.message
@@ -356,9 +352,9 @@ def test_a_burst_in_the_reference_fails_naming_where_and_the_acceleration() -> N
 
 
 def test_a_target_just_above_the_arms_highest_point_is_unreachable() -> None:
-    from robots.kinematics import kinematics_for
+    from robots.model import load_robot
 
-    z_hi = kinematics_for("ur5e_mir100").height_range_m()[1]
+    z_hi = load_robot("ur5e_mir100").height_range_m()[1]
     assert 1.9 < z_hi < 2.0  # shoulder at 1.0045 m plus the stretched arm
     t, p, o = ellipse()
     p = p.copy()

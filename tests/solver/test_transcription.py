@@ -31,8 +31,8 @@ def test_block_hessian_and_jacobian_equal_casadis_own_derivatives(
         n_intervals: int, cyclic: bool, orientation: str, tracking: str) -> None:
     problem = _problem(n_intervals, cyclic, orientation, tracking, seed=n_intervals)
     key = StructureKey.of(problem)
-    block = Transcription(key, block_derivatives=True)
-    auto = Transcription(key, block_derivatives=False)
+    block = Transcription(key, problem.robot, block_derivatives=True)
+    auto = Transcription(key, problem.robot, block_derivatives=False)
     rng = np.random.default_rng(7)
     # Random points, multipliers and postures: every term of the Lagrangian is non-zero.
     for _ in range(3):

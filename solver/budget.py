@@ -1,0 +1,109 @@
+"""A plan's time budget: the clock that every strategy of one plan draws on.
+
+The budget bounds plan time, which leaves out one-time NLP builds (reported apart as
+``build_time_s``): a request gets the same plan whether or not its shape was built before.
+Ipopt's own limits are fixed when a solver is built, while budgets differ per request, so every
+built solver carries a :class:`StopCallback` that each solve arms with what is left.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+
+_MIN_SLICE_S = 1e-3  # a spent budget still lets a solve start (and stop at once)
+
+
+class Budget:
+    """The clock of one plan: started at creation, ``limit_s`` seconds of plan time."""
+
+    def __init__(self, limit_s: float) -> None:
+        self.limit_s = float(limit_s)
+        self._t0 = time.perf_counter()
+        self.build_s = 0.0  # one-time NLP builds, not charged to the budget
+
+    def add_build(self, seconds: float) -> None:
+        self.build_s += seconds
+
+    def spent_s(self) -> float:
+        """Plan time so far (wall time less builds), seconds."""
+        return time.perf_counter() - self._t0 - self.build_s
+
+    def left_s(self) -> float:
+        """What is left, at least a sliver so that a solve can start and stop at once."""
+        return max(self.limit_s - self.spent_s(), _MIN_SLICE_S)
+
+    def share_s(self, fraction: float) -> float:
+        """A share of what is left, for a sub-plan (a coarse level, an open path)."""
+        return max(fraction * (self.limit_s - self.spent_s()), _MIN_SLICE_S)
+
+    def deadline(self) -> float:
+        """The ``time.perf_counter()`` instant the budget runs out (builds so far added)."""
+        return self._t0 + self.build_s + self.limit_s
+
+    def spent_share(self) -> float:
+        return self.spent_s() / self.limit_s
+
+
+class StopCallback(ca.Callback):
+    """Ipopt iteration callback that stops a solve before its wall-time or iteration budget.
+
+    It stops when the next iteration, as long as the last one, would end past the deadline;
+    ``reason`` says which budget stopped it ("time" or "iterations").
+    """
+
+    def __init__(self, nx: int, ng: int, np_: int) -> None:
+        ca.Callback.__init__(self)
+        self._nx, self._ng, self._np = nx, ng, np_
+        self.deadline = float("inf")
+        self.max_iterations = 10**9
+        self.iterations = 0
+        self.last = 0.0
+        self.step_s = 0.0
+        self.reason = ""
+        self.construct("budget", {})
+
+    def arm(self, budget_s: float, max_iterations: int) -> None:
+        now = time.perf_counter()
+        self.deadline = now + budget_s
+        self.max_iterations = max_iterations
+        self.iterations = 0
+        self.last = now
+        self.step_s = 0.0
+        self.reason = ""
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self._nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self._ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg: list) -> list:
+        now = time.perf_counter()
+        self.step_s = now - self.last
+        self.last = now
+        self.iterations += 1
+        if now + self.step_s > self.deadline:
+            self.reason = "time"
+            return [1]
+        if self.iterations >= self.max_iterations:
+            self.reason = "iterations"
+            return [1]
+        return [0]

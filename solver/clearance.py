@@ -1,0 +1,394 @@
+"""Clearance in the NLP: smooth distances between the robot's spheres, its body, the floor and
+the request's obstacles, as constraint rows at every sample and every interval's midpoint.
+
+The robot's collision model is :class:`robots.geometry.RobotGeometry`: spheres on the arm's
+links, boxes (and covering spheres) fixed to the base. One row per pair that can touch:
+
+- ``self``: two arm spheres, ``|p_a - p_b|^2 >= (r_a + r_b + m)^2`` (base frame);
+- ``body``: an arm sphere and a body box (the MiR, the top module), in the base frame;
+- ``floor``: an arm sphere's height, ``z_a >= r_a + m``;
+- ``obstacle``: an arm sphere and an obstacle; ``base_obstacle``: a body sphere and one.
+
+In the NLP the rows are gathered into a few groups per node (the robot's own body, itself
+and the floor; the tool and the floor; each obstacle; the tool and each obstacle), each one
+constraint ``softmin_beta(d_i - R_i) >= 0`` over its rows' distances ``d_i`` and required
+distances ``R_i``: a log-sum-exp soft minimum is never above the true minimum, so it is
+conservative, and by at most ``log(m) / beta`` when m rows are equally tight (a few mm at
+:data:`SOFTMIN_BETA`). One row per group instead of one per pair keeps the KKT system near
+its size without clearance (ellipse, 100 samples: 86 pair rows per stage made each
+iteration 12x slower).
+
+Every obstacle is one parametric shape, so a built NLP serves any obstacles of a given count:
+a box with half extents ``e`` turned by ``yaw`` and rounded by ``rho`` (a box: rho = 0; a
+sphere: e = 0, rho = its radius), or an upright cylinder (radius ``e_x``, half height
+``e_z``). Box and cylinder distances use ``max(d, 0)`` smoothed as ``(d + sqrt(d^2 + eps^2)) /
+2`` (and a cylinder's radial distance ``sqrt(x^2 + y^2 + eps^2)``): smooth everywhere, never
+below the exact distance, and above it by at most :data:`SMOOTHING_EXCESS_M`, which every
+required distance adds, so the smooth rows are conservative.
+
+Between samples: rows hold at each sample and at each interval's midpoint state (the exact
+zero-order-hold motion at t_k + h/2), so checked instants are h/2 apart. A point moving at
+speed V between two checked instants is within V h/4 of one of them: at the seed's 0.2 s
+samples the default 2 cm margin covers any sphere moving at up to 0.4 m/s. The plan's
+``metrics.clearance_min_m`` comes from a dense evaluation (8 instants per interval, exact
+distances) and says what is left.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from robots.geometry import RobotGeometry, robot_geometry
+from robots.model import RobotModel
+from solver.problem import Obstacle, ObstacleShape, PlanningProblem
+
+SMOOTHING_M = 1e-3
+# sqrt(x^2 + y^2 + eps^2) exceeds the radial distance by < eps, each smoothed max by < eps / 2.
+SMOOTHING_EXCESS_M = 2.5 * SMOOTHING_M
+OBSTACLE_PARAMS = 10  # centre (3), half extents (3), cos yaw, sin yaw, rho, is_cylinder
+DENSE_STEPS = 8  # instants per interval of the dense evaluation behind the metrics
+SOFTMIN_BETA = 200.0  # 1/m: the soft minimum's sharpness (log 2 / beta = 3.5 mm)
+
+
+class RowKind(str, Enum):
+    SELF = "self"
+    BODY = "body"
+    FLOOR = "floor"
+    OBSTACLE = "obstacle"
+    BASE_OBSTACLE = "base_obstacle"
+
+
+@dataclass(frozen=True)
+class ClearanceKey:
+    """What the clearance rows of an NLP depend on (its structure, not the numbers)."""
+
+    enabled: bool = False
+    self_collision: bool = False
+    floor: bool = False
+    n_obstacles: int = 0
+
+    @staticmethod
+    def of(problem: PlanningProblem) -> ClearanceKey:
+        c = problem.collision
+        if not c.enabled:
+            return ClearanceKey()
+        return ClearanceKey(True, bool(c.self_collision), bool(problem.environment.floor),
+                            len(problem.environment.obstacles))
+
+
+@dataclass(frozen=True)
+class Row:
+    """One clearance row: sphere ``a`` (an arm sphere; a body sphere for base_obstacle) and
+    ``b`` (an arm sphere, a body box or an obstacle index; -1 for the floor)."""
+
+    kind: RowKind
+    a: int
+    b: int
+
+    def name(self, geometry: RobotGeometry) -> str:
+        if self.kind is RowKind.BASE_OBSTACLE:
+            return f"{geometry.body_spheres[self.a].name} / obstacle {self.b}"
+        a = geometry.arm_spheres[self.a].name
+        other = {RowKind.SELF: lambda: geometry.arm_spheres[self.b].name,
+                 RowKind.BODY: lambda: geometry.body_boxes[self.b].name,
+                 RowKind.FLOOR: lambda: "floor",
+                 RowKind.OBSTACLE: lambda: f"obstacle {self.b}"}[self.kind]()
+        return f"{a} / {other}"
+
+
+def clearance_rows(geometry: RobotGeometry, key: ClearanceKey) -> tuple[Row, ...]:
+    """The rows of ``key``'s NLP, in a fixed order."""
+    if not key.enabled:
+        return ()
+    rows = [Row(RowKind.BODY, a, b) for a, b in geometry.body_pairs]
+    if key.self_collision:
+        rows += [Row(RowKind.SELF, a, b) for a, b in geometry.self_pairs]
+    if key.floor:
+        rows += [Row(RowKind.FLOOR, a, -1) for a in geometry.floor_spheres]
+    for j in range(key.n_obstacles):
+        rows += [Row(RowKind.OBSTACLE, a, j) for a in range(len(geometry.arm_spheres))]
+        rows += [Row(RowKind.BASE_OBSTACLE, a, j) for a in range(len(geometry.body_spheres))]
+    return tuple(rows)
+
+
+def obstacle_parameters(obstacles: tuple[Obstacle, ...]) -> np.ndarray:
+    """(K * OBSTACLE_PARAMS,) parameters of the obstacles' parametric shapes."""
+    out = []
+    for o in obstacles:
+        shape = ObstacleShape(o.shape)
+        half, rho, cyl = np.zeros(3), 0.0, 0.0
+        if shape is ObstacleShape.BOX:
+            half = 0.5 * np.asarray(o.size_m, dtype=float)
+        elif shape is ObstacleShape.SPHERE:
+            rho = float(o.radius_m)  # type: ignore[arg-type]
+        else:
+            half = np.array([float(o.radius_m), 0.0, 0.5 * float(o.height_m)])  # type: ignore[arg-type]
+            cyl = 1.0
+        yaw = float(o.yaw_rad) if shape is ObstacleShape.BOX else 0.0
+        out.append(np.concatenate([np.asarray(o.center_m, dtype=float), half,
+                                   [math.cos(yaw), math.sin(yaw), rho, cyl]]))
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def _smax(d: ca.SX, eps: float) -> ca.SX:
+    return 0.5 * (d + ca.sqrt(d * d + eps * eps)) if eps > 0 else ca.fmax(d, 0)
+
+
+def _box_sq(p_local: ca.SX, half: ca.SX, eps: float) -> ca.SX:
+    """Squared distance (smoothed) from a point to a centred, axis-aligned box."""
+    return sum(_smax(p_local[i] - half[i], eps) ** 2 + _smax(-p_local[i] - half[i], eps) ** 2
+               for i in range(3))
+
+
+def _cylinder_sq(p_local: ca.SX, half: ca.SX, eps: float) -> ca.SX:
+    """Squared distance (smoothed) from a point to a centred upright cylinder."""
+    radial = ca.sqrt(p_local[0] ** 2 + p_local[1] ** 2 + eps * eps) - half[0]
+    return (_smax(radial, eps) ** 2 + _smax(p_local[2] - half[2], eps) ** 2
+            + _smax(-p_local[2] - half[2], eps) ** 2)
+
+
+def _obstacle_sq(p_world: ca.SX, par: ca.SX, eps: float) -> ca.SX:
+    d = p_world - par[0:3]
+    c, s = par[6], par[7]
+    local = ca.vertcat(c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
+    return (1 - par[9]) * _box_sq(local, par[3:6], eps) + par[9] * _cylinder_sq(local, par[3:6],
+                                                                                eps)
+
+
+class ClearanceModel:
+    """The clearance rows of one NLP structure: the function, its bounds per request, and the
+    exact numeric distances behind the metrics and diagnostics."""
+
+    def __init__(self, robot: RobotModel, key: ClearanceKey) -> None:
+        self.key = key
+        self.geometry = robot_geometry(robot.spec) if key.enabled else None
+        self.rows = clearance_rows(self.geometry, key) if self.geometry is not None else ()
+        self.n_rows = len(self.rows)
+        self._robot = robot
+        self.n_par = OBSTACLE_PARAMS * key.n_obstacles
+        self.n_nlp_par = self.n_par + self.n_rows  # the NLP's clearance parameters
+        self.n_nlp_rows = len(self.groups())  # the NLP's clearance rows per node
+        self._exact: ca.Function | None = None
+
+    def groups(self) -> list[np.ndarray]:
+        """Row indices of each NLP constraint group, in a fixed order (see the module doc)."""
+        g = self.geometry
+        if g is None:
+            return []
+        tool = set(g.tool_spheres)
+        keys: list[tuple[str, int]] = []
+        for row in self.rows:
+            is_tool = row.a in tool and row.kind in (RowKind.OBSTACLE, RowKind.FLOOR)
+            if row.kind in (RowKind.OBSTACLE, RowKind.BASE_OBSTACLE):
+                keys.append(("tool_obstacle" if is_tool else "obstacle", row.b))
+            else:
+                keys.append(("tool_floor", -1) if is_tool else ("robot", -1))
+        order = sorted(set(keys), key=lambda k: (k[1], k[0]))
+        return [np.array([i for i, k in enumerate(keys) if k == key]) for key in order]
+
+    @property
+    def n_groups(self) -> int:
+        return len(self.groups())
+
+    def nlp_function(self) -> ca.Function:
+        """``clearance_g(x, params)``: per group, the soft minimum of its rows' clearance less
+        their required distances, >= 0 when clear; params = obstacles then required (n_rows)."""
+        n = self._robot.n_joints
+        x = ca.SX.sym("x", 2 * n + 3)
+        par = ca.SX.sym("params", self.n_par + self.n_rows)
+        if not self.rows:
+            return ca.Function("clearance_g", [x, par], [ca.SX(0, 1)])
+        values = self._values(x[:n], x[2 * n:], par[:self.n_par], SMOOTHING_M)
+        squared = [r.kind is not RowKind.FLOOR for r in self.rows]
+        slack = []
+        for i, v in enumerate(ca.vertsplit(values)):
+            d = ca.sqrt(v + SMOOTHING_M ** 2) if squared[i] else v
+            slack.append(d - par[self.n_par + i])
+        out = []
+        for idx in self.groups():
+            si = ca.vertcat(*[slack[i] for i in idx])
+            low = ca.mmin(si)  # a shift for a stable log-sum-exp; its derivative cancels
+            out.append(low - ca.log(ca.sum1(ca.exp(-SOFTMIN_BETA * (si - low)))) / SOFTMIN_BETA)
+        return ca.Function("clearance_g", [x, par], [ca.vertcat(*out)])
+
+    def nlp_parameters(self, problem: PlanningProblem) -> np.ndarray:
+        """The obstacles' shape parameters, then each row's required distance (m), with the
+        smoothing's excess added so that the smooth rows stay conservative."""
+        return np.concatenate([obstacle_parameters(problem.environment.obstacles),
+                               self.required_m(problem) + SMOOTHING_EXCESS_M])
+
+    def function(self, eps: float = SMOOTHING_M) -> ca.Function:
+        """``clearance(x, obstacles)``: the rows' values at a state x = (q, qdot, x, y, phi)."""
+        n = self._robot.n_joints
+        x = ca.SX.sym("x", 2 * n + 3)
+        par = ca.SX.sym("obstacles", self.n_par)
+        values = self._values(x[:n], x[2 * n:], par, eps) if self.rows else ca.SX(0, 1)
+        return ca.Function("clearance", [x, par], [values])
+
+    def _values(self, q: ca.SX, pose: ca.SX, par: ca.SX, eps: float) -> ca.SX:
+        g = self.geometry
+        assert g is not None
+        arm_b = self._robot.points_base_sx(q, [(s.link, s.center_m) for s in g.arm_spheres])
+        c, s = ca.cos(pose[2]), ca.sin(pose[2])
+        Rz = ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+        origin = ca.vertcat(pose[0], pose[1], 0)
+        body_b = np.array([sp.center_m for sp in g.body_spheres], dtype=float).reshape(-1, 3).T
+        out = []
+        for row in self.rows:
+            pa = arm_b[:, row.a]
+            if row.kind is RowKind.SELF:
+                out.append(ca.sumsqr(pa - arm_b[:, row.b]))
+            elif row.kind is RowKind.BODY:
+                box = g.body_boxes[row.b]
+                R = _rpy(box.rpy_rad)
+                local = ca.SX(R.T) @ (pa - ca.SX(np.asarray(box.center_m)))
+                out.append(_box_sq(local, ca.SX(0.5 * np.asarray(box.size_m)), eps))
+            elif row.kind is RowKind.FLOOR:
+                out.append(pa[2])
+            else:
+                centre = pa if row.kind is RowKind.OBSTACLE else ca.SX(body_b[:, row.a])
+                p_world = origin + Rz @ centre
+                out.append(_obstacle_sq(p_world, par[OBSTACLE_PARAMS * row.b:
+                                                     OBSTACLE_PARAMS * (row.b + 1)], eps))
+        return ca.vertcat(*out)
+
+    # ---- per request ------------------------------------------------------------------------
+    def required_m(self, problem: PlanningProblem) -> np.ndarray:
+        """(n_rows,) the distance each row's centre pair must keep: radii plus margin."""
+        g = self.geometry
+        tool = set(g.tool_spheres) if g is not None else set()
+        radii = {o: _rho(ob) for o, ob in enumerate(problem.environment.obstacles)}
+        out = np.zeros(self.n_rows)
+        for i, row in enumerate(self.rows):
+            ra = (g.body_spheres if row.kind is RowKind.BASE_OBSTACLE
+                  else g.arm_spheres)[row.a].radius_m
+            margin = _margin(row, tool, problem)
+            if row.kind is RowKind.SELF:
+                other = g.arm_spheres[row.b].radius_m
+            elif row.kind in (RowKind.OBSTACLE, RowKind.BASE_OBSTACLE):
+                other = radii[row.b]
+            else:
+                other = 0.0
+            out[i] = ra + other + margin
+        return out
+
+    def lower_bounds(self, problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+        """lbg of the groups at the samples (N+1, n_groups) and midpoints (N, n_groups): 0, or
+        -inf for a tool group where the task puts the tool at that obstacle or the floor."""
+        relaxed_rows = self.task_contacts(problem)
+        groups = self.groups()
+        relaxed = np.column_stack([relaxed_rows[:, idx].any(axis=1) for idx in groups]) \
+            if groups else np.zeros((problem.t_s.size, 0), dtype=bool)
+        nodes = np.where(relaxed, -np.inf, 0.0)
+        mids = np.where(relaxed[:-1] | relaxed[1:], -np.inf, 0.0)
+        return nodes, mids
+
+    def task_contacts(self, problem: PlanningProblem) -> np.ndarray:
+        """(N+1, n_rows) True where a tool row is waived: the requested tool point is itself
+        within the tool sphere's reach of that obstacle or the floor."""
+        out = np.zeros((problem.t_s.size, self.n_rows), dtype=bool)
+        g = self.geometry
+        if g is None:
+            return out
+        reach = self._tool_reach_m()
+        target = problem.positions_world_m
+        margin = problem.collision.tool_clearance_m
+        for i, row in enumerate(self.rows):
+            if row.a not in reach or row.kind not in (RowKind.OBSTACLE, RowKind.FLOOR):
+                continue
+            if row.kind is RowKind.FLOOR:
+                dist = target[:, 2]
+            else:
+                dist = obstacle_distance_m(problem.environment.obstacles[row.b], target)
+            out[:, i] = dist < reach[row.a] + margin
+        return out
+
+    def _tool_reach_m(self) -> dict[int, float]:
+        """How far each tool sphere reaches from the end-effector point (centre offset +
+        radius), at the nominal posture (the tool spheres are rigid with the end effector)."""
+        g = self.geometry
+        assert g is not None
+        model = self._robot
+        q = np.asarray(model.spec.q_nominal_rad, dtype=float)
+        ee = model.ee_base(q)
+        out = {}
+        pin.framesForwardKinematics(model.model, model.data, q)
+        for a in g.tool_spheres:
+            s = g.arm_spheres[a]
+            M = model.data.oMf[model.model.getFrameId(s.link)]
+            centre = M.translation + M.rotation @ np.asarray(s.center_m)
+            out[a] = float(np.linalg.norm(centre - ee.translation) + s.radius_m)
+        return out
+
+    # ---- numbers for metrics and diagnostics ------------------------------------------------
+    def distances_m(self, problem: PlanningProblem, states: np.ndarray) -> np.ndarray:
+        """(K, n_rows) exact clearance of each row (centre distance less the required
+        distance without the margin: the gap between the surfaces) at states (K, nx)."""
+        if self._exact is None:
+            self._exact = self.function(eps=0.0)
+        par = obstacle_parameters(problem.environment.obstacles)
+        values = np.asarray(self._exact.map(states.shape[0])(states.T, par)).T
+        tool = set(self.geometry.tool_spheres) if self.geometry is not None else set()
+        margins = np.array([_margin(r, tool, problem) for r in self.rows])
+        contact = self.required_m(problem) - margins  # radii only
+        squared = np.array([r.kind is not RowKind.FLOOR for r in self.rows], dtype=bool)
+        dist = np.where(squared, np.sqrt(np.maximum(values, 0.0)), values)
+        return dist - contact
+
+
+def worst_shortfall_m(model: ClearanceModel, problem: PlanningProblem,
+                      states: np.ndarray) -> float:
+    """How far (m) the states (K, nx) at the samples fall short of the required clearance at
+    worst, 0 when clear; rows the task waives are left out."""
+    if not model.n_rows:
+        return 0.0
+    tool = set(model.geometry.tool_spheres) if model.geometry is not None else set()
+    margins = np.array([_margin(r, tool, problem) for r in model.rows])
+    short = margins[None, :] - model.distances_m(problem, states)
+    short[model.task_contacts(problem)] = 0.0
+    return float(max(short.max(), 0.0))
+
+
+def _margin(row: Row, tool: set[int], problem: PlanningProblem) -> float:
+    """The clearance a row keeps beyond touching (m), by kind (see ``Collision``)."""
+    col = problem.collision
+    if row.kind is RowKind.SELF:
+        return col.self_clearance_m
+    if row.a in tool and row.kind in (RowKind.OBSTACLE, RowKind.FLOOR):
+        return col.tool_clearance_m
+    return col.clearance_m
+
+
+def _rho(o: Obstacle) -> float:
+    return float(o.radius_m) if ObstacleShape(o.shape) is ObstacleShape.SPHERE else 0.0
+
+
+def _rpy(rpy: tuple[float, float, float]) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y),
+                              math.sin(y))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def obstacle_distance_m(o: Obstacle, points_world: np.ndarray) -> np.ndarray:
+    """Exact distances (K,) from world points (K, 3) to an obstacle's surface (0 inside)."""
+    d = np.asarray(points_world, dtype=float) - np.asarray(o.center_m, dtype=float)
+    shape = ObstacleShape(o.shape)
+    if shape is ObstacleShape.SPHERE:
+        return np.maximum(np.linalg.norm(d, axis=1) - float(o.radius_m), 0.0)  # type: ignore[arg-type]
+    if shape is ObstacleShape.CYLINDER:
+        radial = np.maximum(np.linalg.norm(d[:, :2], axis=1) - float(o.radius_m), 0.0)  # type: ignore[arg-type]
+        axial = np.maximum(np.abs(d[:, 2]) - 0.5 * float(o.height_m), 0.0)  # type: ignore[arg-type]
+        return np.hypot(radial, axial)
+    c, s = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
+    local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
+    excess = np.maximum(np.abs(local) - 0.5 * np.asarray(o.size_m, dtype=float), 0.0)
+    return np.linalg.norm(excess, axis=1)

@@ -1,0 +1,136 @@
+"""Why a plan cannot be made, and where: unreachable targets, binding limits, hints.
+
+Each function returns :class:`~solver.result.Diagnostic` objects that name the time stamps and
+the worst value against its limit, for the service to pass on as they are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solver.problem import PlanningProblem
+from solver.result import Diagnostic
+
+
+def unreachable_targets(problem: PlanningProblem) -> Diagnostic | None:
+    """Targets out of reach for every base pose (the base only moves in the floor plane).
+
+    The test is on height alone: the end effector's height does not depend on the base pose,
+    so a target above or below the arm's height range (within the position tolerance) is
+    unreachable wherever the base goes.
+    """
+    kin = problem.robot
+    z_lo, z_hi = kin.height_range_m()
+    margin = problem.tracking.position_tolerance_m + 1e-4
+    z = problem.positions_world_m[:, 2]
+    excess = np.maximum(z - (z_hi + margin), (z_lo - margin) - z)
+    bad = excess > 0
+    if not np.any(bad):
+        return None
+    t = problem.t_s[bad]
+    where = f"t = {t[0]:.3f} s" if t.size == 1 else f"t = {t[0]:.3f} .. {t[-1]:.3f} s"
+    return Diagnostic(
+        "unreachable",
+        f"target out of reach for every base pose at {where} ({t.size} samples): up to "
+        f"{excess.max():.3f} m beyond the heights the end effector can reach "
+        f"({z_lo:.3f} .. {z_hi:.3f} m)",
+        [float(x) for x in t[:50]], float(excess.max()), float(z_hi))
+
+
+def binding_limits(problem: PlanningProblem, qd: np.ndarray, qdd: np.ndarray,
+                    cmd: np.ndarray) -> list[Diagnostic]:
+    """Limits the failed solve's last iterate presses against (within 1 %), with when."""
+    lim = problem.limits
+    assert lim is not None
+    t = problem.t_s
+    names = problem.robot.arm_joints
+    out: list[Diagnostic] = []
+
+    def check(kind: str, what: str, values: np.ndarray, cap: float, tt: np.ndarray) -> None:
+        at = np.abs(values) >= 0.99 * cap
+        if np.any(at):
+            ts = tt[at]
+            out.append(Diagnostic(kind, f"{what} at its limit ({cap:g}) at t = {ts[0]:.3f} .. "
+                                  f"{ts[-1]:.3f} s ({ts.size} samples)",
+                                  [float(x) for x in ts[:50]], float(np.max(np.abs(values))),
+                                  float(cap)))
+
+    for j, name in enumerate(names):
+        check("binding_limit", f"{name} speed", qd[:, j], lim.qdot_max_rad_s[j], t)
+        check("binding_limit", f"{name} acceleration", qdd[:-1, j], lim.qddot_max_rad_s2[j],
+              t[:-1])
+    fwd = cmd[:-1, 0]
+    check("binding_limit", "base forward speed", np.maximum(fwd, 0.0), lim.v_forward_max_m_s,
+          t[:-1])
+    check("binding_limit", "base backward speed", np.minimum(fwd, 0.0), lim.v_backward_max_m_s,
+          t[:-1])
+    check("binding_limit", "base turn rate", cmd[:-1, 1], lim.omega_max_rad_s, t[:-1])
+    return out
+
+
+
+def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[Diagnostic]:
+    """Hints at why a solve failed: reference speeds beyond the robot, IK misses."""
+    out: list[Diagnostic] = []
+    t = problem.t_s
+    p = problem.positions_world_m
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
+    lim = problem.limits
+    assert lim is not None
+    # A generous bound on the tool speed the base and arm can reach together.
+    kin = problem.robot
+    arm_speed = kin.reach_bound_m() * float(np.max(lim.qdot_max_rad_s)) * 2.0
+    v_cap = max(lim.v_forward_max_m_s, lim.v_backward_max_m_s) + arm_speed
+    bad = speed > 0.5 * v_cap
+    if np.any(bad):
+        k = int(np.argmax(speed))
+        out.append(
+            Diagnostic(
+                "reference_speed",
+                f"the reference moves at up to {speed[k]:.2f} m/s between "
+                f"t = {t[k]:.3f} s and {t[k + 1]:.3f} s, beyond what the joint and base speed "
+                "limits allow",
+                [float(x) for x in t[:-1][bad][:50]],
+                float(speed[k]),
+                float(v_cap),
+            )
+        )
+    if t.size >= 3:
+        # Tool accelerations far above what base and arm deliver together (base 2 m/s^2,
+        # UR joints pi rad/s^2 at under a metre): the reference has a burst or a jump.
+        h = np.diff(t)
+        vel = np.diff(p, axis=0) / h[:, None]
+        acc = np.linalg.norm(np.diff(vel, axis=0), axis=1) / (0.5 * (h[:-1] + h[1:]))
+        a_cap = (lim.v_accel_max_m_s2 + kin.reach_bound_m()
+                 * float(np.max(lim.qddot_max_rad_s2)) * 2.0)
+        bad = acc > a_cap
+        if np.any(bad):
+            k = int(np.argmax(acc))
+            out.append(Diagnostic(
+                "reference_acceleration",
+                f"the reference accelerates at up to {acc[k]:.1f} m/s^2 at t = "
+                f"{t[k + 1]:.3f} s (a burst or jump between samples), more than the joint "
+                "and base acceleration limits allow",
+                [float(x) for x in t[1:-1][bad][:50]], float(acc[k]), float(a_cap)))
+    if ik_err is not None and not np.all(np.isfinite(ik_err)):
+        out.append(Diagnostic(
+            "time_limit", "the time budget ran out while the initial guess was built",
+            [], None, None))
+    elif ik_err is not None:
+        miss = ik_err > 0.02
+        if np.any(miss):
+            ts = t[miss]
+            out.append(
+                Diagnostic(
+                    "hard_to_reach",
+                    f"the initial guess (whole-body IK or a coarser plan) missed the "
+                    f"target by up to {ik_err.max():.3f} m at t = {ts[0]:.3f} .. "
+                    f"{ts[-1]:.3f} s",
+                    [float(x) for x in ts[:50]],
+                    float(ik_err.max()),
+                    0.02,
+                )
+            )
+    return out
+
+

@@ -1,0 +1,53 @@
+"""The planner's tuning in one place: iteration caps, budget shares and coarse grids.
+
+Each figure was measured on the robustness set (``bench/ROBUSTNESS.md``); the comments say
+what it was chosen over. Plain frozen dataclasses, SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class CoarseGrid:
+    """A coarser grid to plan first: about every m-th sample for the largest m in ``factors``
+    whose coarse step stays within ``max_step_s``, for paths of ``min_intervals`` or more."""
+
+    min_intervals: int
+    max_step_s: float
+    factors: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """How the planner spends a request's budget across its strategies."""
+
+    # The first guess gets more, but not all of max_iterations: a solve still going after 400
+    # iterations does better giving way to the next guess. Capped (third session, 200
+    # robustness cases), 9 cases took another path, each faster (case 131 16 s instead of 34 s,
+    # 061 10 s instead of 20 s), the same 189 of 190 solved, 445 s in all instead of 485 s.
+    first_guess_max_iterations: int = 400
+    # Alternatives get a bounded effort: where they help they converge quickly.
+    alternative_max_iterations: int = 250
+    # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
+    coarse_budget_share: float = 0.5
+    # Below this much budget left, a coarse plan cut short by its share seeds the full solve
+    # rather than giving way to the cold strategies (their IK guess alone takes ~1 s at 2000
+    # samples and cannot be cut short).
+    cold_fallback_min_s: float = 10.0
+    # An initial guess that falls this far short of the required clearance (m) is tried after
+    # the clear ones.
+    guess_collision_m: float = 0.005
+    # The cold strategies stop once this share of the budget is spent.
+    cold_stop_share: float = 0.9
+    # Coarse-to-fine for long paths: at 1600 samples 11 fine iterations instead of 97. Below
+    # 300 intervals it was mixed (the triangle at 250 samples took twice as long).
+    refine: CoarseGrid = CoarseGrid(min_intervals=300, max_step_s=0.25, factors=(4, 3, 2))
+    # The last resort for shorter paths whose guesses all fail (robustness case 088): every
+    # other sample first. It lands in another local optimum than the direct plan (a weaker
+    # posture pull towards the coarse plan); smoothness and base path are within 20 %.
+    last_resort: CoarseGrid = CoarseGrid(min_intervals=40, max_step_s=0.5, factors=(2,))
+
+
+TUNING = Tuning()
