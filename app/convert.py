@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from app.errors import error_body, invalid_field
+from app.errors import field_loc as field_loc  # re-exported: app/cli.py imports it from here
 from app.schemas import PlanRequest
 from robots.spec import RobotSpec, get_robot
 from solver.problem import (
@@ -93,11 +95,6 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
         max_solve_time_s=float(budget),
         **extra,
     )
-
-
-def field_loc(field: str) -> list[str | int]:
-    """'trajectory.times' -> ['body', 'trajectory', 'times'] (FastAPI's location style)."""
-    return ["body", *[int(p) if p.isdigit() else p for p in field.split(".") if p]]
 
 
 def duration(seconds: float) -> dict[str, int]:
@@ -196,9 +193,8 @@ def result_to_body(result: PlanResult, problem: PlanningProblem) -> tuple[int, d
     """(HTTP status, JSON-ready dict) for a core result: 200 with the plan, or 422 saying why."""
     status = _status_value(result.status)
     if not result.success or not result.has_trajectory or result.base_cmd is None:
-        return 422, {"status": status, "message": result.message or f"no plan: {status}",
-                     "detail": None, "diagnostics": diagnostics(result),
-                     "solver": solver_info(result), "known_robots": None}
+        return 422, error_body(status, result.message or f"no plan: {status}",
+                               diagnostics=diagnostics(result), solver=solver_info(result))
     spec = get_robot(problem.robot)
     names = list(result.joint_names) or list(spec.arm_joints)
     metrics = result.metrics.as_dict() if result.metrics is not None else {}
@@ -243,11 +239,9 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
     try:
         result = plan(problem, warm_start=ws)
     except ProblemError as exc:  # a check only the core can make (it names the field)
-        body = {"status": "invalid_request", "message": f"{exc.field}: {exc.reason}",
-                "detail": [{"loc": field_loc(exc.field), "msg": exc.reason,
-                            "type": "value_error"}],
-                "diagnostics": None, "solver": None, "known_robots": None}
-        return PlanOutcome(http_status=422, body=dumps(body), status="invalid_request",
+        invalid = invalid_field(exc.field, exc.reason)
+        return PlanOutcome(http_status=invalid.http_status, body=dumps(invalid.body),
+                           status=invalid.status,
                            iterations=0, build_time_s=0.0, solve_time_s=0.0)
     for text in notes:
         result.message += f" [{text}]"

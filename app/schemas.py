@@ -293,6 +293,10 @@ class RobotInfo(BaseModel):
     q_nominal_rad: list[float]
     frames: list[str]
     urdf_file: str
+    geometry: dict[str, Any] = Field(
+        description="the planner's collision model (robots/geometry.py): spheres on the arm "
+        "(centres in their link's frame), boxes and spheres on the base (in base_footprint), "
+        "the sphere pairs kept apart; metres, radians")
 
 
 class RobotSummary(BaseModel):

@@ -36,9 +36,11 @@ class Settings(BaseSettings):
                                       description="more slack per sample: the build grows with N")
     retry_after_s: int = Field(5, ge=1, description="Retry-After sent with 503 when busy")
     warm_start_plans: int = Field(64, ge=0, le=100000,
-                                  description="recent plans kept for warm_start_plan_id (0: none)")
+                                  description="recent plans kept for warm_start_plan_id and "
+                                  "GET /plans/{plan_id} (0: none)")
     warm_start_mib: float = Field(256.0, ge=0,
-                                  description="memory those plans may take, MiB")
+                                  description="memory those plans (warm-start data and answer "
+                                  "bodies) may take, MiB")
     cors_origins: list[str] = Field(default_factory=list,
                                     description="allowed CORS origins (JSON list); none by default")
     log_level: str = Field("info")

@@ -12,7 +12,9 @@ repeated request shape does not pay the build again. The pool
   (:class:`WorkerTimeoutError`) and replaces a worker that died (:class:`WorkerDiedError`);
   the job that was running gets the error, the next job gets a fresh worker.
 
-Jobs are module-level functions (picklable by reference) with picklable arguments.
+Jobs are module-level functions (picklable by reference) with picklable arguments; the
+service's one job is :func:`app.convert.plan_job` (the fault tests bring their own, in
+``tests/app/worker_jobs.py``).
 """
 
 from __future__ import annotations
@@ -38,15 +40,19 @@ WORKER_NICENESS = 5
 SOLVER_THREADS = "1"
 
 
-class PoolBusyError(Exception):
+class PoolError(Exception):
+    """A job the pool could not run or finish; the subclasses say why."""
+
+
+class PoolBusyError(PoolError):
     """Every worker is busy and the queue is full."""
 
 
-class PoolClosedError(Exception):
+class PoolClosedError(PoolError):
     """The pool was shut down."""
 
 
-class WorkerTimeoutError(Exception):
+class WorkerTimeoutError(PoolError):
     """The worker did not answer in time; it was killed and replaced."""
 
     def __init__(self, timeout_s: float, pid: int | None) -> None:
@@ -56,7 +62,7 @@ class WorkerTimeoutError(Exception):
         self.pid = pid
 
 
-class WorkerDiedError(Exception):
+class WorkerDiedError(PoolError):
     """The worker process exited while running the job; it was replaced."""
 
     def __init__(self, pid: int | None, exitcode: int | None) -> None:
@@ -69,7 +75,7 @@ class WorkerDiedError(Exception):
         self.exitcode = exitcode
 
 
-class JobFailedError(Exception):
+class JobFailedError(PoolError):
     """The job raised inside the worker; ``remote_traceback`` is its traceback text."""
 
     def __init__(self, summary: str, remote_traceback: str) -> None:
@@ -339,20 +345,3 @@ class WorkerPool:
         if new is None:
             raise PoolClosedError("the solver pool was stopped")
         return new
-
-
-# ---------------------------------------------------------------------- test-only job functions
-# Not reachable over HTTP: the fault tests use them to make a worker slow, hang or die.
-
-
-def sleep_job(seconds: float) -> float:
-    time.sleep(seconds)
-    return seconds
-
-
-def crash_job() -> None:
-    os._exit(3)
-
-
-def pid_job() -> int:
-    return os.getpid()

@@ -3,8 +3,8 @@
     python -m bench.load --out bench/results/load.json [--requests 500] [--concurrency 50]
                          [--workers 2] [--no-faults] [--time-limit 1200]
 
-It starts its own ``mmplan serve`` on a free 127.0.0.1 port (or uses ``--url`` of one already
-running there) and measures
+It starts its own ``mmplan serve`` on a free 127.0.0.1 port (:mod:`bench.service`; or uses
+``--url`` of one already running there) and measures
 
 - load: ``--concurrency`` clients post short, reachable plan requests back to back until
   ``--requests`` answers have come; a client that gets 503 waits the Retry-After it was given
@@ -19,7 +19,7 @@ running there) and measures
 - a body as large as the default limit lets in: how long /health waits while it is read.
 
 The traffic is bounded: ``--requests`` plan requests, the health polls, a few fault requests,
-and the whole run stops at ``--time-limit`` seconds. The tests (tests/test_load_faults.py)
+and the whole run stops at ``--time-limit`` seconds. The tests (tests/app/test_load_faults.py)
 call the same functions with smaller numbers.
 """
 
@@ -27,14 +27,11 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
 import json
 import multiprocessing as mp
 import os
 import platform
 import signal
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
@@ -45,48 +42,9 @@ from typing import Any
 import httpx
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-LOOPBACK = "127.0.0.1"
-
+from bench.service import LOOPBACK, start_service, stop_service
 
 # ---------------------------------------------------------------------------- the service
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind((LOOPBACK, 0))
-        return s.getsockname()[1]
-
-
-def start_server(log_path: Path, workers: int = 2, **env: str) -> tuple[subprocess.Popen, str]:
-    """``mmplan serve`` on a free loopback port; returns the process and its URL once /health
-    answers."""
-    port = free_port()
-    full_env = {**os.environ, "MMPLAN_HOST": LOOPBACK, "MMPLAN_PORT": str(port),
-                "MMPLAN_WORKERS": str(workers), **env}
-    with open(log_path, "wb") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve"], cwd=ROOT,
-                                env=full_env, stdout=log, stderr=subprocess.STDOUT)
-    url = f"http://{LOOPBACK}:{port}"
-    end = time.monotonic() + 90
-    while time.monotonic() < end and proc.poll() is None:
-        with contextlib.suppress(httpx.HTTPError):
-            h = httpx.get(url + "/health", timeout=2).json()
-            if h["workers_alive"] == h["workers"]:
-                return proc, url
-        time.sleep(0.1)
-    stop_server(proc)
-    raise RuntimeError("the service did not start:\n" + log_path.read_text()[-3000:])
-
-
-def stop_server(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
 
 
 def children(pid: int) -> list[int]:
@@ -459,7 +417,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.requests > 5000 or args.concurrency > 200:
         ap.error("bounded benchmark: at most 5000 requests and 200 clients")
-    proc = None
+    service = None
     if args.url:
         if not args.url.startswith(f"http://{LOOPBACK}:") or args.pid is None:
             ap.error(f"--url must be http://{LOOPBACK}:PORT and --pid given")
@@ -467,9 +425,9 @@ def main(argv: list[str] | None = None) -> int:
     else:
         log_path = Path(tempfile.mkdtemp(prefix="mmplan-load-")) / "server.log"
         print(f"server log: {log_path}", file=sys.stderr)
-        proc, url = start_server(log_path, workers=args.workers, MMPLAN_RETRY_AFTER_S="1",
-                                 MMPLAN_LOG_LEVEL="warning")
-        pid = proc.pid
+        service = start_service(log_path, workers=args.workers, MMPLAN_RETRY_AFTER_S="1",
+                                MMPLAN_LOG_LEVEL="warning")
+        url, pid = service.url, service.proc.pid
     try:
         health = _health(url)
         report: dict[str, Any] = {
@@ -477,7 +435,7 @@ def main(argv: list[str] | None = None) -> int:
                         "platform": platform.platform(),
                         "loadavg_at_start": list(os.getloadavg())},
             "service": {"workers": health["workers"], "capacity": health["capacity"],
-                        "retry_after_s": 1 if proc is not None else None},
+                        "retry_after_s": 1 if service is not None else None},
         }
         print(f"load: {args.requests} requests, {args.concurrency} clients -> {url}",
               file=sys.stderr, flush=True)
@@ -496,8 +454,8 @@ def main(argv: list[str] | None = None) -> int:
             report["big_body"] = run_big_body(url)
         report["machine"]["loadavg_at_end"] = list(os.getloadavg())
     finally:
-        if proc is not None:
-            stop_server(proc)
+        if service is not None:
+            stop_service(service)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=1) + "\n")

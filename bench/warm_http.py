@@ -26,7 +26,7 @@ from typing import Any
 
 import httpx
 
-from bench.load import start_server, stop_server
+from bench.service import start_service, stop_service
 from solver.trajectories import ellipse
 
 LAYER_M = 0.01
@@ -88,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     log = Path(args.out).with_suffix(".server.log")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    proc, url = start_server(log, workers=args.workers)
+    service = start_service(log, workers=args.workers)
+    url = service.url
     try:
         results = []
         for n in (int(s) for s in args.sizes.split(",")):
@@ -100,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             results.append(res)
     finally:
-        stop_server(proc)
+        stop_service(service)
     args.out.write_text(json.dumps({"machine": {"platform": platform.platform(),
                                                 "python": platform.python_version()},
                                     "workers": args.workers, "layer_m": LAYER_M,

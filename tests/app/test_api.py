@@ -12,10 +12,11 @@ import time
 
 import pytest
 from fastapi.testclient import TestClient
+from worker_jobs import sleep_job
 
 from app.main import create_app
 from app.settings import Settings
-from app.workers import WorkerPool, sleep_job
+from app.workers import WorkerPool
 from solver.trajectories import line
 
 SETTINGS = Settings(workers=1, queue_size=1, max_samples=500, max_body_bytes=2 * 1024 * 1024,
@@ -89,6 +90,11 @@ def test_robots(client):
     assert len(info["limits"]["qdot_max_rad_s"]) == 6
     assert info["limits"]["v_forward_max_m_s"] == pytest.approx(1.5)
     assert len(info["mount"]["xyz_m"]) == 3
+    geometry = info["geometry"]
+    assert geometry["robot"] == "ur5e_mir100"
+    assert {s["link"] for s in geometry["arm_spheres"]} >= {"upper_arm_link", "forearm_link"}
+    assert all(s["radius_m"] > 0 for s in geometry["arm_spheres"] + geometry["body_spheres"])
+    assert geometry["body_boxes"] and geometry["self_pairs"]
 
 
 def test_unknown_robot_route_404(client):
@@ -186,6 +192,42 @@ def test_an_unknown_plan_id_or_another_shape_is_planned_cold_and_says_so(client)
     assert "another shape" in r.json()["message"]
 
 
+def test_get_plans_answers_a_recent_plan_byte_for_byte_as_post_plan_did(client):
+    posted = client.post("/plan", json=line_request())
+    assert posted.status_code == 200, posted.text
+    plan_id = posted.json()["plan_id"]
+    r = client.get(f"/plans/{plan_id}")
+    assert r.status_code == 200
+    assert r.headers["content-type"] == "application/json"
+    assert r.content == posted.content
+
+
+def test_get_plans_of_an_unknown_id_is_404_saying_what_the_server_keeps(client):
+    r = client.get("/plans/" + "0" * 32)
+    assert r.status_code == 404
+    body = r.json()
+    assert body["status"] == "not_found"
+    assert "unknown or expired" in body["message"] and "MMPLAN_WARM_START_PLANS" in body["message"]
+
+
+def test_get_plans_of_a_malformed_id_is_422_naming_it(client):
+    r = client.get("/plans/not-a-plan-id")
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["path", "plan_id"]
+
+
+def test_a_plan_pushed_out_of_the_recent_plans_is_404_at_get_and_cold_at_warm_start(pool):
+    settings = SETTINGS.model_copy(update={"warm_start_plans": 1})
+    with TestClient(create_app(settings, pool=pool)) as c:
+        first = c.post("/plan", json=line_request()).json()["plan_id"]
+        second = c.post("/plan", json=line_request()).json()["plan_id"]
+        assert c.get(f"/plans/{second}").status_code == 200
+        r = c.get(f"/plans/{first}")
+        assert r.status_code == 404 and "1 most recent plans" in r.json()["message"]
+        warm = c.post("/plan", json={**line_request(), "warm_start_plan_id": first}).json()
+        assert "unknown or expired: planned cold" in warm["message"]
+
+
 @pytest.mark.parametrize("limits", [{"warm_start_plans": 0}, {"warm_start_mib": 1e-4}])
 def test_no_plan_id_is_handed_out_for_a_plan_the_server_cannot_keep(pool, limits):
     settings = SETTINGS.model_copy(update=limits)
@@ -193,6 +235,7 @@ def test_no_plan_id_is_handed_out_for_a_plan_the_server_cannot_keep(pool, limits
         r = c.post("/plan", json=line_request())
         assert r.status_code == 200, r.text
         assert r.json().get("plan_id") is None
+        assert c.get("/plans/" + "0" * 32).status_code == 404
         if limits.get("warm_start_plans") == 0:
             r = c.post("/plan", json={**line_request(), "warm_start_plan_id": "0" * 32})
             assert "warm starts are off" in r.json()["message"]

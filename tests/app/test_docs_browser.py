@@ -106,7 +106,7 @@ def _wait(drv, timeout_s: float, what: str, fn):
 def test_swagger_ui_offline_lists_plan_and_try_it_out_returns_200(driver, docs_service):
     from selenium.webdriver.common.by import By
 
-    url = docs_service["url"]
+    url = docs_service.url
     own_host = urlparse(url).netloc
     driver.get_log("performance")  # drop earlier entries
     driver.get(url + "/docs")
@@ -136,7 +136,7 @@ def test_swagger_ui_offline_lists_plan_and_try_it_out_returns_200(driver, docs_s
 def test_redoc_offline_renders_plan(driver, docs_service):
     from selenium.webdriver.common.by import By
 
-    url = docs_service["url"]
+    url = docs_service.url
     own_host = urlparse(url).netloc
     driver.get_log("performance")
     driver.get(url + "/redoc")

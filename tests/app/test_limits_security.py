@@ -18,15 +18,15 @@ from pathlib import Path
 import httpx
 import pytest
 import schemathesis
-from conftest import start_service, stop_service
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
 from schemathesis.config import PositiveDataAcceptanceConfig
 
-from app import main as app_main
 from app.main import create_app
+from app.routes import plan as plan_route
 from app.settings import Settings
 from app.workers import JobFailedError
+from bench.service import start_service, stop_service
 
 MAX_SAMPLES = 60
 MIB = 1024 * 1024
@@ -44,7 +44,7 @@ def svc(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def http(svc):
-    with httpx.Client(base_url=svc["url"], timeout=60) as c:
+    with httpx.Client(base_url=svc.url, timeout=60) as c:
         yield c
 
 
@@ -96,10 +96,10 @@ def _listening_addresses(pid: int) -> list[str]:
 
 
 def test_binds_loopback_only_by_default(svc):
-    port = int(svc["url"].rsplit(":", 1)[1])
-    addresses = _listening_addresses(svc["proc"].pid)
+    port = int(svc.url.rsplit(":", 1)[1])
+    addresses = _listening_addresses(svc.proc.pid)
     assert addresses == [f"127.0.0.1:{port}"], addresses
-    assert "http://127.0.0.1:" in svc["log"].read_text()
+    assert "http://127.0.0.1:" in svc.log.read_text()
 
 
 def test_no_cors_unless_configured(http):
@@ -189,7 +189,7 @@ def test_a_forced_internal_error_answers_a_generic_500(monkeypatch, caplog):
     def boom(*args, **kwargs):
         raise RuntimeError(secret)
 
-    monkeypatch.setattr(app_main, "request_to_problem", boom)
+    monkeypatch.setattr(plan_route, "request_to_problem", boom)
     with caplog.at_level(logging.ERROR, logger="mmplan.http"), TestClient(
             create_app(Settings(workers=1), pool=_NoPool()),
             raise_server_exceptions=False) as c:
@@ -402,7 +402,7 @@ def test_the_running_service_serves_the_committed_spec(http):
           suppress_health_check=list(HealthCheck))
 def test_schemathesis_against_the_running_service(case, svc):
     # every check schemathesis has (its default), over real HTTP
-    response = case.call_and_validate(base_url=svc["url"], timeout=60)
+    response = case.call_and_validate(base_url=svc.url, timeout=60)
     key = f"{case.method} {case.path} {response.status_code}"
     _CALLS[key] = _CALLS.get(key, 0) + 1
 

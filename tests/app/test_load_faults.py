@@ -8,21 +8,21 @@ another order (a solve on the event loop makes /health wait for seconds)."""
 from __future__ import annotations
 
 import pytest
-from conftest import start_service, stop_service
 
 from bench.load import run_budget, run_kill_fault, run_load
+from bench.service import start_service, stop_service
 
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
-    s = start_service(tmp_path_factory.mktemp("load") / "server.log", MMPLAN_WORKERS="2",
+    s = start_service(tmp_path_factory.mktemp("load") / "server.log", workers=2,
                       MMPLAN_RETRY_AFTER_S="1", MMPLAN_LOG_LEVEL="warning")
     yield s
     stop_service(s)
 
 
 def test_burst_of_50_concurrent_plans_answers_200_or_503_and_health_stays_fast(svc):
-    res = run_load(svc["url"], svc["proc"].pid, n_requests=100, concurrency=50,
+    res = run_load(svc.url, svc.proc.pid, n_requests=100, concurrency=50,
                    checkpoint=50, warmup=4, time_limit_s=180)
     h = res["health"]
     print(f"\n{res['requests']} requests from 50 clients in {res['wall_s']} s: "
@@ -44,7 +44,7 @@ def test_burst_of_50_concurrent_plans_answers_200_or_503_and_health_stays_fast(s
 
 
 def test_sigkill_mid_solve_gives_that_request_a_clean_500_and_the_pool_recovers(svc):
-    res = run_kill_fault(svc["url"], svc["proc"].pid)
+    res = run_kill_fault(svc.url, svc.proc.pid)
     print(f"\nkilled worker {res['killed_pid']}: {res['answers']}; replaced after "
           f"{res['worker_replaced_after_s']} s; next request {res['next_request']}")
     died, other = sorted(res["answers"], key=lambda a: a["http"] != 500)
@@ -61,7 +61,7 @@ def test_sigkill_mid_solve_gives_that_request_a_clean_500_and_the_pool_recovers(
 def test_solve_over_its_budget_stops_within_10_percent_and_says_so(svc):
     # 2400 samples need ~3 s here (coarse-to-fine); a 2 s budget stops them (the NLPs of
     # every level are built beforehand)
-    res = run_budget(svc["url"], [2.0], n_samples=2400)
+    res = run_budget(svc.url, [2.0], n_samples=2400)
     (run,) = res["runs"]
     print(f"\nbudget {run['budget_s']} s: {run['status']} after {run['solve_time_s']:.3f} s "
           f"({run['over_budget_pct']:+.1f}%), request {run['request_wall_s']} s")

@@ -33,7 +33,7 @@ def _request(n_samples: int) -> dict:
 
 
 def test_health_stays_fast_while_a_slow_solve_runs(server, tmp_path):
-    url = server["url"]
+    url = server.url
     # The slow solve is posted from another process, so that this one only measures /health.
     req_path = tmp_path / "slow.json"
     req_path.write_text(json.dumps(_request(300)))
@@ -74,12 +74,12 @@ def test_health_stays_fast_while_a_slow_solve_runs(server, tmp_path):
 
 def test_logs_have_request_id_status_and_solve_time(server):
     rid = "ci-check-123"
-    r = httpx.post(server["url"] + "/plan", json=example("ellipse"), timeout=120,
+    r = httpx.post(server.url + "/plan", json=example("ellipse"), timeout=120,
                    headers={"X-Request-ID": rid})
     assert r.status_code == 200 and r.headers["x-request-id"] == rid
     time.sleep(0.2)
-    lines = [ln for ln in server["log"].read_text().splitlines() if f"request_id={rid}" in ln]
-    assert len(lines) == 1, server["log"].read_text()[-2000:]
+    lines = [ln for ln in server.log.read_text().splitlines() if f"request_id={rid}" in ln]
+    assert len(lines) == 1, server.log.read_text()[-2000:]
     line = lines[0]
     for key in ("path=/plan", "http_status=200", "plan_status=solved", "solve_time_s=",
                 "build_time_s=", "duration_ms=", "samples=100"):
@@ -95,7 +95,7 @@ def test_cli_example_and_plan_via_url(server, tmp_path):
     assert json.loads(res.stdout)["cyclic"] is True
     out_path = tmp_path / "plan.json"
     res = subprocess.run([sys.executable, "-m", "app.cli", "plan", str(req_path), "-o",
-                          str(out_path), "--url", server["url"]], cwd=ROOT,
+                          str(out_path), "--url", server.url], cwd=ROOT,
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert "status: solved" in res.stderr and "position error: max" in res.stderr
@@ -127,7 +127,7 @@ def test_cli_plan_in_process_and_its_exit_codes(tmp_path):
 
 
 def test_sigterm_stops_the_service_and_its_workers(server):
-    proc = server["proc"]
+    proc = server.proc
     pids = [int(x) for x in subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
                                             text=True).stdout.split()]
     proc.send_signal(signal.SIGTERM)

@@ -8,6 +8,7 @@ import signal
 import time
 
 import pytest
+from worker_jobs import crash_job, pid_job, sleep_job
 
 from app.settings import Settings
 from app.workers import (
@@ -17,9 +18,6 @@ from app.workers import (
     WorkerDiedError,
     WorkerPool,
     WorkerTimeoutError,
-    crash_job,
-    pid_job,
-    sleep_job,
 )
 
 
