@@ -41,8 +41,10 @@ import math
 import subprocess
 import sys
 import threading
+import time
 import urllib.error
 import urllib.request
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -242,8 +244,13 @@ class Executor:
         self.frame_default = p("~frame_id", "odom")
         self.arm_action = p("~arm_action", "/scaled_pos_joint_traj_controller/"
                             "follow_joint_trajectory")
-        # publishers first: subscribers connect while the node waits for state and a plan
-        self.cmd_vel = rospy.Publisher(p("~cmd_vel", "/cmd_vel"), Twist, queue_size=10)
+        # publishers first: subscribers connect while the node waits for state and a plan.
+        # cmd_vel publishes synchronously (queue_size=None): a Twist is on the wire when
+        # publish() returns, so the last zero Twist is never lost in a queue at exit.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")   # rospy's nudge towards an asynchronous queue
+            self.cmd_vel = rospy.Publisher(p("~cmd_vel", "/cmd_vel"), Twist, queue_size=None,
+                                           tcp_nodelay=True)
         self.path_pub = rospy.Publisher(p("~planned_path", "/mmplan/planned_path"), PathMsg,
                                         queue_size=1, latch=True)
         self.arm = actionlib.SimpleActionClient(self.arm_action,
@@ -262,6 +269,7 @@ class Executor:
         if self.plan_out:
             Path(self.plan_out).write_text(json.dumps(plan))
         schedule = BaseSchedule(plan["ros"]["base_commands"])
+        self.wait_for_base_subscriber()
         t0 = self.rospy.Time.now() + self.rospy.Duration(self.start_delay_s)
         self.publish_path(plan, t0)
         self.send_goal(goal_from_plan(plan, self.joint_prefix), t0)
@@ -285,6 +293,15 @@ class Executor:
         except self.rospy.ROSException as exc:
             raise ExecutorError(f"no {msg_type._type} on {topic} within {STATE_TIMEOUT_S} s",
                                 EXIT_NO_ROBOT) from exc
+
+    def wait_for_base_subscriber(self) -> None:
+        """Wait (at most STATE_TIMEOUT_S) until the base's driver listens on cmd_vel."""
+        end = time.monotonic() + STATE_TIMEOUT_S
+        while self.cmd_vel.get_num_connections() == 0 and time.monotonic() < end:
+            time.sleep(0.01)
+        if self.cmd_vel.get_num_connections() == 0:
+            self.rospy.logwarn("mmplan_executor: nothing listens on %s: the base will not move",
+                               self.cmd_vel.resolved_name)
 
     def publish_path(self, plan: dict[str, Any], t0: Any) -> None:
         from geometry_msgs.msg import PoseStamped
