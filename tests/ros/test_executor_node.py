@@ -33,7 +33,7 @@ def _secs(d: dict[str, int]) -> float:
 @pytest.fixture(scope="module")
 def short_request(service) -> dict[str, Any]:
     """The seed's ellipse (GET /examples/ellipse) cut to its first samples, free end."""
-    ellipse = httpx.get(service["url"] + "/examples/ellipse", timeout=10).json()
+    ellipse = httpx.get(service.url + "/examples/ellipse", timeout=10).json()
     traj = {k: v[:SAMPLES] for k, v in ellipse["trajectory"].items()}
     return {**ellipse, "trajectory": traj, "cyclic": False, "boundary": "free",
             "max_solve_time_s": 60}
@@ -42,7 +42,7 @@ def short_request(service) -> dict[str, Any]:
 @pytest.fixture(scope="module")
 def robot_start(service, short_request) -> dict[str, list[float]]:
     """A start the short request can be planned from: the first state of a plan of it."""
-    plan = httpx.post(service["url"] + "/plan", json=short_request, timeout=120).json()
+    plan = httpx.post(service.url + "/plan", json=short_request, timeout=120).json()
     return {"joints": plan["joints"]["positions"][0], "odom": plan["base"]["poses"][0]}
 
 
@@ -64,7 +64,7 @@ def test_executor_runs_the_plan_from_the_robots_state_and_stops_the_base(
         service, short_request, robot_start, start_standin, run_executor, tmp_path):
     robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **robot_start)
     plan_out = tmp_path / "plan.json"
-    res = run_executor(service["url"], short_request, plan_out=plan_out)
+    res = run_executor(service.url, short_request, plan_out=plan_out)
     assert res.returncode == 0, res.stderr
     plan = json.loads(plan_out.read_text())
     # the request started at the robot's state: the plan's first state is it
@@ -105,7 +105,7 @@ def test_executor_sends_the_ur_drivers_tolerances_and_a_latched_path(
         service, short_request, robot_start, start_standin, run_executor, tmp_path):
     robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **robot_start)
     plan_out = tmp_path / "plan.json"
-    assert run_executor(service["url"], short_request, plan_out=plan_out).returncode == 0
+    assert run_executor(service.url, short_request, plan_out=plan_out).returncode == 0
     plan = json.loads(plan_out.read_text())
     (goal,) = robot.events("goal")
     own = plan["ros"].get("follow_joint_trajectory_goal")
@@ -132,7 +132,7 @@ def test_executor_sends_the_ur_drivers_tolerances_and_a_latched_path(
 def test_rejected_goal_stops_the_base_at_once_and_exits_1(
         service, short_request, robot_start, start_standin, run_executor):
     robot = start_standin(arm="reject", joint_names=UR_JOINTS, **robot_start)
-    res = run_executor(service["url"], short_request)
+    res = run_executor(service.url, short_request)
     assert res.returncode == 1, res.stderr
     (end,) = robot.events("end")
     twists = robot.events("twist")
@@ -146,7 +146,7 @@ def test_rejected_goal_stops_the_base_at_once_and_exits_1(
 def test_aborted_goal_stops_the_base_within_100_ms_and_exits_1(
         service, short_request, robot_start, start_standin, run_executor):
     robot = start_standin(arm="abort", abort_after_s=1.0, joint_names=UR_JOINTS, **robot_start)
-    res = run_executor(service["url"], short_request)
+    res = run_executor(service.url, short_request)
     assert res.returncode == 1, res.stderr
     (end,) = robot.events("end")
     twists = robot.events("twist")
@@ -165,7 +165,7 @@ def test_planner_error_is_logged_with_its_message_and_exits_2(
     robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **robot_start)
     bad = json.loads(json.dumps(short_request))
     bad["trajectory"]["times"][3] = bad["trajectory"]["times"][2]   # not strictly increasing
-    res = run_executor(service["url"], bad)
+    res = run_executor(service.url, bad)
     assert res.returncode == 2, res.stderr
     assert "HTTP 422" in res.stderr and "increasing" in res.stderr
     assert robot.events("goal") == [] and robot.events("twist") == []
@@ -217,7 +217,7 @@ def test_start_is_filled_by_joint_name_and_odometry_with_the_joint_prefix(
 
 def test_goal_joint_names_carry_the_prefix(short_request, robot_start, start_standin,
                                            run_executor, service):
-    plan = httpx.post(service["url"] + "/plan", json=short_request, timeout=120).json()
+    plan = httpx.post(service.url + "/plan", json=short_request, timeout=120).json()
     prefixed = ["ur_" + n for n in UR_JOINTS]
     robot = start_standin(arm="reject", joint_names=prefixed, **robot_start)
     stub = _StubPlanner(200, plan)

@@ -29,10 +29,10 @@ STORE = get_typestore(Stores.ROS2_JAZZY)
 
 @pytest.fixture(scope="module")
 def plan(service) -> dict[str, Any]:
-    ellipse = httpx.get(service["url"] + "/examples/ellipse", timeout=10).json()
+    ellipse = httpx.get(service.url + "/examples/ellipse", timeout=10).json()
     req = {**ellipse, "trajectory": {k: v[:SAMPLES] for k, v in ellipse["trajectory"].items()},
            "cyclic": False, "boundary": "free"}
-    res = httpx.post(service["url"] + "/plan", json=req, timeout=120)
+    res = httpx.post(service.url + "/plan", json=req, timeout=120)
     assert res.status_code == 200, res.text
     return res.json()
 
