@@ -339,12 +339,12 @@ def write_bag(plan: dict[str, Any], out_dir: Path, storage: Storage = "mcap",
 
     ``start_ns`` is the bag time (ns since the epoch) of the plan's first sample, default now;
     ``world_frame`` the frame of poses and paths, default the answer's ``ros.world_frame_id``
-    or ``odom``; without ``robot_urdf_text`` there is no /robot_description and /tf has the
-    base alone."""
+    (or ``ros.frame_id``) or ``odom``; without ``robot_urdf_text`` there is no
+    /robot_description and /tf has the base alone."""
     arrays = _PlanArrays.of(plan)
     t0_ns = time.time_ns() if start_ns is None else int(start_ns)
     ros = plan["ros"]
-    world = world_frame or ros.get("world_frame_id") or "odom"
+    world = world_frame or ros.get("world_frame_id") or ros.get("frame_id") or "odom"
     base = ros.get("base_frame_id") or "base_footprint"
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     msgs = _Messages()
@@ -409,11 +409,19 @@ def _write_states(bag: _BagWriter, a: _PlanArrays, t0_ns: int, world: str, base:
         pose = base_pose_at(a.t_rel_s, a.base_pose_world, a.base_cmd, float(t_s))
         tfs = [m.transform(t_ns, world, base, _planar(pose))]
         for name, angle in zip(a.joint_names, q, strict=True):
-            joint = moving.get(name) or moving.get(name.split("/")[-1])
+            joint = _urdf_joint_of(moving, name)
             if joint is not None:
                 tfs.append(m.transform(t_ns, joint.parent, joint.child,
                                        joint_transform(joint, float(angle))))
         bag.write(topics.tf, t_ns, m.tf_message(tfs))
+
+
+def _urdf_joint_of(moving: dict[str, UrdfJoint], name: str) -> UrdfJoint | None:
+    """The URDF joint a plan's joint name means: itself, or with a tf_prefix ('ur_elbow_joint',
+    'arm/elbow_joint') in front of the URDF's name."""
+    if name in moving:
+        return moving[name]
+    return next((j for n, j in moving.items() if name.endswith(n)), None)
 
 
 # --------------------------------------------------------------------------------- the CLI

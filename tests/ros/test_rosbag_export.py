@@ -247,3 +247,15 @@ def test_export_command_refuses_an_error_answer(tmp_path):
     add_export_command(parser.add_subparsers())
     args = parser.parse_args(["export", str(bad), "--bag", str(tmp_path / "out")])
     assert args.func(args) == 2 and not (tmp_path / "out").exists()
+
+
+def test_prefixed_joint_names_still_move_the_urdf_joints(plan, urdf, tmp_path):
+    prefixed = json.loads(json.dumps(plan))
+    prefixed["ros"]["joint_trajectory"]["joint_names"] = \
+        ["ur_" + n for n in plan["ros"]["joint_trajectory"]["joint_names"]]
+    write_bag(prefixed, tmp_path / "bag", "mcap", urdf, start_ns=START_NS)
+    messages, _ = _read(tmp_path / "bag")
+    _, js = messages[TOPICS.joint_states][0]
+    _, tf = messages[TOPICS.tf][0]
+    assert js.name[0] == "ur_shoulder_pan_joint"
+    assert len(tf.transforms) == 7, "the base and the six arm joints"
