@@ -52,6 +52,18 @@ def unicycle_step_sx(pose, v, omega, h):  # noqa: ANN001, ANN201 - CasADi symbol
                       pose[1] + chord * ca.sin(pose[2] + u), pose[2] + 2 * u)
 
 
+def unicycle_steps(pose: np.ndarray, v_m_s: np.ndarray, omega_rad_s: np.ndarray,
+                   h_s: np.ndarray) -> np.ndarray:
+    """:func:`unicycle_step` for arrays: row i from ``pose[i]`` (K, 3) with its own command
+    and duration (K,), giving (K, 3)."""
+    u = 0.5 * omega_rad_s * h_s
+    small = u * u < 1e-8
+    sinc = np.where(small, 1.0 - u * u / 6.0, np.sin(u) / np.where(small, 1.0, u))
+    chord = v_m_s * h_s * sinc
+    return np.column_stack([pose[:, 0] + chord * np.cos(pose[:, 2] + u),
+                            pose[:, 1] + chord * np.sin(pose[:, 2] + u), pose[:, 2] + 2 * u])
+
+
 def integrate_unicycle(pose0: np.ndarray, cmd: np.ndarray, t_s: np.ndarray) -> np.ndarray:
     """Poses (N+1, 3) reached by holding row k of ``cmd`` (v, omega) over [t_k, t_k+1)."""
     poses = [np.asarray(pose0, dtype=float)]

@@ -36,10 +36,13 @@ The sampling uses a fixed seed, so every process builds the same model.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import asdict, dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -405,6 +408,62 @@ def _robot_geometry(spec: RobotSpec) -> RobotGeometry:
                          floor, tool)
 
 
+COLLISION_DIR = Path(__file__).resolve().parent / "collision"
+
+
+def _urdf_digest(spec: RobotSpec) -> str:
+    return hashlib.sha256(spec.urdf_path.read_bytes()).hexdigest()
+
+
+def _from_dict(d: dict) -> RobotGeometry:
+    def vec(v: list[float]) -> Vec3:
+        return (float(v[0]), float(v[1]), float(v[2]))
+
+    def spheres(items: list[dict]) -> tuple[Sphere, ...]:
+        return tuple(Sphere(i["name"], i["link"], vec(i["center_m"]), float(i["radius_m"]))
+                     for i in items)
+
+    boxes = tuple(Box(i["name"], i["link"], vec(i["center_m"]), vec(i["size_m"]),
+                      vec(i["rpy_rad"])) for i in d["body_boxes"])
+    return RobotGeometry(d["robot"], spheres(d["arm_spheres"]), boxes,
+                         spheres(d["body_spheres"]),
+                         tuple((int(a), int(b)) for a, b in d["self_pairs"]),
+                         tuple((int(a), int(b)) for a, b in d["body_pairs"]),
+                         tuple(int(i) for i in d["floor_spheres"]),
+                         tuple(int(i) for i in d["tool_spheres"]))
+
+
+@cache
 def robot_geometry(spec: RobotSpec) -> RobotGeometry:
-    """The planner's collision model of ``spec`` (built once per robot and process)."""
+    """The planner's collision model of ``spec``, once per robot and process.
+
+    Read from the shipped ``robots/collision/<robot>.json`` when it was made from the URDF as
+    it is now (its SHA-256 matches): building it samples 20000 configurations (1-3 s), too
+    slow for every worker and CLI call. Otherwise built from the URDF
+    (``python -m robots.geometry`` rewrites the files; a test holds them to a fresh build).
+    """
+    path = COLLISION_DIR / f"{spec.name}.json"
+    if path.exists():
+        data = json.loads(path.read_text())
+        if data.get("urdf_sha256") == _urdf_digest(spec):
+            return _from_dict(data)
     return _robot_geometry(spec)
+
+
+def write_collision_files() -> list[Path]:
+    """Build every registered robot's model from its URDF and write its JSON file."""
+    from robots.spec import REGISTRY
+
+    COLLISION_DIR.mkdir(exist_ok=True)
+    out = []
+    for spec in REGISTRY.values():
+        data = {**_robot_geometry(spec).as_dict(), "urdf_sha256": _urdf_digest(spec)}
+        path = COLLISION_DIR / f"{spec.name}.json"
+        path.write_text(json.dumps(data, indent=1) + "\n")
+        out.append(path)
+    return out
+
+
+if __name__ == "__main__":
+    for written in write_collision_files():
+        print(f"wrote {written}")

@@ -39,14 +39,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from robots.frames import unicycle_steps
 from robots.geometry import RobotGeometry, robot_geometry
 from robots.model import RobotModel
 from solver.problem import Obstacle, ObstacleShape, PlanningProblem
+from solver.result import Diagnostic
 
 SMOOTHING_M = 1e-3
 # sqrt(x^2 + y^2 + eps^2) exceeds the radial distance by < eps, each smoothed max by < eps / 2.
@@ -241,7 +244,7 @@ class ClearanceModel:
         body_b = np.array([sp.center_m for sp in g.body_spheres], dtype=float).reshape(-1, 3).T
         out = []
         for row in self.rows:
-            pa = arm_b[:, row.a]
+            pa = ca.SX(body_b[:, row.a]) if row.kind is RowKind.BASE_OBSTACLE else arm_b[:, row.a]
             if row.kind is RowKind.SELF:
                 out.append(ca.sumsqr(pa - arm_b[:, row.b]))
             elif row.kind is RowKind.BODY:
@@ -252,8 +255,7 @@ class ClearanceModel:
             elif row.kind is RowKind.FLOOR:
                 out.append(pa[2])
             else:
-                centre = pa if row.kind is RowKind.OBSTACLE else ca.SX(body_b[:, row.a])
-                p_world = origin + Rz @ centre
+                p_world = origin + Rz @ pa
                 out.append(_obstacle_sq(p_world, par[OBSTACLE_PARAMS * row.b:
                                                      OBSTACLE_PARAMS * (row.b + 1)], eps))
         return ca.vertcat(*out)
@@ -392,3 +394,91 @@ def obstacle_distance_m(o: Obstacle, points_world: np.ndarray) -> np.ndarray:
     local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
     excess = np.maximum(np.abs(local) - 0.5 * np.asarray(o.size_m, dtype=float), 0.0)
     return np.linalg.norm(excess, axis=1)
+
+
+@lru_cache(maxsize=32)
+def clearance_model(robot: RobotModel, key: ClearanceKey) -> ClearanceModel:
+    """One :class:`ClearanceModel` per robot and key and process."""
+    return ClearanceModel(robot, key)
+
+
+def measured_key(problem: PlanningProblem) -> ClearanceKey:
+    """The rows a plan's clearance is measured on: the problem's own, or with collision off,
+    every row there would be (the metrics say how close such a plan comes)."""
+    env = problem.environment
+    if problem.collision.enabled:
+        return ClearanceKey.of(problem)
+    return ClearanceKey(True, True, bool(env.floor), len(env.obstacles))
+
+
+def dense_motion(t_s: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                 base: np.ndarray, cmd: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times (M,) and states (M, nx) at ``steps`` instants per interval and the last sample,
+    along the plan's exact zero-order-hold motion (double integrator, unicycle arcs)."""
+    h = np.diff(t_s)
+    frac = np.arange(steps) / steps
+    k = np.repeat(np.arange(h.size), steps)
+    tau = (h[:, None] * frac[None, :]).ravel()
+    qs = q[k] + qd[k] * tau[:, None] + 0.5 * qdd[k] * tau[:, None] ** 2
+    qds = qd[k] + qdd[k] * tau[:, None]
+    poses = unicycle_steps(base[k], cmd[k, 0], cmd[k, 1], tau)
+    states = np.vstack([np.hstack([qs, qds, poses]), np.hstack([q[-1], qd[-1], base[-1]])])
+    return np.append(t_s[k] + tau, t_s[-1]), states
+
+
+@dataclass(frozen=True)
+class ClearanceReport:
+    """The smallest clearance over a plan (m; surfaces' gap in the planner's sphere model,
+    at samples and between them), its pair and time; and what falls short of the required
+    clearance at the constrained instants (samples and midpoints), as diagnostics."""
+
+    min_m: float | None
+    pair: str | None
+    t_s: float | None
+    shortfalls: tuple[Diagnostic, ...]
+
+
+def clearance_report(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                     base: np.ndarray, cmd: np.ndarray, tol_m: float = 1e-4
+                     ) -> ClearanceReport:
+    """Measure a plan's clearance (see :class:`ClearanceReport`); rows the task waives (the
+    tool at its work) are left out."""
+    model = clearance_model(problem.robot, measured_key(problem))
+    if not model.n_rows:
+        return ClearanceReport(None, None, None, ())
+    t_d, states = dense_motion(problem.t_s, q, qd, qdd, base, cmd, DENSE_STEPS)
+    dist = model.distances_m(problem, states)
+    waived = model.task_contacts(problem)
+    k_of = np.minimum(np.searchsorted(problem.t_s, t_d, side="right") - 1, problem.t_s.size - 1)
+    dist = np.where(waived[k_of] | waived[np.minimum(k_of + 1, waived.shape[0] - 1)], np.inf,
+                    dist)
+    j, i = np.unravel_index(int(np.argmin(dist)), dist.shape)
+    shortfalls: tuple[Diagnostic, ...] = ()
+    if problem.collision.enabled:
+        tool = set(model.geometry.tool_spheres) if model.geometry is not None else set()
+        margins = np.array([_margin(r, tool, problem) for r in model.rows])
+        checked = np.zeros(t_d.size, dtype=bool)
+        checked[::DENSE_STEPS // 2] = True  # samples and midpoints
+        checked[-1] = True
+        short = np.where(checked[:, None], margins[None, :] - dist, -np.inf)
+        shortfalls = tuple(_shortfall_diagnostics(model, t_d, short, tol_m))
+    return ClearanceReport(float(dist[j, i]), model.rows[i].name(model.geometry),
+                           float(t_d[j]), shortfalls)
+
+
+def _shortfall_diagnostics(model: ClearanceModel, t_d: np.ndarray, short: np.ndarray,
+                           tol_m: float, max_rows: int = 4) -> list[Diagnostic]:
+    """One diagnostic per row (the worst ``max_rows``) closer than required, with when."""
+    worst = short.max(axis=0)
+    out = []
+    for i in np.argsort(-worst)[:max_rows]:
+        if worst[i] <= tol_m:
+            break
+        bad = short[:, i] > tol_m
+        ts = t_d[bad]
+        name = model.rows[i].name(model.geometry)
+        out.append(Diagnostic(
+            "clearance", f"{name} closer than required by {worst[i] * 1e3:.1f} mm at t = "
+            f"{ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} instants)",
+            [float(x) for x in ts[:50]], float(-worst[i]), 0.0))
+    return out

@@ -42,9 +42,10 @@ import casadi as ca
 import numpy as np
 
 from robots.frames import laps, rotate_xy, unicycle_step
+from robots.geometry import robot_geometry
 from robots.model import RobotModel
 from solver.metrics import ee_poses_world
-from solver.problem import OrientationMode, PlanningProblem
+from solver.problem import Obstacle, ObstacleShape, OrientationMode, PlanningProblem
 from solver.result import Strategy
 from solver.tuning import CoarseGrid
 
@@ -53,6 +54,7 @@ _JOINT_JUMP_RAD = 0.5  # a joint moving this much between neighbouring IK sample
 _IK_GOOD_M = 2e-3  # a seed whose IK misses no target by more than this is kept
 _PARK_RADIUS_M = 0.25
 _ORIENTATION_RAMP_ITERS = 8
+_BASE_PUSH_SLACK_M = 0.03  # a pushed-out base keeps this much beyond the clearance
 _ROT_WEIGHT_M = 0.3  # a unit of rotation residual weighs like 0.3 m of position
 
 
@@ -511,6 +513,15 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
         if (np.max(np.abs(np.diff(Zc[:, 3:], axis=0))) < np.max(np.abs(np.diff(Z[:, 3:], axis=0)))
                 and np.max(err_c) < max(2 * float(np.max(pos_err)), _IK_GOOD_M)):
             Z, pos_err = Zc, err_c
+    if _base_in_obstacles(problem, Z[:, :3]) and time.perf_counter() < deadline:
+        # Repair: a base inside an obstacle (the IK drew it under a table) is pushed out and
+        # held there while the arm reaches again.
+        Zr = Z.copy()
+        Zr[:, :3] = _pushed_clear(problem, Z[:, :3])
+        held = fixed.copy()
+        held[:, :3] = True
+        Zr, err_r = _batched_ik(problem, Zr, held, iterations, deadline)
+        Z, pos_err = Zr, err_r
     if problem.cyclic:
         # Close the loop exactly, keeping the laps the heading winds over the path.
         laps = np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
@@ -551,6 +562,86 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
     U = np.column_stack([qdd, v, om])
     winding = int(np.round((base[-1, 2] - base[0, 2]) / (2 * np.pi))) if problem.cyclic else 0
     return Guess(X=X, U=U, winding=winding, ik_error_m=pos_err)
+
+
+def _body_circles(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The base's collision spheres: centres (K, 3) in the base frame and radii (K,)."""
+    g = robot_geometry(problem.robot.spec)
+    centres = np.array([s.center_m for s in g.body_spheres], dtype=float).reshape(-1, 3)
+    radii = np.array([s.radius_m for s in g.body_spheres], dtype=float)
+    return centres, radii, radii + problem.collision.clearance_m + _BASE_PUSH_SLACK_M
+
+
+def _footprint_push(o: Obstacle, xy: np.ndarray, z: np.ndarray, need: np.ndarray
+                    ) -> np.ndarray:
+    """(K, 2) moves that take floor-plane circles (centres xy (K, 2) at heights z, radii need)
+    out of an obstacle's footprint at their heights; zero where clear or above or below it."""
+    d = xy - np.asarray(o.center_m[:2], dtype=float)
+    shape = ObstacleShape(o.shape)
+    if shape is ObstacleShape.BOX:
+        half_z = 0.5 * o.size_m[2]  # type: ignore[index]
+        c, s = np.cos(o.yaw_rad), np.sin(o.yaw_rad)
+        local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+        half = 0.5 * np.asarray(o.size_m[:2], dtype=float)  # type: ignore[index]
+        inside = np.all(np.abs(local) <= half, axis=1)
+        nearest = np.clip(local, -half, half)
+        # Inside: out through the nearest side; outside: away from the nearest point.
+        gap = half - np.abs(local)
+        axis = np.argmin(gap, axis=1)
+        normal = np.where(inside[:, None], 0.0, local - nearest)
+        normal[inside, axis[inside]] = np.sign(local[inside, axis[inside]]) + (
+            local[inside, axis[inside]] == 0)
+        depth = np.where(inside, gap[np.arange(len(gap)), axis],
+                         -np.linalg.norm(local - nearest, axis=1))
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
+        normal = np.column_stack([c * normal[:, 0] - s * normal[:, 1],
+                                  s * normal[:, 0] + c * normal[:, 1]])
+        radius_xy = np.zeros(len(xy))
+    else:
+        half_z = 0.5 * o.height_m if shape is ObstacleShape.CYLINDER else o.radius_m  # type: ignore[operator]
+        r = float(o.radius_m)  # type: ignore[arg-type]
+        if shape is ObstacleShape.SPHERE:
+            dz = np.abs(z - o.center_m[2])
+            radius_xy = np.sqrt(np.maximum(r * r - dz * dz, 0.0))
+        else:
+            radius_xy = np.full(len(xy), r)
+        dist = np.linalg.norm(d, axis=1)
+        normal = d / np.maximum(dist, 1e-12)[:, None]
+        normal[dist < 1e-12] = (1.0, 0.0)
+        depth = radius_xy - dist
+    vertical_overlap = np.abs(z - o.center_m[2]) < half_z + need
+    push = np.where(vertical_overlap, np.maximum(depth + need, 0.0), 0.0)
+    return normal * push[:, None]
+
+
+def _base_pushes(problem: PlanningProblem, base: np.ndarray) -> np.ndarray:
+    """(N+1, 2) the largest move of each base pose out of every obstacle's footprint."""
+    centres, _, need = _body_circles(problem)
+    out = np.zeros((base.shape[0], 2))
+    for o in problem.environment.obstacles:
+        for c_b, rad in zip(centres, need, strict=True):
+            xy = base[:, :2] + rotate_xy(base[:, 2], np.tile(c_b[:2], (base.shape[0], 1)))
+            move = _footprint_push(o, xy, np.full(base.shape[0], c_b[2]), np.full(len(xy), rad))
+            bigger = np.linalg.norm(move, axis=1) > np.linalg.norm(out, axis=1)
+            out[bigger] = move[bigger]
+    return out
+
+
+def _base_in_obstacles(problem: PlanningProblem, base: np.ndarray) -> bool:
+    if not (problem.collision.enabled and problem.environment.obstacles):
+        return False
+    return bool(np.any(np.linalg.norm(_base_pushes(problem, base), axis=1) > 1e-3))
+
+
+def _pushed_clear(problem: PlanningProblem, base: np.ndarray, rounds: int = 8) -> np.ndarray:
+    """The base poses moved (in the floor plane, heading kept) until clear of every obstacle."""
+    out = base.copy()
+    for _ in range(rounds):
+        move = _base_pushes(problem, out)
+        if np.max(np.linalg.norm(move, axis=1)) <= 1e-3:
+            break
+        out[:, :2] += move
+    return out
 
 
 def coarse_indices(problem: PlanningProblem, grid: CoarseGrid) -> np.ndarray | None:

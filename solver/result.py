@@ -78,6 +78,11 @@ class Metrics:
     cyclic_residual: float | None  # max |state(t_N) - state(t_0)| (phi modulo 2 pi)
     max_lateral_velocity_m_s: float  # from the poses: nonholonomic residual
     joint_limit_violation_rad: float  # >= 0; 0 when every q is inside its limits
+    # The smallest gap between the robot's collision spheres and anything they must keep
+    # clear of (m), at the samples and between them, with the pair and when (None: no rows).
+    clearance_min_m: float | None = None
+    clearance_pair: str | None = None
+    clearance_t_s: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         return dict(self.__dict__)

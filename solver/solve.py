@@ -30,7 +30,7 @@ import numpy as np
 from robots.frames import laps, matrix_to_quat_xyzw
 from robots.model import RobotModel
 from solver.budget import Budget, StopCallback
-from solver.clearance import worst_shortfall_m
+from solver.clearance import clearance_report, worst_shortfall_m
 from solver.explain import binding_limits, failure_hints, unreachable_targets
 from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
 from solver.metrics import check_plan, compute_metrics, ee_poses_world
@@ -368,9 +368,9 @@ def _no_plan(problem: PlanningProblem, status: Status, why: Diagnostic,
 
 
 def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
-                ) -> tuple[Trajectory, np.ndarray]:
-    """The motion of the NLP point ``w`` with its end-effector poses and metrics, and the
-    end-effector rotations (N+1, 3, 3) in the world."""
+                ) -> tuple[Trajectory, np.ndarray, tuple[Diagnostic, ...]]:
+    """The motion of the NLP point ``w`` with its end-effector poses and metrics, the
+    end-effector rotations (N+1, 3, 3) in the world, and where it falls short of clearance."""
     n = tr.n
     X, U = tr.unpack(w)
     q, qd, base = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
@@ -378,17 +378,21 @@ def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
     qdd = np.vstack([U[:, :n], after[:n]])
     cmd = np.vstack([U[:, n:], after[n:]])
     p_ee, R_ee = ee_poses_world(problem.robot, q, base)
-    metrics = compute_metrics(problem, q, qd, qdd, base, p_ee, R_ee)
+    clearance = clearance_report(problem, q, qd, qdd, base, cmd)
+    metrics = dataclasses.replace(compute_metrics(problem, q, qd, qdd, base, p_ee, R_ee),
+                                  clearance_min_m=clearance.min_m,
+                                  clearance_pair=clearance.pair, clearance_t_s=clearance.t_s)
     return Trajectory(problem.t_s, q, qd, qdd, base, cmd, p_ee, matrix_to_quat_xyzw(R_ee),
-                      metrics), R_ee
+                      metrics), R_ee, clearance.shortfalls
 
 
 def _result(problem: PlanningProblem, tr: Transcription, w: np.ndarray, status: Status,
             ipopt_status: str, iterations: int, start: _Start) -> PlanResult:
     """The result of one solve: its trajectory, re-checked, and why it fails if it does."""
-    traj, R_ee = _trajectory(problem, tr, w)
+    traj, R_ee, short = _trajectory(problem, tr, w)
     problems = check_plan(problem, traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2,
                           traj.base_pose_world, traj.base_cmd, traj.ee_position_world_m, R_ee)
+    problems += short
     solved = status in (Status.SOLVED, Status.SOLVED_ACCEPTABLE)
     success = solved and not problems
     m = traj.metrics

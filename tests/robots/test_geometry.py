@@ -198,3 +198,12 @@ def test_the_model_is_the_same_in_every_build() -> None:
     first = robot_geometry(spec)
     _robot_geometry.cache_clear()
     assert robot_geometry(spec) == first
+
+
+def test_the_shipped_collision_files_are_a_fresh_build_of_the_urdfs() -> None:
+    # The planner reads robots/collision/*.json instead of sampling 20000 configurations in
+    # every process; they must be what the URDFs give today (python -m robots.geometry).
+    from robots.geometry import _robot_geometry, robot_geometry
+
+    for spec in REGISTRY.values():
+        assert robot_geometry(spec) == _robot_geometry(spec), spec.name
