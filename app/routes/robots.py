@@ -26,9 +26,9 @@ async def robots() -> list[dict[str, Any]]:
             summary="One robot: joint names, limits, mount, frames",
             responses={404: {"model": ErrorResponse, "description": "Unknown robot"}})
 def robot(name: str) -> dict[str, Any]:
-    # A plain def: FastAPI runs it on its thread pool, because the first call for a robot
-    # builds its collision model (about 1 s of sampling, cached per process), which must not
-    # hold the event loop.
+    # A plain def: FastAPI runs it on its thread pool. The first call for a robot reads its
+    # collision model from robots/collision/ (files, ~50 ms), or builds it when the URDF has
+    # changed since (1-3 s of sampling); neither should hold the event loop.
     try:
         spec = get_robot(name)
     except UnknownRobotError as exc:
