@@ -27,16 +27,31 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from evaluation.baselines.ik_per_waypoint import solve_ik_per_waypoint
 from evaluation.baselines.thesis_slsqp import solve_thesis_slsqp
+from evaluation.controller import ARM_RATE_HZ as REPLAY_RATE_HZ
+from evaluation.controller import (
+    PlanMotion,
+    Reference,
+    replay_controllers,
+    tool_kinematics,
+)
 from evaluation.execution import Execution, replay_result
-from solver.problem import PlanningProblem, Tracking, TrackingMode, Weights
+from robots.spec import get_robot
+from solver.problem import OrientationMode, PlanningProblem, Tracking, TrackingMode, Weights
 from solver.result import PlanResult
 from solver.trajectories import TOOL_DOWN_ROTATION, ellipse, horizontal_circle, infinity, triangle
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from mpl_toolkits.mplot3d import Axes3D
 
 TRAJECTORIES: dict[str, Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]] = {
     "ellipse": ellipse, "infinity": infinity, "triangle": triangle}
@@ -153,6 +168,8 @@ def method_entry(result: PlanResult, execution: Execution | None, seed: dict | N
         "base_path_length_m": float(m.base_path_length_m),
         "base_rotation_rad": float(m.base_rotation_rad),
         "cyclic_residual": m.cyclic_residual,
+        # the planner's own clearance check (None when it checked none, or an older planner)
+        "clearance_min_m": getattr(m, "clearance_min_m", None),
     }
     if execution is not None:
         ex: dict[str, object] = dict(execution.summary())
@@ -179,7 +196,8 @@ class Run:
     execution: Execution
 
 
-def run_trajectory(name: str, quick: bool) -> tuple[dict[str, object], dict[str, Run]]:
+def run_trajectory(name: str, quick: bool, physics: bool = False
+                   ) -> tuple[dict[str, object], dict[str, Run]]:
     ref = dense_reference(name)
     seed = SEED_SIM[name]
     problem = seed_problem(name)
@@ -199,6 +217,12 @@ def run_trajectory(name: str, quick: bool) -> tuple[dict[str, object], dict[str,
     log(f"{name}: mmplan on {problem.t_s.size} samples")
     mm = run_mmplan(problem)
     execute("mmplan", problem, mm)
+    t0 = time.perf_counter()
+    fid = fidelity_entry(name, problem, mm, physics)
+    out["mmplan"]["fidelity"] = fid  # type: ignore[index]
+    log(f"{name} mmplan fidelity{' and physics' if physics else ''}: between samples "
+        f"{_f(fid.get('between_samples_max_m'), 1e3)} mm, ramped base "
+        f"{_f(fid.get('ramped_base_max_m'), 1e3)} mm ({time.perf_counter() - t0:.1f} s)")
     if quick:
         out["mmplan_fine"] = skipped_entry("--quick")
         out["thesis_slsqp"] = skipped_entry("--quick")
@@ -278,6 +302,88 @@ def cyclicity(n_paths: int, with_slsqp: bool) -> list[dict[str, object]]:
     return rows
 
 
+# ---- execution fidelity (evaluation.controller, evaluation.physics) -----------------------
+def plan_motion(problem: PlanningProblem, result: PlanResult) -> PlanMotion:
+    """mmplan's plan as the service's answer carries it, for the controller and physics replays.
+
+    The answer's JointTrajectory points are the plan's samples with positions, velocities and
+    the held accelerations (``app/convert.ros_messages``), so the JointTrajectoryController
+    interpolates quintics; the base commands are the held (v, omega) rows. World frame, SI.
+    """
+    return PlanMotion(
+        robot=problem.robot.spec.name, t_s=result.t_s, q_rad=result.q_rad,
+        qd_rad_s=result.qdot_rad_s, qdd_rad_s2=result.qddot_rad_s2,
+        base_pose_world=result.base_pose_world, base_cmd_world=result.base_cmd,
+        ros_t_s=result.t_s, ros_q_rad=result.q_rad, ros_qd_rad_s=result.qdot_rad_s,
+        ros_qdd_rad_s2=result.qddot_rad_s2)
+
+
+def sampled_reference(problem: PlanningProblem) -> Reference:
+    """The request as the service sees it: its samples, linear (slerp) between them."""
+    mode = OrientationMode(problem.orientation)
+    rotations = None if mode is OrientationMode.FREE else problem.target_rotations()
+    return Reference(t_s=problem.t_s, positions_world_m=problem.positions_world_m,
+                     rotations_world=rotations, mode=mode.value,
+                     position_tolerance_m=problem.tracking.position_tolerance_m,
+                     orientation_tolerance_deg=problem.tracking.orientation_tolerance_deg)
+
+
+def analytic_reference(name: str, problem: PlanningProblem, duration_s: float = 20.0
+                       ) -> Reference:
+    """The seed's closed-form path at the replays' 1 kHz: between samples the true path, not
+    the chord between two samples (which cuts the ellipse's tight ends by up to ~0.3 mm)."""
+    m = int(round(duration_s * REPLAY_RATE_HZ)) + 1
+    t, p, o = TRAJECTORIES[name](n_samples=m)
+    dense = PlanningProblem(t_s=t, positions_world_m=p, orientations_xyzw=o,
+                            robot=problem.robot, orientation=problem.orientation,
+                            tracking=problem.tracking)
+    return sampled_reference(dense)
+
+
+def fidelity_entry(name: str, problem: PlanningProblem, result: PlanResult, physics: bool
+                   ) -> dict[str, object]:
+    """Execution fidelity of mmplan's plan (issue 12's columns); the full replays' summaries
+    are kept under ``controller`` and ``physics``. Metres, degrees, newton metres."""
+    if not result.has_trajectory:
+        return {"skipped": f"no trajectory ({result.status.value})"}
+    motion = plan_motion(problem, result)
+    true_path = analytic_reference(name, problem)
+    ctrl = replay_controllers(motion, true_path)
+    chord = replay_controllers(motion, sampled_reference(problem)).tracking_controller
+    sing = ctrl.singularities
+    out: dict[str, object] = {
+        "reference": f"the seed's analytic path at {REPLAY_RATE_HZ:g} Hz",
+        "points_rule": ctrl.points_rule,
+        "between_samples_max_m": ctrl.tracking_controller.position_error_between_max_m,
+        "t_between_samples_max_s": ctrl.tracking_controller.t_position_error_between_max_s,
+        "between_samples_orientation_max_deg":
+            ctrl.tracking_controller.orientation_error_between_max_deg,
+        "between_samples_vs_chords_max_m": chord.position_error_between_max_m,
+        "ramped_base_max_m": ctrl.tracking_controller_ramped_base.position_error_between_max_m,
+        "ramped_base_lag_max_m": ctrl.base_lag_ramped_max_m,
+        "wrist_abs_sin_q5_min": sing.wrist_abs_sin_q5_min,
+        "elbow_abs_sin_q3_min": sing.elbow_abs_sin_q3_min,
+        "shoulder_distance_min_m": sing.shoulder_distance_min_m,
+        "det_j_min": sing.manipulability_min, "t_det_j_min_s": sing.t_manipulability_min_s,
+        "controller": ctrl.summary(), "physics": None}
+    if physics:
+        from evaluation.physics import replay_physics  # MuJoCo only when asked for
+
+        out["physics"] = physics_columns(replay_physics(motion, true_path).summary())
+    return out
+
+
+def physics_columns(summary: dict[str, object]) -> dict[str, object]:
+    """The MuJoCo replay's summary plus peak torque over rating per joint."""
+    peaks = np.asarray(summary["torque_max_nm"], dtype=float)
+    ratings = np.asarray(summary["torque_ratings_nm"], dtype=float)
+    tracking = summary["tracking"]
+    assert isinstance(tracking, dict)
+    return {**summary, "torque_to_rating": (peaks / ratings).tolist(),
+            "max_position_error_m": tracking["position_error_between_max_m"],
+            "max_orientation_error_deg": tracking["orientation_error_between_max_deg"]}
+
+
 # ---- machine ------------------------------------------------------------------------------
 def machine_info() -> dict[str, object]:
     cpu = platform.processor() or ""
@@ -300,62 +406,253 @@ def machine_info() -> dict[str, object]:
 # ---- plots --------------------------------------------------------------------------------
 COLORS = {"desired": "k", "mmplan": "tab:blue", "mmplan_fine": "tab:cyan",
           "thesis_slsqp": "tab:red", "ik_per_waypoint": "tab:green"}
+ROBOT_INSTANTS = 4  # robots drawn per path figure, evenly over the plan
+UR_JOINT_LABELS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+
+
+def joint_labels(result: PlanResult) -> list[str]:
+    """The plan's joint names without the ``_joint`` suffix (UR names when it gives none)."""
+    names = list(result.joint_names) or list(UR_JOINT_LABELS)
+    return [n.removesuffix("_joint") for n in names]
+
+
+def link_origins_world(robot: str, q_rad: np.ndarray, base_pose_world: np.ndarray
+                       ) -> tuple[list[str], np.ndarray, list[tuple[int, int]]]:
+    """The URDF's link origins (n, 3) in the world (m) at joint angles ``q_rad`` on the base
+    pose (x, y, phi), their names and the parent-child edges between them: a stick figure.
+
+    Pinocchio FK on the replays' own model (evaluation.controller) rather than the viewer's
+    ``app.viewer.scene.link_origins_world``: evaluation does not import the service, and that
+    one takes a plan answer JSON, which the report does not build.
+    """
+    model = tool_kinematics(robot).model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(q_rad, dtype=float))
+    bodies = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
+    index = {frame_id: k for k, frame_id in enumerate(bodies)}
+    edges = []
+    for frame_id in bodies:
+        parent = model.frames[frame_id].parentFrame
+        while parent not in index and parent != 0:  # up through the joints between links
+            parent = model.frames[parent].parentFrame
+        if parent in index:
+            edges.append((index[parent], index[frame_id]))
+    origins_base = np.array([data.oMf[i].translation for i in bodies])
+    return ([model.frames[i].name for i in bodies],
+            _base_to_world(origins_base, base_pose_world), edges)
+
+
+def _base_to_world(points_base_m: np.ndarray, base_pose_world: np.ndarray) -> np.ndarray:
+    """Points (n, 3) from the base frame to the world: turn by phi about z, shift by (x, y)."""
+    x_m, y_m, phi_rad = (float(v) for v in base_pose_world)
+    c, s = math.cos(phi_rad), math.sin(phi_rad)
+    rot_z = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return points_base_m @ rot_z.T + np.array([x_m, y_m, 0.0])
+
+
+@cache
+def base_box_corners_base(robot: str) -> tuple[np.ndarray, ...]:
+    """The corners (8, 3) of each box on the URDF's base body (the MiR100's body and the top
+    module under the arm), in the base frame (m): from the URDF's collision shapes."""
+    _, geometry = pin.buildModelsFromUrdf(str(get_robot(robot).urdf_path),
+                                          geometry_types=pin.GeometryType.COLLISION)
+    boxes = []
+    for geom in geometry.geometryObjects:
+        if geom.parentJoint != 0 or type(geom.geometry).__name__ != "Box":
+            continue
+        corners_local = BOX_CORNER_SIGNS * np.asarray(geom.geometry.halfSide)
+        boxes.append(corners_local @ geom.placement.rotation.T + geom.placement.translation)
+    return tuple(boxes)
+
+
+# Corner k of a box: signs of x, y, z; two corners share an edge when one sign differs.
+BOX_CORNER_SIGNS = np.array([[sx, sy, sz] for sz in (-1, 1) for sy in (-1, 1) for sx in (-1, 1)])
+BOX_EDGES = tuple((a, b) for a in range(8) for b in range(a + 1, 8)
+                  if np.count_nonzero(BOX_CORNER_SIGNS[a] != BOX_CORNER_SIGNS[b]) == 1)
+
+
+def base_box_edges_world(robot: str, base_pose_world: np.ndarray) -> np.ndarray:
+    """The base's box edges (12 per box, each 2 x 3) in the world (m); the MiR100 body's
+    bottom edges outline its footprint on the floor."""
+    edges = []
+    for corners in base_box_corners_base(robot):
+        world = _base_to_world(corners, base_pose_world)
+        edges += [[world[a], world[b]] for a, b in BOX_EDGES]
+    return np.array(edges).reshape(-1, 2, 3)
+
+
+def robot_instants(n_samples: int, count: int = ROBOT_INSTANTS) -> list[int]:
+    """Sample indices at which to draw the robot: evenly spread, the last one left out (a
+    cyclic plan ends where it starts)."""
+    return sorted({int(k) for k in np.linspace(0, n_samples - 1, count + 1)[:-1].round()})
+
+
+@dataclass(frozen=True)
+class View:
+    """A 2-D projection of the world: which axes (0 = x, 1 = y, 2 = z) and its title."""
+
+    axes: tuple[int, int]
+    title: str
+
+
+FRONT_VIEW = View((0, 2), "front view (x–z)")
+TOP_VIEW = View((0, 1), "top view (x–y; arrows: base heading)")
+
+
+def _draw_robot(ax: Axes | Axes3D, robot: str, result: PlanResult, k: int, color: object,
+                view: View | None) -> np.ndarray:
+    """The robot at sample k (stick figure and body box) on a 3-D axes (``view`` None) or a
+    2-D projection; returns the points drawn, for the axes' limits."""
+    _, origins, edges = link_origins_world(robot, result.q_rad[k], result.base_pose_world[k])
+    box = base_box_edges_world(robot, result.base_pose_world[k])
+    arm_edges = [(a, b) for a, b in edges if a != 0]  # the root's edge would cut through the box
+    dims = (0, 1, 2) if view is None else view.axes
+    for seg in box:
+        ax.plot(*(seg[:, d] for d in dims), color=color, lw=0.8, alpha=0.7)
+    for a, b in arm_edges:
+        seg = origins[[a, b]]
+        ax.plot(*(seg[:, d] for d in dims), color=color, lw=2.4, solid_capstyle="round",
+                zorder=3)
+    joints = origins[1:]
+    ax.plot(*(joints[:, d] for d in dims), "o", color=color, ms=3, zorder=3)
+    return np.vstack([origins, box.reshape(-1, 3)])
+
+
+def _equal_3d(ax: Axes3D, points_m: np.ndarray, pad_m: float = 0.05) -> None:
+    """Limits around the points and a box aspect from their ranges: one metre is as long on
+    every axis."""
+    lo, hi = points_m.min(axis=0) - pad_m, points_m.max(axis=0) + pad_m
+    lo[2] = min(lo[2], 0.0)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(tuple(hi - lo))
 
 
 def plot_paths(name: str, runs: dict[str, Run], out: Path) -> str:
+    """3-D, front and top views: the desired path dashed over the executed ones, mmplan's base
+    path and the robot at a few instants (world frame, metres)."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
-    fig = plt.figure(figsize=(12, 5))
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax2 = fig.add_subplot(1, 2, 2)
+    fig = plt.figure(figsize=(16, 6.2))
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d", computed_zorder=False)
+    views = [(fig.add_subplot(1, 3, 2), FRONT_VIEW), (fig.add_subplot(1, 3, 3), TOP_VIEW)]
     first = next(iter(runs.values()))
     des = first.execution.desired_position_world_m
-    ax3.plot(des[:, 0], des[:, 1], des[:, 2], "k--", lw=1, label="desired")
-    ax2.plot(des[:, 0], des[:, 1], "k--", lw=1, label="desired")
-    for method in ("mmplan", "thesis_slsqp"):
+    drawn = [des]
+    for method in ("thesis_slsqp", "mmplan"):
         if method not in runs:
             continue
-        r = runs[method].result
-        ee, base = r.ee_position_world_m, r.base_pose_world
-        c = COLORS[method]
-        ax3.plot(ee[:, 0], ee[:, 1], ee[:, 2], color=c, lw=1.5, label=f"{method} end effector")
-        ax3.plot(base[:, 0], base[:, 1], np.zeros(len(base)), color=c, ls=":",
-                 label=f"{method} base")
-        ax2.plot(ee[:, 0], ee[:, 1], color=c, lw=1.5, label=f"{method} end effector")
-        ax2.plot(base[:, 0], base[:, 1], color=c, ls=":", label=f"{method} base")
-        step = max(1, len(base) // 12)
-        ax2.quiver(base[::step, 0], base[::step, 1], np.cos(base[::step, 2]),
-                   np.sin(base[::step, 2]), color=c, scale=25, width=0.004)
+        ee, base = runs[method].execution.ee_position_world_m, runs[method].result.base_pose_world
+        # mmplan's band is wide and pale so that the desired path stays visible on top of it
+        style = ({"lw": 5, "alpha": 0.45} if method == "mmplan" else {"lw": 1.4, "alpha": 0.9})
+        label = f"{method} end effector (executed)"
+        ax3.plot(ee[:, 0], ee[:, 1], ee[:, 2], color=COLORS[method], label=label, zorder=1,
+                 **style)
+        ax3.plot(base[:, 0], base[:, 1], np.zeros(len(base)), color=COLORS[method], ls=":",
+                 lw=1.5, label=f"{method} base path", zorder=1)
+        for ax, view in views:
+            i, j = view.axes
+            ax.plot(ee[:, i], ee[:, j], color=COLORS[method], zorder=1, **style)
+            ax.plot(base[:, i], base[:, j] if j < 2 else np.zeros(len(base)),
+                    color=COLORS[method], ls=":", lw=1.5, zorder=1)
+        drawn.append(ee)
+    if "mmplan" in runs:
+        drawn += _draw_robots(ax3, views, runs["mmplan"])
+    ax3.plot(des[:, 0], des[:, 1], des[:, 2], color="k", ls="--", lw=1.2, label="desired",
+             zorder=5)
+    for ax, view in views:
+        i, j = view.axes
+        ax.plot(des[:, i], des[:, j], color="k", ls="--", lw=1.2, zorder=5)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]" if j == 2 else "y [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.set_title(view.title, fontsize=10)
+    _equal_3d(ax3, np.vstack(drawn))
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]")
-    ax3.set_title(f"{name}: paths in 3-D")
-    ax2.set_xlabel("x [m]")
-    ax2.set_ylabel("y [m]")
-    ax2.set_aspect("equal", adjustable="datalim")
-    ax2.set_title("top view (arrows: base heading)")
-    ax2.legend(fontsize=7, loc="best")
-    fig.tight_layout()
+    ax3.set_title(f"{name}: world frame, equal scale", fontsize=10)
+    ax3.view_init(elev=22, azim=-60)
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):  # fewer ticks: the equal scale packs them
+        axis.set_major_locator(MaxNLocator(4))
+    handles, labels = ax3.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.08, 1, 1), w_pad=4.0)  # room for the 3-D axes' z label
     fname = f"path_{name}.png"
     fig.savefig(out / fname, dpi=110)
     plt.close(fig)
     return fname
 
 
+def _draw_robots(ax3: Axes3D, views: list[tuple[Axes, View]], run: Run) -> list[np.ndarray]:
+    """mmplan's robot at :func:`robot_instants` on every axes, labelled with its time."""
+    import matplotlib.pyplot as plt
+
+    res = run.result
+    robot = run.problem.robot.spec.name
+    picked = robot_instants(res.t_s.size)
+    colors = plt.get_cmap("plasma")(np.linspace(0.05, 0.75, len(picked)))
+    drawn = []
+    for k, color in zip(picked, colors, strict=True):
+        drawn.append(_draw_robot(ax3, robot, res, k, color, None))
+        ax3.plot([], [], color=color, lw=2.4, label=f"robot at t = {res.t_s[k]:.1f} s")
+        for ax, view in views:
+            _draw_robot(ax, robot, res, k, color, view)
+        base = res.base_pose_world[k]
+        top = views[1][0]
+        top.quiver(base[0], base[1], math.cos(base[2]), math.sin(base[2]), color=color,
+                   scale=12, width=0.006, zorder=4)
+    return drawn
+
+
+def plot_joints(name: str, run: Run, out: Path) -> str:
+    """mmplan's joint angles [rad], speeds [rad/s] and singularity margins over time [s]."""
+    import matplotlib.pyplot as plt
+
+    res = run.result
+    labels = joint_labels(res)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for j, label in enumerate(labels):
+        axes[0].plot(res.t_s, res.q_rad[:, j], lw=1.2, label=label)
+        axes[1].plot(res.t_s, res.qdot_rad_s[:, j], lw=1.2, label=label)
+    axes[0].set_ylabel("joint angle q [rad]")
+    axes[1].set_ylabel("joint speed q̇ [rad/s]")
+    axes[2].semilogy(res.t_s, np.abs(np.sin(res.q_rad[:, 4])) + 1e-9, lw=1.2,
+                     label=f"|sin q5| ({labels[4]}; 0: wrist singularity)")
+    axes[2].semilogy(res.t_s, np.abs(np.sin(res.q_rad[:, 2])) + 1e-9, lw=1.2,
+                     label=f"|sin q3| ({labels[2]}; 0: elbow singularity)")
+    axes[2].set_ylabel("singularity margin [1]")
+    axes[0].set_title(f"{name}: mmplan's joints at its {res.t_s.size} samples", fontsize=10)
+    axes[0].legend(ncol=6, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.04))
+    axes[2].legend(fontsize=7, loc="lower right")
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    fname = f"joints_{name}.png"
+    fig.savefig(out / fname, dpi=110)
+    plt.close(fig)
+    return fname
+
+
 def plot_accelerations(name: str, runs: dict[str, Run], out: Path) -> str:
+    """Joint accelerations [rad/s²] over time [s] per method, by UR joint name."""
     import matplotlib.pyplot as plt
 
     methods = [m for m in ("mmplan", "thesis_slsqp", "ik_per_waypoint") if m in runs]
-    fig, axes = plt.subplots(len(methods), 1, figsize=(10, 2.6 * len(methods)), sharex=True,
+    fig, axes = plt.subplots(len(methods), 1, figsize=(10, 2.7 * len(methods)), sharex=True,
                              squeeze=False)
     for ax, method in zip(axes[:, 0], methods, strict=True):
         r = runs[method].result
-        for j in range(r.qddot_rad_s2.shape[1]):
-            if ACCEL[method] == "zoh":
-                ax.step(r.t_s, r.qddot_rad_s2[:, j], where="post", lw=1, label=f"q{j + 1}")
+        for j, label in enumerate(joint_labels(runs[methods[0]].result)):
+            if ACCEL[method] == "zoh":  # held over each interval: a step plot is the truth
+                ax.step(r.t_s, r.qddot_rad_s2[:, j], where="post", lw=1, label=label)
             else:
-                ax.plot(r.t_s, r.qddot_rad_s2[:, j], lw=1, label=f"q{j + 1}")
-        ax.set_ylabel("qddot [rad/s²]")
+                ax.plot(r.t_s, r.qddot_rad_s2[:, j], lw=1, label=label)
+        ax.set_ylabel("q̈ [rad/s²]")
         ax.set_title(f"{name}: joint accelerations, {method}", fontsize=9)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(ncol=6, fontsize=7)
@@ -368,27 +665,30 @@ def plot_accelerations(name: str, runs: dict[str, Run], out: Path) -> str:
 
 
 def plot_errors(name: str, runs: dict[str, Run], out: Path) -> str:
+    """Executed end-effector error per world axis [mm] over time [s], log scale."""
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
     for method in METHODS:
         if method not in runs:
             continue
         ex = runs[method].execution
         for i, ax in enumerate(axes):
-            ax.semilogy(ex.t_s, np.abs(ex.error_m[:, i]) + 1e-7, color=COLORS[method], lw=0.8,
-                        label=method)
+            ax.semilogy(ex.t_s, 1e3 * np.abs(ex.error_m[:, i]) + 1e-4, color=COLORS[method],
+                        lw=0.8, label=method)
     for i, (ax, axis) in enumerate(zip(axes, "xyz", strict=True)):
-        ax.axhline(SEED_SIM[name]["mean_m"][i], color="gray", ls="--", lw=1,
+        ax.axhline(1e3 * SEED_SIM[name]["mean_m"][i], color="gray", ls="--", lw=1,
                    label="seed sim. mean")
-        ax.axhline(SEED_SIM[name]["max_m"][i], color="gray", ls=":", lw=1, label="seed sim. max")
-        ax.set_ylabel(f"|e_{axis}| [m]")
+        ax.axhline(1e3 * SEED_SIM[name]["max_m"][i], color="gray", ls=":", lw=1,
+                   label="seed sim. max")
+        ax.set_ylabel(f"|e_{axis}| [mm]")
         ax.grid(alpha=0.3, which="both")
-    axes[0].set_title(f"{name}: executed end-effector error per axis (50 Hz base, 500 Hz arm)",
-                      fontsize=9)
-    axes[0].legend(fontsize=7, ncol=3)
+    axes[0].set_title(f"{name}: executed end-effector error per world axis (50 Hz base, "
+                      "500 Hz arm)", fontsize=9)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=6, fontsize=8, frameon=False)
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     fname = f"error_{name}.png"
     fig.savefig(out / fname, dpi=110)
     plt.close(fig)
@@ -399,13 +699,13 @@ def plot_sweep(rows: list[dict[str, object]], out: Path) -> str:
     import matplotlib.pyplot as plt
 
     w2 = [r["w2"] for r in rows]
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
     for ax, key, label in zip(axes, ("base_path_length_m", "smoothness", "iterations"),
-                              ("base path length [m]", "smoothness ∫‖qddot‖² dt",
-                               "Ipopt iterations"), strict=True):
+                              ("base path length [m]", "smoothness ∫‖q̈‖² dt [rad²/s³]",
+                               "Ipopt iterations [count]"), strict=True):
         ax.plot(w2, [r[key] for r in rows], "o-")
         ax.set_xscale("log")
-        ax.set_xlabel("w2 (base motion weight)")
+        ax.set_xlabel("w2, base motion weight [per (m/s)² s]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     fig.suptitle("ellipse, weighted mode: raising w2 moves work from the base to the arm",
@@ -433,6 +733,81 @@ def _axes(v: object, scale: float = 1e3) -> str:
     if v is None:
         return "—"
     return " / ".join(_f(x, scale) for x in v)  # type: ignore[union-attr]
+
+
+def _fidelity_value(entry: dict, *keys: str) -> object:
+    """``entry['mmplan']['fidelity'][keys...]``, None where anything on the way is missing."""
+    value: object = (entry.get("mmplan") or {}).get("fidelity")
+    for key in keys:
+        if not isinstance(value, dict):
+            return None
+        value = value.get(key)
+    return value
+
+
+FIDELITY_ROWS: tuple[tuple[str, tuple[str, ...], float, int], ...] = (
+    # label, keys under mmplan.fidelity, scale, digits
+    ("JTC interpolation of the answer's points", ("points_rule",), 1.0, 0),
+    ("max ‖e‖ between samples, JTC + 50 Hz base [mm]", ("between_samples_max_m",), 1e3, 3),
+    ("… at [s]", ("t_between_samples_max_s",), 1.0, 3),
+    ("… against the chords between the samples [mm]", ("between_samples_vs_chords_max_m",),
+     1e3, 3),
+    ("max orientation error between samples [deg]",
+     ("between_samples_orientation_max_deg",), 1.0, 3),
+    ("max ‖e‖, MiR-ramped base (2.0 m/s², 2.5 rad/s²) [mm]", ("ramped_base_max_m",), 1e3, 3),
+    ("ramped base behind the planned arcs, max [mm]", ("ramped_base_lag_max_m",), 1e3, 3),
+    ("min \\|sin q5\\| (wrist) [1]", ("wrist_abs_sin_q5_min",), 1.0, 4),
+    ("min \\|sin q3\\| (elbow) [1]", ("elbow_abs_sin_q3_min",), 1.0, 4),
+    ("min wrist distance from the shoulder plane [mm]", ("shoulder_distance_min_m",), 1e3, 2),
+    ("min \\|det J\\| (6 × 6 tool Jacobian) [m³]", ("det_j_min",), 1.0, 4),
+    ("physics: max ‖e‖ [mm]", ("physics", "max_position_error_m"), 1e3, 3),
+    ("physics: max orientation error [deg]", ("physics", "max_orientation_error_deg"), 1.0, 3),
+    ("physics: tool from the plan's own motion, max [mm]", ("physics", "tool_vs_plan_max_m"),
+     1e3, 3),
+    ("physics: peak torque / rating, worst joint [%]", ("physics", "torque_to_rating_max"),
+     100.0, 1),
+)
+
+
+def fidelity_markdown(report: dict) -> list[str]:
+    """The fidelity section: one column per seed path, then the torques per joint."""
+    names = list(report["trajectories"])
+    entries = [report["trajectories"][n] for n in names]
+    physics = report["settings"].get("physics")
+    L = ["", "## Execution fidelity of mmplan's plans", "",
+         "mmplan's plan as the service answers it (JointTrajectory points with positions, "
+         "velocities and the held accelerations; the held base commands), replayed by "
+         "`evaluation.controller` at 1 kHz: the JointTrajectoryController's interpolation of "
+         "the points, a diff-drive controller ticking at 50 Hz (exact unicycle arcs) or with "
+         "the MiR driver's acceleration ramps; errors against the seed's analytic path at "
+         "every millisecond (samples and between them), and once against the straight chords "
+         "between the request's samples (what `python -m evaluation.fidelity` measures on "
+         "an answer). Singularity margins along the continuous joint motion. "
+         + ("Physics: `evaluation.physics` in MuJoCo (UR5e inertias, inverse-dynamics "
+            "feed-forward servos at 10 Hz bandwidth, the ramped base driven by computed "
+            "torque), torques against the UR5e ratings."
+            if physics else "Physics skipped (`--quick`; add `--physics`)."), "",
+         "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for label, keys, scale, digits in FIDELITY_ROWS:
+        cells = [_f(_fidelity_value(e, *keys), scale, digits) for e in entries]
+        L.append(f"| {label} | " + " | ".join(cells) + " |")
+    if physics:
+        L += ["", "Peak joint torque in MuJoCo [Nm] against the UR5e rating [Nm] (share of "
+              "the rating):", "",
+              "| joint | rating [Nm] | " + " | ".join(names) + " |",
+              "|---|---|" + "---|" * len(names)]
+        rating = next((r for r in (_fidelity_value(e, "physics", "torque_ratings_nm")
+                                   for e in entries) if isinstance(r, list)), None)
+        for j, joint in enumerate(UR_JOINT_LABELS):
+            cells = []
+            for e in entries:
+                peak = _fidelity_value(e, "physics", "torque_max_nm")
+                share = _fidelity_value(e, "physics", "torque_to_rating")
+                cells.append("—" if not isinstance(peak, list) or not isinstance(share, list)
+                             else f"{_f(peak[j], digits=2)} ({100 * share[j]:.1f} %)")
+            rated = _f(rating[j], digits=0) if isinstance(rating, list) else "—"
+            L.append(f"| {joint} | {rated} | " + " | ".join(cells) + " |")
+    return L
 
 
 def write_markdown(report: dict, figures: dict[str, list[str]], out: Path) -> None:
@@ -468,7 +843,10 @@ def write_markdown(report: dict, figures: dict[str, list[str]], out: Path) -> No
           f"velocities and accelerations (quintic splines) at {s['arm_rate_hz']:g} Hz; "
           "forward kinematics (Pinocchio) against the seed's analytic paths at the same "
           "instants. Ideal joint and wheel tracking, no velocity lag.",
-          "- Errors are in millimetres, per axis x / y / z, unless stated."]
+          "- Errors are in millimetres, per axis x / y / z, unless stated.",
+          "- Figures: world frame, metres, equal scale on every axis; the desired path "
+          "dashed black over the executed ones; mmplan's robot (link origins from Pinocchio "
+          "FK of the URDF, the MiR100 body as a box) at four instants."]
     for name, entry in report["trajectories"].items():
         L += ["", f"## {name}", ""]
         seed = entry["seed_simulation"]
@@ -509,6 +887,8 @@ def write_markdown(report: dict, figures: dict[str, list[str]], out: Path) -> No
         row("base path length [m]", lambda e: _f(e.get("base_path_length_m"), digits=2))
         row("max lateral base velocity [m/s]", lambda e: _f(e["max_lateral_velocity_mps"]))
         row("joint-limit violation [rad]", lambda e: _f(e["joint_limit_violation_rad"]))
+        row("min clearance, planner's model [mm]", lambda e: _f(e.get("clearance_min_m"), 1e3,
+                                                                 1))
         sp = entry["speedup"]
         L += ["", f"Speed-up of mmplan (build + solve) over the seed's code as re-run "
               f"({sp['seed_code_time_s']} s): **{sp['vs_seed_code']:.0f}×**; over the "
@@ -516,6 +896,7 @@ def write_markdown(report: dict, figures: dict[str, list[str]], out: Path) -> No
               f"{_f(sp['vs_thesis_slsqp'], digits=2)}×.", ""]
         for fig in figures.get(name, []):
             L.append(f"![{fig}]({fig})")
+    L += fidelity_markdown(report)
     L += ["", "## Weight sweep (weighted mode, ellipse)", "",
           "| w2 | status | iterations | solve time [s] | base path [m] | smoothness | "
           "peak qddot [rad/s²] | max ‖e‖ [mm] |", "|---|---|---|---|---|---|---|---|"]
@@ -566,6 +947,7 @@ def findings(report: dict) -> list[str]:
                        f"{sl['max_orientation_error_deg']:.1f} deg ({sl['status']}): the "
                        "trace/skew residual vanishes for every 180-degree rotation, and the "
                        "seed's target is one.")
+        out += fidelity_findings(name, entry["mmplan"])
         mm = entry["mmplan"]
         if mm["min_manipulability"] is not None and mm["min_manipulability"] < 1e-3:
             out.append(f"{name}, mmplan: min manipulability {mm['min_manipulability']:.1e}: "
@@ -574,8 +956,31 @@ def findings(report: dict) -> list[str]:
     return out
 
 
+def fidelity_findings(name: str, mm: dict) -> list[str]:
+    """Sentences on mmplan's between-sample, ramped-base and physics numbers."""
+    fid = mm.get("fidelity") or {}
+    if fid.get("between_samples_max_m") is None or mm.get("max_position_error_m") is None:
+        return []
+    between, at = fid["between_samples_max_m"], mm["max_position_error_m"]
+    out = [f"{name}, mmplan: between its samples the executed tool is up to "
+           f"{between * 1e3:.2f} mm off the seed's path (t = {fid['t_between_samples_max_s']:.2f}"
+           f" s), {between / max(at, 1e-12):.1f}× its {at * 1e3:.3f} mm at the samples; on the "
+           f"MiR-ramped base {fid['ramped_base_max_m'] * 1e3:.2f} mm."]
+    phys = fid.get("physics")
+    if phys:
+        worst = int(np.argmax(phys["torque_to_rating"]))
+        out.append(f"{name}, mmplan in MuJoCo: tool within {phys['max_position_error_m'] * 1e3:.2f}"
+                   f" mm of the path; peak torque {100 * phys['torque_to_rating_max']:.0f} % of "
+                   f"the rating ({UR_JOINT_LABELS[worst]}, "
+                   f"{phys['torque_max_nm'][worst]:.1f} Nm).")
+    return out
+
+
 # ---- main ---------------------------------------------------------------------------------
-def build_report(out: Path, quick: bool) -> dict:
+def build_report(out: Path, quick: bool, physics: bool | None = None) -> dict:
+    """Run everything and write the report; ``physics`` (default: not ``quick``) adds the
+    MuJoCo replay of mmplan's plans."""
+    physics = (not quick) if physics is None else physics
     import matplotlib
 
     matplotlib.use("Agg")
@@ -584,7 +989,8 @@ def build_report(out: Path, quick: bool) -> dict:
     report: dict = {
         "generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "machine": machine_info(),
-        "settings": {"quick": quick, "n_samples": N_SEED_GRID, "n_samples_fine": N_FINE_GRID,
+        "settings": {"quick": quick, "physics": physics, "n_samples": N_SEED_GRID,
+                     "n_samples_fine": N_FINE_GRID,
                      "position_tolerance_m": POSITION_TOLERANCE_M,
                      "orientation_tolerance_deg": Tracking().orientation_tolerance_deg,
                      "base_rate_hz": BASE_RATE_HZ, "arm_rate_hz": ARM_RATE_HZ,
@@ -593,10 +999,12 @@ def build_report(out: Path, quick: bool) -> dict:
     }
     figures: dict[str, list[str]] = {}
     for name in TRAJECTORIES:
-        entry, runs = run_trajectory(name, quick)
+        entry, runs = run_trajectory(name, quick, physics)
         report["trajectories"][name] = entry
-        figures[name] = [plot_paths(name, runs, out), plot_accelerations(name, runs, out),
-                         plot_errors(name, runs, out)]
+        figures[name] = [plot_paths(name, runs, out)]
+        if "mmplan" in runs:
+            figures[name].append(plot_joints(name, runs["mmplan"], out))
+        figures[name] += [plot_accelerations(name, runs, out), plot_errors(name, runs, out)]
     values = SWEEP_W2 if not quick else SWEEP_W2[::3]
     sweep = weight_sweep(values)
     report["weight_sweep"] = sweep
@@ -633,9 +1041,13 @@ def main(argv: list[str] | None = None) -> int:
         "PNG figures."))
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument("--quick", action="store_true",
-                        help="skip the SLSQP baseline and the fine grid; shorter sweep (CI)")
+                        help="skip the SLSQP baseline, the fine grid and the MuJoCo replay; "
+                        "shorter sweep (CI)")
+    parser.add_argument("--physics", action=argparse.BooleanOptionalAction, default=None,
+                        help="the MuJoCo replay of mmplan's plans (default: on, off with "
+                        "--quick)")
     args = parser.parse_args(argv)
-    build_report(args.out, args.quick)
+    build_report(args.out, args.quick, args.physics)
     return 0
 
 
