@@ -189,6 +189,17 @@ def skipped_entry(reason: str) -> dict[str, object]:
     return entry
 
 
+def failed_entry(result: PlanResult) -> dict[str, object]:
+    """The record of a method that returned no trajectory: its status, message and times."""
+    entry = skipped_entry(f"no trajectory ({result.status.value})")
+    entry.update({"success": False, "status": str(result.status.value),
+                  "message": result.message, "n_samples": int(result.t_s.size),
+                  "solve_time_s": float(result.solve_time_s),
+                  "build_time_s": float(result.build_time_s),
+                  "iterations": int(result.iterations)})
+    return entry
+
+
 @dataclass
 class Run:
     problem: PlanningProblem
@@ -205,6 +216,10 @@ def run_trajectory(name: str, quick: bool, physics: bool = False
     out: dict[str, object] = {}
 
     def execute(method: str, prob: PlanningProblem, res: PlanResult) -> None:
+        if not res.has_trajectory:  # nothing to replay or draw: the table says why
+            out[method] = failed_entry(res)
+            log(f"{name} {method}: {res.status.value}, no trajectory: {res.message}")
+            return
         t0 = time.perf_counter()
         ex = replay_result(prob, res, accel=ACCEL[method], base_rate_hz=BASE_RATE_HZ,
                            arm_rate_hz=ARM_RATE_HZ, reference_positions=ref)
@@ -232,10 +247,13 @@ def run_trajectory(name: str, quick: bool, physics: bool = False
         execute("mmplan_fine", fine, run_mmplan(fine))
         log(f"{name}: thesis_slsqp (99 Bernstein coefficients, SLSQP, maxiter 600)")
         execute("thesis_slsqp", problem, solve_thesis_slsqp(problem, label=name))
-    log(f"{name}: ik_per_waypoint on mmplan's base path")
-    ik = solve_ik_per_waypoint(problem, mm.base_pose_world, mm.base_cmd, q_seed=mm.q_rad[0],
-                               progress=True, label=name)
-    execute("ik_per_waypoint", problem, ik)
+    if mm.has_trajectory:
+        log(f"{name}: ik_per_waypoint on mmplan's base path")
+        ik = solve_ik_per_waypoint(problem, mm.base_pose_world, mm.base_cmd,
+                                   q_seed=mm.q_rad[0], progress=True, label=name)
+        execute("ik_per_waypoint", problem, ik)
+    else:
+        out["ik_per_waypoint"] = skipped_entry("mmplan has no base path to follow")
     slsqp = out["thesis_slsqp"]
     speed: dict[str, object] = {
         "seed_code_time_s": SEED_RUN[name][0], "seed_code_iterations": SEED_RUN[name][1],
@@ -257,8 +275,14 @@ def weight_sweep(values: tuple[float, ...]) -> list[dict[str, object]]:
         problem = seed_problem("ellipse", tracking=Tracking(mode=TrackingMode.WEIGHTED),
                                weights=Weights(base_motion=w2))
         res = run_mmplan(problem)
+        if not res.has_trajectory:
+            rows.append({"w2": w2, "status": res.status.value, "iterations": res.iterations,
+                         "solve_time_s": res.solve_time_s, "base_path_length_m": None,
+                         "smoothness": None, "peak_qddot_rad_s2": None,
+                         "max_position_error_m": None})
+            log(f"sweep w2 = {w2:.3g}: {res.status.value}, no trajectory")
+            continue
         m = res.metrics
-        assert m is not None
         rows.append({"w2": w2, "status": res.status.value, "iterations": res.iterations,
                      "solve_time_s": res.solve_time_s,
                      "base_path_length_m": m.base_path_length_m, "smoothness": m.smoothness,
@@ -267,6 +291,22 @@ def weight_sweep(values: tuple[float, ...]) -> list[dict[str, object]]:
         log(f"sweep w2 = {w2:.3g}: {res.status.value}, {res.iterations} iterations, base path "
             f"{m.base_path_length_m:.3f} m, smoothness {m.smoothness:.3f}")
     return rows
+
+
+def sweep_claim(rows: list[dict[str, object]]) -> dict[str, object]:
+    """The seed's claim over the planned rows of the sweep: more w2, shorter base path and
+    more arm work (None throughout when fewer than two w2 were planned)."""
+    planned = [r for r in rows if r["base_path_length_m"] is not None]
+    if len(planned) < 2:
+        return {"base_path_first_m": None, "base_path_last_m": None, "smoothness_first": None,
+                "smoothness_last": None, "base_path_monotone": None, "holds": None}
+    paths = [float(r["base_path_length_m"]) for r in planned]  # type: ignore[arg-type]
+    smooth = [float(r["smoothness"]) for r in planned]  # type: ignore[arg-type]
+    return {"base_path_first_m": paths[0], "base_path_last_m": paths[-1],
+            "smoothness_first": smooth[0], "smoothness_last": smooth[-1],
+            "base_path_monotone": bool(all(b <= a + 1e-6 for a, b in zip(paths, paths[1:],
+                                                                         strict=False))),
+            "holds": bool(paths[-1] < paths[0] and smooth[-1] > smooth[0])}
 
 
 def cyclic_residuals(res: PlanResult, accel: str) -> dict[str, float | None]:
@@ -703,7 +743,7 @@ def plot_sweep(rows: list[dict[str, object]], out: Path) -> str:
     for ax, key, label in zip(axes, ("base_path_length_m", "smoothness", "iterations"),
                               ("base path length [m]", "smoothness ∫‖q̈‖² dt [rad²/s³]",
                                "Ipopt iterations [count]"), strict=True):
-        ax.plot(w2, [r[key] for r in rows], "o-")
+        ax.plot(w2, [math.nan if r[key] is None else r[key] for r in rows], "o-")
         ax.set_xscale("log")
         ax.set_xlabel("w2, base motion weight [per (m/s)² s]")
         ax.set_ylabel(label)
@@ -902,14 +942,14 @@ def write_markdown(report: dict, figures: dict[str, list[str]], out: Path) -> No
           "peak qddot [rad/s²] | max ‖e‖ [mm] |", "|---|---|---|---|---|---|---|---|"]
     for r in report["weight_sweep"]:
         L.append(f"| {r['w2']:.3g} | {r['status']} | {r['iterations']} | "
-                 f"{r['solve_time_s']:.2f} | {r['base_path_length_m']:.3f} | "
-                 f"{r['smoothness']:.3f} | {r['peak_qddot_rad_s2']:.2f} | "
-                 f"{r['max_position_error_m'] * 1e3:.2f} |")
+                 f"{_f(r['solve_time_s'], digits=2)} | {_f(r['base_path_length_m'])} | "
+                 f"{_f(r['smoothness'])} | {_f(r['peak_qddot_rad_s2'], digits=2)} | "
+                 f"{_f(r['max_position_error_m'], 1e3, 2)} |")
     sw = report["weight_sweep_claim"]
+    verdict = {True: "holds", False: "does not hold", None: "cannot be judged"}[sw["holds"]]
     L += ["", f"The seed's claim, that raising w2 moves work from the base to the arm: base "
-          f"path {sw['base_path_first_m']:.3f} → {sw['base_path_last_m']:.3f} m, smoothness "
-          f"{sw['smoothness_first']:.3f} → {sw['smoothness_last']:.3f}: "
-          f"**{'holds' if sw['holds'] else 'does not hold'}** "
+          f"path {_f(sw['base_path_first_m'])} → {_f(sw['base_path_last_m'])} m, smoothness "
+          f"{_f(sw['smoothness_first'])} → {_f(sw['smoothness_last'])}: **{verdict}** "
           f"(base path monotone non-increasing: {sw['base_path_monotone']}). The seed also saw "
           "more iterations at higher w2; see the iteration column.", "",
           "![sweep](sweep_w2.png)", "",
@@ -1001,21 +1041,11 @@ def build_report(out: Path, quick: bool, physics: bool | None = None) -> dict:
     for name in TRAJECTORIES:
         entry, runs = run_trajectory(name, quick, physics)
         report["trajectories"][name] = entry
-        figures[name] = [plot_paths(name, runs, out)]
-        if "mmplan" in runs:
-            figures[name].append(plot_joints(name, runs["mmplan"], out))
-        figures[name] += [plot_accelerations(name, runs, out), plot_errors(name, runs, out)]
+        figures[name] = trajectory_figures(name, runs, out)
     values = SWEEP_W2 if not quick else SWEEP_W2[::3]
     sweep = weight_sweep(values)
     report["weight_sweep"] = sweep
-    paths = [r["base_path_length_m"] for r in sweep]
-    report["weight_sweep_claim"] = {
-        "base_path_first_m": paths[0], "base_path_last_m": paths[-1],
-        "smoothness_first": sweep[0]["smoothness"], "smoothness_last": sweep[-1]["smoothness"],
-        "base_path_monotone": bool(all(b <= a + 1e-6 for a, b in zip(paths, paths[1:],
-                                                                     strict=False))),
-        "holds": bool(paths[-1] < paths[0] and sweep[-1]["smoothness"]
-                      > sweep[0]["smoothness"])}
+    report["weight_sweep_claim"] = sweep_claim(sweep)
     plot_sweep(sweep, out)
     report["cyclicity"] = cyclicity(10 if not quick else 3, with_slsqp=not quick)
     report["findings"] = findings(report)
@@ -1024,6 +1054,16 @@ def build_report(out: Path, quick: bool, physics: bool | None = None) -> dict:
     write_markdown(report, figures, out)
     log(f"wrote {out / 'report.md'} and {out / 'report.json'} in {report['elapsed_s']:.0f} s")
     return report
+
+
+def trajectory_figures(name: str, runs: dict[str, Run], out: Path) -> list[str]:
+    """The PNGs of one path: whichever of the methods left a trajectory to draw."""
+    if not runs:
+        return []
+    figures = [plot_paths(name, runs, out)]
+    if "mmplan" in runs:
+        figures.append(plot_joints(name, runs["mmplan"], out))
+    return figures + [plot_accelerations(name, runs, out), plot_errors(name, runs, out)]
 
 
 def _json_default(x: object) -> object:

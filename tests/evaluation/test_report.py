@@ -75,6 +75,30 @@ def test_quick_report_writes_markdown_and_plots(quick_report: Path) -> None:
         assert f"| {joint} | " in md  # the torque table, one row per UR joint
 
 
+def test_report_is_written_when_the_planner_returns_no_trajectory(monkeypatch,
+                                                                  tmp_path: Path) -> None:
+    from solver.problem import PlanningProblem
+    from solver.result import PlanResult, Status
+
+    def infeasible(problem: PlanningProblem) -> PlanResult:  # stands in for solver.solve.plan
+        return PlanResult(success=False, status=Status.INFEASIBLE, message="stub: no plan",
+                          iterations=3, build_time_s=0.0, solve_time_s=0.01, guess_time_s=0.0,
+                          ipopt_status="Infeasible_Problem_Detected", t_s=problem.t_s)
+
+    monkeypatch.setattr(report, "run_mmplan", infeasible)
+    assert report.main(["--out", str(tmp_path), "--quick", "--physics"]) == 0
+    data = json.loads((tmp_path / "report.json").read_text())
+    for entry in data["trajectories"].values():
+        assert entry["mmplan"]["status"] == "infeasible"
+        assert entry["mmplan"]["message"] == "stub: no plan"
+        assert entry["mmplan"]["fidelity"] == {"skipped": "no trajectory (infeasible)"}
+        assert "skipped" in entry["ik_per_waypoint"]
+    assert data["weight_sweep_claim"]["holds"] is None
+    md = (tmp_path / "report.md").read_text()
+    assert "| status | infeasible |" in md and "cannot be judged" in md
+    assert not list(tmp_path.glob("path_*.png"))  # nothing to draw
+
+
 def test_main_needs_an_output_directory() -> None:
     with pytest.raises(SystemExit):
         report.main([])
