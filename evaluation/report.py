@@ -405,6 +405,7 @@ def fidelity_entry(name: str, problem: PlanningProblem, result: PlanResult, phys
         "elbow_abs_sin_q3_min": sing.elbow_abs_sin_q3_min,
         "shoulder_distance_min_m": sing.shoulder_distance_min_m,
         "det_j_min": sing.manipulability_min, "t_det_j_min_s": sing.t_manipulability_min_s,
+        "acceleration_sign_flip_run_max": ctrl.acceleration_sign_flip_run_max,  # chattering
         "controller": ctrl.summary(), "physics": None}
     if physics:
         from evaluation.physics import replay_physics  # MuJoCo only when asked for
@@ -618,13 +619,23 @@ def plot_paths(name: str, runs: dict[str, Run], out: Path) -> str:
     ax3.view_init(elev=22, azim=-60)
     for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):  # fewer ticks: the equal scale packs them
         axis.set_major_locator(MaxNLocator(4))
-    handles, labels = ax3.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.08, 1, 1), w_pad=4.0)  # room for the 3-D axes' z label
+    entries = sorted(zip(*ax3.get_legend_handles_labels(), strict=True),
+                     key=lambda e: _legend_rank(e[1]))
+    fig.legend(*zip(*entries, strict=True), loc="lower center", ncol=5, fontsize=8,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1), w_pad=4.0)  # room for the 3-D axes' z label
     fname = f"path_{name}.png"
     fig.savefig(out / fname, dpi=110)
     plt.close(fig)
     return fname
+
+
+def _legend_rank(label: str) -> tuple[int, str]:
+    """The legend's order: desired, mmplan, the baseline, then the robots by time."""
+    for rank, prefix in enumerate(("desired", "mmplan", "thesis_slsqp", "robot")):
+        if label.startswith(prefix):
+            return rank, label if prefix != "robot" else f"{float(label.split()[-2]):08.2f}"
+    return 9, label
 
 
 def _draw_robots(ax3: Axes3D, views: list[tuple[Axes, View]], run: Run) -> list[np.ndarray]:
@@ -736,7 +747,9 @@ def plot_errors(name: str, runs: dict[str, Run], out: Path) -> str:
 
 
 def plot_sweep(rows: list[dict[str, object]], out: Path) -> str:
+    """Base path [m], smoothness [rad²/s³] and iterations against w2 (log scale)."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     w2 = [r["w2"] for r in rows]
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
@@ -745,6 +758,8 @@ def plot_sweep(rows: list[dict[str, object]], out: Path) -> str:
                                "Ipopt iterations [count]"), strict=True):
         ax.plot(w2, [math.nan if r[key] is None else r[key] for r in rows], "o-")
         ax.set_xscale("log")
+        if key == "iterations":
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("w2, base motion weight [per (m/s)² s]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -800,6 +815,8 @@ FIDELITY_ROWS: tuple[tuple[str, tuple[str, ...], float, int], ...] = (
     ("min \\|sin q3\\| (elbow) [1]", ("elbow_abs_sin_q3_min",), 1.0, 4),
     ("min wrist distance from the shoulder plane [mm]", ("shoulder_distance_min_m",), 1e3, 2),
     ("min \\|det J\\| (6 × 6 tool Jacobian) [m³]", ("det_j_min",), 1.0, 4),
+    ("longest run of sign-flipping joint accelerations [intervals]",
+     ("acceleration_sign_flip_run_max",), 1.0, 0),
     ("physics: max ‖e‖ [mm]", ("physics", "max_position_error_m"), 1e3, 3),
     ("physics: max orientation error [deg]", ("physics", "max_orientation_error_deg"), 1.0, 3),
     ("physics: tool from the plan's own motion, max [mm]", ("physics", "tool_vs_plan_max_m"),
