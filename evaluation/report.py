@@ -1,10 +1,12 @@
 """The evaluation report: the seed's evidence (tables, weight sweep, cyclicity, plots) for mmplan
 and the two baselines, measured in one run.
 
-``python -m evaluation.report --out DIR [--quick]`` (or ``mmplan report``, ``make report``) writes
-``DIR/report.md``, ``DIR/report.json`` and PNG figures. ``--quick`` skips the SLSQP baseline and
-the fine-grid plans and shortens the sweep and the cyclicity study (for CI); its JSON has the
-same keys, with ``null`` for what was skipped. Progress goes to stderr.
+``python -m evaluation.report --out DIR [--quick] [--physics | --no-physics]`` (or
+``mmplan report``, ``make report``) writes ``DIR/report.md``, ``DIR/report.json`` and PNG
+figures. ``--quick`` skips the SLSQP baseline, the fine-grid plans and the MuJoCo replay and
+shortens the sweep and the cyclicity study (for CI); its JSON has the same keys, with ``null``
+for what was skipped. ``--physics`` adds the MuJoCo replay to a quick run (about 2 s a path).
+Progress goes to stderr.
 
 Set-up (also written into the report):
 - the seed's three paths sampled every 0.2 s (101 samples over 20 s, the loop closed): the
@@ -13,7 +15,11 @@ Set-up (also written into the report):
 - mmplan: exact tracking, 0.1 mm position and 0.5 deg orientation tolerance, cyclic;
   ``mmplan_fine`` plans the same paths sampled every 40 ms (501 samples);
 - execution: :mod:`evaluation.execution` with the base controller at 50 Hz, the arm's spline
-  controller at 500 Hz, errors against the seed's analytic paths at the same instants.
+  controller at 500 Hz, errors against the seed's analytic paths at the same instants;
+- fidelity of mmplan's plans: :mod:`evaluation.controller` (errors between samples, the
+  MiR-ramped base, singularity margins) and :mod:`evaluation.physics` (MuJoCo tracking, joint
+  torques against the ratings), against the analytic paths at 1 kHz;
+- figures: world frame, equal scale on every axis, the robot drawn from Pinocchio FK.
 """
 
 from __future__ import annotations
