@@ -13,7 +13,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin mmplan
 WORKDIR /opt/mmplan
 
-# Dependencies first (cached while only the code changes), then the package itself.
+# Dependencies first (cached while only the code changes), then the package itself: the core
+# and the service only (evaluation/, the report and its matplotlib stay out of the image).
 COPY pyproject.toml README.md ./
 COPY robots robots
 COPY solver solver

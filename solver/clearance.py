@@ -55,7 +55,7 @@ SMOOTHING_M = 1e-3
 # sqrt(x^2 + y^2 + eps^2) exceeds the radial distance by < eps, each smoothed max by < eps / 2.
 SMOOTHING_EXCESS_M = 2.5 * SMOOTHING_M
 OBSTACLE_PARAMS = 10  # centre (3), half extents (3), cos yaw, sin yaw, rho, is_cylinder
-DENSE_STEPS = 8  # instants per interval of the dense evaluation behind the metrics
+DENSE_STEPS = 8  # instants per interval of the dense evaluation behind the returned metrics
 SOFTMIN_BETA = 200.0  # 1/m: the soft minimum's sharpness (log 2 / beta = 3.5 mm)
 
 
@@ -249,7 +249,7 @@ class ClearanceModel:
                 out.append(ca.sumsqr(pa - arm_b[:, row.b]))
             elif row.kind is RowKind.BODY:
                 box = g.body_boxes[row.b]
-                R = _rpy(box.rpy_rad)
+                R = pin.rpy.rpyToMatrix(*box.rpy_rad)
                 local = ca.SX(R.T) @ (pa - ca.SX(np.asarray(box.center_m)))
                 out.append(_box_sq(local, ca.SX(0.5 * np.asarray(box.size_m)), eps))
             elif row.kind is RowKind.FLOOR:
@@ -328,6 +328,11 @@ class ClearanceModel:
             out[a] = float(np.linalg.norm(centre - ee.translation) + s.radius_m)
         return out
 
+    def margins_m(self, problem: PlanningProblem) -> np.ndarray:
+        """(n_rows,) the clearance each row keeps beyond touching (see ``Collision``)."""
+        tool = set(self.geometry.tool_spheres) if self.geometry is not None else set()
+        return np.array([_margin(r, tool, problem) for r in self.rows])
+
     # ---- numbers for metrics and diagnostics ------------------------------------------------
     def distances_m(self, problem: PlanningProblem, states: np.ndarray) -> np.ndarray:
         """(K, n_rows) exact clearance of each row (centre distance less the required
@@ -369,15 +374,6 @@ def _margin(row: Row, tool: set[int], problem: PlanningProblem) -> float:
 
 def _rho(o: Obstacle) -> float:
     return float(o.radius_m) if ObstacleShape(o.shape) is ObstacleShape.SPHERE else 0.0
-
-
-def _rpy(rpy: tuple[float, float, float]) -> np.ndarray:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y),
-                              math.sin(y))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def obstacle_distance_m(o: Obstacle, points_world: np.ndarray) -> np.ndarray:
@@ -426,6 +422,22 @@ def dense_motion(t_s: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
     return np.append(t_s[k] + tau, t_s[-1]), states
 
 
+def binding_clearance(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray,
+                      qdd: np.ndarray, base: np.ndarray, cmd: np.ndarray, within_m: float = 2e-3
+                      ) -> list[Diagnostic]:
+    """The clearance rows a failed solve's last iterate presses against (within ``within_m``
+    of their margin) at the samples and midpoints: which pair, by how much, when."""
+    model = clearance_model(problem.robot, ClearanceKey.of(problem))
+    if not model.n_rows:
+        return []
+    t_d, states = dense_motion(problem.t_s, q, qd, qdd, base, cmd, 2)
+    short = model.margins_m(problem)[None, :] - model.distances_m(problem, states)
+    waived = model.task_contacts(problem)
+    k_of = np.minimum(np.searchsorted(problem.t_s, t_d, side="right") - 1, waived.shape[0] - 1)
+    short[waived[k_of]] = -np.inf
+    return _shortfall_diagnostics(model, t_d, short, -within_m, kind="binding_clearance")
+
+
 @dataclass(frozen=True)
 class ClearanceReport:
     """The smallest clearance over a plan (m; surfaces' gap in the planner's sphere model,
@@ -439,14 +451,14 @@ class ClearanceReport:
 
 
 def clearance_report(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                     base: np.ndarray, cmd: np.ndarray, tol_m: float = 1e-4
-                     ) -> ClearanceReport:
-    """Measure a plan's clearance (see :class:`ClearanceReport`); rows the task waives (the
-    tool at its work) are left out."""
+                     base: np.ndarray, cmd: np.ndarray, tol_m: float = 1e-4,
+                     steps: int = DENSE_STEPS) -> ClearanceReport:
+    """Measure a plan's clearance (see :class:`ClearanceReport`) at ``steps`` (even) instants
+    per interval; rows the task waives (the tool at its work) are left out."""
     model = clearance_model(problem.robot, measured_key(problem))
     if not model.n_rows:
         return ClearanceReport(None, None, None, ())
-    t_d, states = dense_motion(problem.t_s, q, qd, qdd, base, cmd, DENSE_STEPS)
+    t_d, states = dense_motion(problem.t_s, q, qd, qdd, base, cmd, steps)
     dist = model.distances_m(problem, states)
     waived = model.task_contacts(problem)
     k_of = np.minimum(np.searchsorted(problem.t_s, t_d, side="right") - 1, problem.t_s.size - 1)
@@ -458,7 +470,7 @@ def clearance_report(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray, qd
         tool = set(model.geometry.tool_spheres) if model.geometry is not None else set()
         margins = np.array([_margin(r, tool, problem) for r in model.rows])
         checked = np.zeros(t_d.size, dtype=bool)
-        checked[::DENSE_STEPS // 2] = True  # samples and midpoints
+        checked[::steps // 2] = True  # samples and midpoints
         checked[-1] = True
         short = np.where(checked[:, None], margins[None, :] - dist, -np.inf)
         shortfalls = tuple(_shortfall_diagnostics(model, t_d, short, tol_m))
@@ -467,18 +479,58 @@ def clearance_report(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray, qd
 
 
 def _shortfall_diagnostics(model: ClearanceModel, t_d: np.ndarray, short: np.ndarray,
-                           tol_m: float, max_rows: int = 4) -> list[Diagnostic]:
-    """One diagnostic per row (the worst ``max_rows``) closer than required, with when."""
+                           tol_m: float, max_rows: int = 4, kind: str = "clearance"
+                           ) -> list[Diagnostic]:
+    """One diagnostic per row (the worst ``max_rows``) short of its margin by more than
+    ``tol_m`` (m; negative: within that much of it), with when; value = the gap left less
+    the margin (m, < 0 when short)."""
     worst = short.max(axis=0)
     out = []
     for i in np.argsort(-worst)[:max_rows]:
         if worst[i] <= tol_m:
             break
-        bad = short[:, i] > tol_m
-        ts = t_d[bad]
+        ts = t_d[short[:, i] > tol_m]
         name = model.rows[i].name(model.geometry)
-        out.append(Diagnostic(
-            "clearance", f"{name} closer than required by {worst[i] * 1e3:.1f} mm at t = "
-            f"{ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} instants)",
-            [float(x) for x in ts[:50]], float(-worst[i]), 0.0))
+        if worst[i] > 0:
+            what = f"closer than required by {worst[i] * 1e3:.1f} mm"
+        else:
+            what = f"at its margin (within {-worst[i] * 1e3:.1f} mm)"
+        out.append(Diagnostic(kind, f"{name} {what} at t = {ts[0]:.3f} .. {ts[-1]:.3f} s "
+                              f"({ts.size} instants)", [float(x) for x in ts[:50]],
+                              float(-worst[i]), 0.0))
     return out
+
+
+def obstacle_depth_m(o: Obstacle, points_world: np.ndarray) -> np.ndarray:
+    """How deep (m) world points (K, 3) lie inside an obstacle: > 0 inside, <= 0 outside."""
+    d = np.asarray(points_world, dtype=float) - np.asarray(o.center_m, dtype=float)
+    shape = ObstacleShape(o.shape)
+    if shape is ObstacleShape.SPHERE:
+        return float(o.radius_m) - np.linalg.norm(d, axis=1)  # type: ignore[arg-type]
+    if shape is ObstacleShape.CYLINDER:
+        radial = float(o.radius_m) - np.linalg.norm(d[:, :2], axis=1)  # type: ignore[arg-type]
+        return np.minimum(radial, 0.5 * float(o.height_m) - np.abs(d[:, 2]))  # type: ignore[arg-type]
+    c, s = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
+    local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
+    return np.min(0.5 * np.asarray(o.size_m, dtype=float) - np.abs(local), axis=1)
+
+
+def targets_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
+    """Requested tool points so deep inside an obstacle that the arm behind the tool would be
+    inside it too (deeper than the tool's collision spheres reach), with when and which."""
+    if not (problem.collision.enabled and problem.environment.obstacles):
+        return None
+    model = clearance_model(problem.robot, ClearanceKey.of(problem))
+    reach = max(model._tool_reach_m().values(), default=0.0)
+    t = problem.t_s
+    for j, o in enumerate(problem.environment.obstacles):
+        depth = obstacle_depth_m(o, problem.positions_world_m)
+        bad = depth > reach
+        if np.any(bad):
+            ts = t[bad]
+            return Diagnostic(
+                "in_collision", f"the path runs {depth.max():.3f} m deep into obstacle {j} "
+                f"({ObstacleShape(o.shape).value}) at t = {ts[0]:.3f} .. {ts[-1]:.3f} s "
+                f"({ts.size} samples), deeper than the tool reaches ({reach:.3f} m): the arm "
+                "would be inside it", [float(x) for x in ts[:50]], float(depth.max()), reach)
+    return None

@@ -412,20 +412,26 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
         held = copy.copy(problem)
         held.orientation = OrientationMode.FULL
         return initial_guess(held, Strategy.FOLLOW, iterations, deadline)
-    spec = problem.robot.spec
-    lim = problem.limits
-    assert lim is not None and problem.orientation is not None
-    n = spec.n_joints
-    t = problem.t_s
+    phi, base_xy = _base_path(problem, strategy)  # 1-3
+    phi, base_xy = _blend_fixed_start(problem, phi, base_xy)  # 4
+    if problem.cyclic:
+        base_xy[-1] = base_xy[0]
+    Z, pos_err = _whole_body_ik(problem, phi, base_xy, iterations, deadline)  # 5
+    if problem.cyclic:
+        # Close the loop exactly, keeping the laps the heading winds over the path.
+        laps = np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
+        Z[-1] = Z[0]
+        Z[-1, 2] = Z[0, 2] + 2 * np.pi * laps
+    return _with_rates(problem, Z, pos_err)  # 6
+
+
+def _base_path(problem: PlanningProblem, strategy: Strategy) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 1-3: headings (N+1,) and base positions (N+1, 2) of a strategy's base path."""
     N = problem.n_intervals
     p = problem.positions_world_m
-    R_ref = problem.target_rotations()
-    mode = problem.orientation
     tool_dir = None
-    if mode is not OrientationMode.FREE:
-        tool_dir = R_ref[:, :2, 2]  # floor-plane part of the tool z axis
-
-    # 1-3: headings and base path.
+    if problem.orientation is not OrientationMode.FREE:
+        tool_dir = problem.target_rotations()[:, :2, 2]  # floor-plane part of the tool z axis
     xy = p[:, :2]
     offset = _nominal_offset_base(problem.robot, p[:, 2])
     if strategy is Strategy.PARK:
@@ -436,8 +442,8 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
             phi0 = _principal_angle(xy)
         phi = np.full(N + 1, phi0)
         centre_offset = rotate_xy(phi[:1], offset.mean(axis=0, keepdims=True))[0]
-        base_xy = np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
-    elif strategy is Strategy.LINE:
+        return phi, np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
+    if strategy is Strategy.LINE:
         theta = _principal_angle(xy)
         left = np.array([-np.sin(theta), np.cos(theta)])
         if tool_dir is not None and float(np.sum(tool_dir @ left)) < 0:
@@ -446,41 +452,38 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
         b = xy - rotate_xy(phi, offset)
         direction = np.array([np.cos(theta), np.sin(theta)])
         centre = b.mean(axis=0)
-        base_xy = centre + np.outer((b - centre) @ direction, direction)
-    elif strategy is Strategy.FOLLOW:
+        return phi, centre + np.outer((b - centre) @ direction, direction)
+    if strategy is Strategy.FOLLOW:
         phi = _headings(problem, tool_dir, offset)
-        base_xy = xy - rotate_xy(phi, offset)
-    else:
-        raise ValueError(f"unknown guess strategy {strategy!r}")
+        return phi, xy - rotate_xy(phi, offset)
+    raise ValueError(f"unknown guess strategy {strategy!r}")
 
-    # 4: blend a fixed start in.
+
+def _blend_fixed_start(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Step 4: a fixed start base pose blended into the base path over the first seconds."""
     start = problem.start
-    fixed_base = start is not None and start.base_pose_world is not None
-    if fixed_base:
-        sx, sy, sphi = (float(v) for v in start.base_pose_world)  # type: ignore[union-attr]
-        # Whole turns only: a half turn would put the arm on the other side of the base.
-        phi = phi + 2 * np.pi * np.round((sphi - phi[0]) / (2 * np.pi))
-        dphi = abs(sphi - phi[0])
-        t_blend = max(1.0, 2.0 * dphi / max(lim.omega_max_rad_s, 1e-3),
-                      2.0 * float(np.hypot(sx - base_xy[0, 0], sy - base_xy[0, 1]))
-                      / max(lim.v_forward_max_m_s, 1e-3))
-        t_blend = min(t_blend, 0.5 * (t[-1] - t[0]))
-        s = np.clip((t - t[0]) / t_blend, 0.0, 1.0)
-        s = 0.5 - 0.5 * np.cos(np.pi * s)
-        phi = (1 - s) * sphi + s * phi
-        base_xy = (1 - s)[:, None] * np.array([sx, sy]) + s[:, None] * base_xy
-    if problem.cyclic:
-        base_xy[-1] = base_xy[0]
+    if start is None or start.base_pose_world is None:
+        return phi, base_xy
+    lim = problem.limits
+    assert lim is not None
+    t = problem.t_s
+    sx, sy, sphi = (float(v) for v in start.base_pose_world)
+    # Whole turns only: a half turn would put the arm on the other side of the base.
+    phi = phi + 2 * np.pi * np.round((sphi - phi[0]) / (2 * np.pi))
+    dphi = abs(sphi - phi[0])
+    t_blend = max(1.0, 2.0 * dphi / max(lim.omega_max_rad_s, 1e-3),
+                  2.0 * float(np.hypot(sx - base_xy[0, 0], sy - base_xy[0, 1]))
+                  / max(lim.v_forward_max_m_s, 1e-3))
+    t_blend = min(t_blend, 0.5 * (t[-1] - t[0]))
+    s = np.clip((t - t[0]) / t_blend, 0.0, 1.0)
+    s = 0.5 - 0.5 * np.cos(np.pi * s)
+    return (1 - s) * sphi + s * phi, (1 - s)[:, None] * np.array([sx, sy]) + s[:, None] * base_xy
 
-    # 5: batched whole-body IK, from the nominal posture and, if it misses, from other seeds.
-    Z0 = np.zeros((N + 1, 3 + n))
-    Z0[:, :2] = base_xy
-    Z0[:, 2] = phi
-    fixed = np.zeros((N + 1, 3 + n), dtype=bool)
-    if fixed_base:
-        Z0[0, :3] = start.base_pose_world  # type: ignore[union-attr]
-        fixed[0, :3] = True
-    best: tuple[float, np.ndarray, np.ndarray] | None = None
+
+def _ik_seeds(problem: PlanningProblem) -> list[tuple[float, ...]]:
+    """Arm postures to start the IK from, most promising first."""
+    spec = problem.robot.spec
     seeds: list[tuple[float, ...]] = [spec.q_nominal_rad, *spec.ik_seeds_rad]
     # The same postures turned about the first joint, for targets behind or beside the base
     # (a fixed start facing away from the path): tried only when the others miss.
@@ -488,10 +491,29 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
         for base_seed in (spec.q_nominal_rad, *spec.ik_seeds_rad):
             q1 = (base_seed[0] + turn + np.pi) % (2 * np.pi) - np.pi
             seeds.append((float(q1), *base_seed[1:]))
+    start = problem.start
     if start is not None and start.q_rad is not None:
         # The plan must leave from these joints: their branch (elbow, wrist) is the best seed.
         seeds.insert(0, tuple(start.q_rad))
-    for seed in seeds:
+    return seeds
+
+
+def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarray,
+                   iterations: int, deadline: float) -> tuple[np.ndarray, np.ndarray]:
+    """Step 5: batched whole-body IK from the nominal posture and, if it misses, from other
+    seeds; a branch flip repaired sample by sample, a base in an obstacle pushed clear.
+    Returns Z (N+1, 3 + n) = (x, y, phi, q) and the position error per sample (m)."""
+    N, n = problem.n_intervals, problem.robot.n_joints
+    start = problem.start
+    Z0 = np.zeros((N + 1, 3 + n))
+    Z0[:, :2] = base_xy
+    Z0[:, 2] = phi
+    fixed = np.zeros((N + 1, 3 + n), dtype=bool)
+    if start is not None and start.base_pose_world is not None:
+        Z0[0, :3] = start.base_pose_world
+        fixed[0, :3] = True
+    best: tuple[float, np.ndarray, np.ndarray] | None = None
+    for seed in _ik_seeds(problem):
         Zs = Z0.copy()
         Zs[:, 3:] = seed
         if start is not None and start.q_rad is not None:
@@ -520,15 +542,16 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
         Zr[:, :3] = _pushed_clear(problem, Z[:, :3])
         held = fixed.copy()
         held[:, :3] = True
-        Zr, err_r = _batched_ik(problem, Zr, held, iterations, deadline)
-        Z, pos_err = Zr, err_r
-    if problem.cyclic:
-        # Close the loop exactly, keeping the laps the heading winds over the path.
-        laps = np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
-        Z[-1] = Z[0]
-        Z[-1, 2] = Z[0, 2] + 2 * np.pi * laps
+        Z, pos_err = _batched_ik(problem, Zr, held, iterations, deadline)
+    return Z, pos_err
 
-    # 6: velocities and commands.
+
+def _with_rates(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray) -> Guess:
+    """Step 6: joint rates and accelerations, base commands, from the IK's poses."""
+    lim = problem.limits
+    assert lim is not None
+    t = problem.t_s
+    N = problem.n_intervals
     q = Z[:, 3:]
     base = Z[:, :3]
     h = np.diff(t)

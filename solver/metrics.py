@@ -98,6 +98,31 @@ def _span(t: np.ndarray, mask: np.ndarray) -> str:
     return f"t = {ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} samples)"
 
 
+def _tracking_problems(problem: PlanningProblem, ee_position_world_m: np.ndarray,
+                       ee_rotation_world: np.ndarray, slack: float) -> list[Diagnostic]:
+    """Samples where an exact-mode plan misses its position or orientation tolerance."""
+    out: list[Diagnostic] = []
+    if problem.tracking.mode.value != "exact":
+        return out
+    assert problem.orientation is not None
+    t = problem.t_s
+    tol = problem.tracking.position_tolerance_m
+    err = np.linalg.norm(ee_position_world_m - problem.positions_world_m, axis=1)
+    bad = err > tol * (1 + 1e-3) + slack * 1e-3
+    if np.any(bad):
+        out.append(Diagnostic("position_error", f"position error above {tol * 1e3:.3g} mm "
+                              f"at {_span(t, bad)}", _times(t, bad), float(err.max()), tol))
+    tol_deg = problem.tracking.orientation_tolerance_deg
+    ori = orientation_errors_deg(problem.target_rotations(), ee_rotation_world,
+                                 problem.orientation)
+    bad = ori > tol_deg * (1 + 1e-3) + 1e-6
+    if np.any(bad):
+        out.append(Diagnostic("orientation_error", f"orientation error above {tol_deg:.3g}"
+                              f" deg at {_span(t, bad)}", _times(t, bad), float(ori.max()),
+                              tol_deg))
+    return out
+
+
 def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarray,
                qddot_rad_s2: np.ndarray, base_pose_world: np.ndarray, base_cmd: np.ndarray,
                ee_position_world_m: np.ndarray, ee_rotation_world: np.ndarray,
@@ -111,22 +136,7 @@ def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarr
     lim = problem.limits
     t = problem.t_s
     h = np.diff(t)
-    out: list[Diagnostic] = []
-    if problem.tracking.mode.value == "exact":
-        tol = problem.tracking.position_tolerance_m
-        err = np.linalg.norm(ee_position_world_m - problem.positions_world_m, axis=1)
-        bad = err > tol * (1 + 1e-3) + slack * 1e-3
-        if np.any(bad):
-            out.append(Diagnostic("position_error", f"position error above {tol * 1e3:.3g} mm "
-                                  f"at {_span(t, bad)}", _times(t, bad), float(err.max()), tol))
-        tol_deg = problem.tracking.orientation_tolerance_deg
-        ori = orientation_errors_deg(problem.target_rotations(), ee_rotation_world,
-                                     problem.orientation)
-        bad = ori > tol_deg * (1 + 1e-3) + 1e-6
-        if np.any(bad):
-            out.append(Diagnostic("orientation_error", f"orientation error above {tol_deg:.3g}"
-                                  f" deg at {_span(t, bad)}", _times(t, bad), float(ori.max()),
-                                  tol_deg))
+    out = _tracking_problems(problem, ee_position_world_m, ee_rotation_world, slack)
 
     def limit(kind: str, values: np.ndarray, lo: np.ndarray | float, hi: np.ndarray | float,
               tt: np.ndarray) -> None:
@@ -184,3 +194,39 @@ def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarr
                                   [float(t[0]), float(t[-1])], float(rest), 0.0))
     return out
 
+
+
+def _ee_world_batch(kin: RobotModel, q_rad: np.ndarray, base_pose_world: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`ee_poses_world` for many states at once, through the CasADi FK mapped over them
+    (a Python loop over Pinocchio costs ~20 us a state: 0.4 s at 2400 samples x 8)."""
+    K = q_rad.shape[0]
+    p_b, R_b = kin.fk_base.map(K)(q_rad.T)
+    p_b = np.asarray(p_b).T  # (K, 3)
+    R_b = np.asarray(R_b).reshape(3, K, 3).transpose(1, 0, 2)  # (K, 3, 3)
+    c, s = np.cos(base_pose_world[:, 2]), np.sin(base_pose_world[:, 2])
+    Rz = np.zeros((K, 3, 3))
+    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+    p = np.einsum("kij,kj->ki", Rz, p_b)
+    p[:, :2] += base_pose_world[:, :2]
+    return p, Rz @ R_b
+
+
+def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states: np.ndarray
+                          ) -> tuple[float, float]:
+    """Largest position (m) and orientation (deg) error of the end effector at dense states
+    (K, nx) at times ``t_dense``, against the request's interpolant (linear, slerp)."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    assert problem.orientation is not None
+    n = problem.robot.n_joints
+    p_ee, R_ee = _ee_world_batch(problem.robot, states[:, :n], states[:, 2 * n:])
+    t = problem.t_s
+    p_ref = np.column_stack([np.interp(t_dense, t, problem.positions_world_m[:, i])
+                             for i in range(3)])
+    pos = float(np.max(np.linalg.norm(p_ee - p_ref, axis=1)))
+    if problem.orientation is OrientationMode.FREE:
+        return pos, 0.0
+    R_ref = Slerp(t, Rotation.from_matrix(problem.target_rotations()))(
+        np.clip(t_dense, t[0], t[-1])).as_matrix()
+    return pos, float(np.max(orientation_errors_deg(R_ref, R_ee, problem.orientation)))

@@ -74,6 +74,11 @@ class Tracking:
     mode: TrackingMode = TrackingMode.EXACT
     position_tolerance_m: float = 1.0e-3
     orientation_tolerance_deg: float = 0.5
+    # Exact mode: tracking holds at each interval's midpoint too, within twice the tolerances,
+    # against the request's own interpolant there (linear positions, slerp orientations).
+    # Off by default: the seed's triangle, whose corners fall between its 0.2 s samples, then
+    # finds no plan within the joint acceleration limits (measured: 2246 iterations, 60 s).
+    between_samples: bool = False
 
     def check(self) -> None:
         if not (1e-6 <= self.position_tolerance_m <= 1.0):
@@ -329,3 +334,26 @@ def rotation_angle_deg(R_des: np.ndarray, R: np.ndarray, mode: OrientationMode) 
     else:
         return 0.0
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def midpoint_references(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The request's own interpolant at each interval's midpoint: positions (N, 3), linear,
+    and rotations (N, 3, 3), slerp (identity rows without orientations)."""
+    p = problem.positions_world_m
+    R = problem.target_rotations()
+    p_mid = 0.5 * (p[:-1] + p[1:])
+    # R_k exp(log(R_k^T R_k+1) / 2), by Rodrigues from the relative rotation's axis and angle.
+    rel = np.einsum("kji,kjl->kil", R[:-1], R[1:])
+    cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    w = 0.5 * np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0],
+                        rel[:, 1, 0] - rel[:, 0, 1]], axis=1)
+    sin = np.linalg.norm(w, axis=1)
+    axis = np.where(sin[:, None] > 1e-12, w / np.maximum(sin, 1e-300)[:, None], 0.0)
+    half = 0.5 * angle
+    K = np.zeros((axis.shape[0], 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = axis[:, 2], -axis[:, 1], axis[:, 0]
+    half_rot = (np.eye(3)[None] + np.sin(half)[:, None, None] * K
+                + (1 - np.cos(half))[:, None, None] * (K @ K))
+    return p_mid, R[:-1] @ half_rot

@@ -10,7 +10,7 @@ not; ``attempts`` records each strategy the planner tried, as data.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import Enum
 
 import numpy as np
@@ -21,6 +21,7 @@ class Status(str, Enum):
     SOLVED_ACCEPTABLE = "solved_acceptable"  # Ipopt's acceptable level; constraints re-checked
     UNREACHABLE = "unreachable"  # some target is out of reach for every base pose
     INFEASIBLE = "infeasible"  # the limits and tolerances admit no plan
+    IN_COLLISION = "in_collision"  # the path itself runs through an obstacle
     MAX_ITERATIONS = "max_iterations"
     TIME_LIMIT = "time_limit"
     NUMERICAL_ERROR = "numerical_error"
@@ -80,6 +81,10 @@ class Metrics:
     joint_limit_violation_rad: float  # >= 0; 0 when every q is inside its limits
     # The smallest gap between the robot's collision spheres and anything they must keep
     # clear of (m), at the samples and between them, with the pair and when (None: no rows).
+    # The largest tracking errors between samples (8 instants per interval, the plan's exact
+    # motion against the request's interpolant: linear positions, slerp orientations).
+    position_error_between_max_m: float | None = None
+    orientation_error_between_max_deg: float | None = None
     clearance_min_m: float | None = None
     clearance_pair: str | None = None
     clearance_t_s: float | None = None
@@ -178,35 +183,12 @@ class PlanResult:
             raise AttributeError(f"a {self.status.value} result has no trajectory")
         return self.trajectory
 
-    # Shorthands for the trajectory's fields (AttributeError when there is none).
-    @property
-    def q_rad(self) -> np.ndarray:
-        return self._traj().q_rad
+    def __getattr__(self, name: str) -> object:
+        # Shorthands for the trajectory's fields (result.q_rad, result.metrics, ...); an
+        # AttributeError when the result has no trajectory.
+        if name in _TRAJECTORY_FIELDS:
+            return getattr(self._traj(), name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
-    @property
-    def qdot_rad_s(self) -> np.ndarray:
-        return self._traj().qdot_rad_s
 
-    @property
-    def qddot_rad_s2(self) -> np.ndarray:
-        return self._traj().qddot_rad_s2
-
-    @property
-    def base_pose_world(self) -> np.ndarray:
-        return self._traj().base_pose_world
-
-    @property
-    def base_cmd(self) -> np.ndarray:
-        return self._traj().base_cmd
-
-    @property
-    def ee_position_world_m(self) -> np.ndarray:
-        return self._traj().ee_position_world_m
-
-    @property
-    def ee_orientation_xyzw(self) -> np.ndarray:
-        return self._traj().ee_orientation_xyzw
-
-    @property
-    def metrics(self) -> Metrics:
-        return self._traj().metrics
+_TRAJECTORY_FIELDS = frozenset(f.name for f in fields(Trajectory)) - {"t_s"}

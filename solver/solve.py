@@ -30,10 +30,17 @@ import numpy as np
 from robots.frames import laps, matrix_to_quat_xyzw
 from robots.model import RobotModel
 from solver.budget import Budget, StopCallback
-from solver.clearance import clearance_report, worst_shortfall_m
+from solver.clearance import (
+    DENSE_STEPS,
+    binding_clearance,
+    clearance_report,
+    dense_motion,
+    targets_in_obstacles,
+    worst_shortfall_m,
+)
 from solver.explain import binding_limits, failure_hints, unreachable_targets
 from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
-from solver.metrics import check_plan, compute_metrics, ee_poses_world
+from solver.metrics import between_sample_errors, check_plan, compute_metrics, ee_poses_world
 from solver.problem import Boundary, PlanningProblem
 from solver.result import (
     Attempt,
@@ -95,8 +102,12 @@ class _Run:
 
     def finish(self, result: PlanResult, warm_started: bool = False) -> PlanResult:
         notes = "".join(f" [{n}]" for n in self.notes)
+        traj = result.trajectory
+        if traj is not None:
+            traj = _with_dense_metrics(self.problem, traj)
         return dataclasses.replace(
-            result, message=result.message + notes, attempts=tuple(self.attempts),
+            result, trajectory=traj, message=result.message + notes,
+            attempts=tuple(self.attempts),
             iterations=sum(a.iterations for a in self.attempts),
             guess_time_s=self.guess_time_s, build_time_s=self.budget.build_s,
             solve_time_s=self.budget.spent_s(), warm_started=warm_started)
@@ -134,6 +145,9 @@ class Planner:
         unreachable = unreachable_targets(problem)
         if unreachable is not None:
             return _no_plan(problem, Status.UNREACHABLE, unreachable, budget)
+        inside = targets_in_obstacles(problem)
+        if inside is not None:
+            return _no_plan(problem, Status.IN_COLLISION, inside, budget)
         run = _Run(problem, budget)
         key = StructureKey.of(problem)
         if warm_start is not None and warm_start.key == key:  # another shape cannot seed it
@@ -370,7 +384,8 @@ def _no_plan(problem: PlanningProblem, status: Status, why: Diagnostic,
 def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
                 ) -> tuple[Trajectory, np.ndarray, tuple[Diagnostic, ...]]:
     """The motion of the NLP point ``w`` with its end-effector poses and metrics, the
-    end-effector rotations (N+1, 3, 3) in the world, and where it falls short of clearance."""
+    end-effector rotations (N+1, 3, 3) in the world, and where it falls short of clearance
+    at the samples and midpoints (the instants the NLP constrains)."""
     n = tr.n
     X, U = tr.unpack(w)
     q, qd, base = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
@@ -378,12 +393,25 @@ def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
     qdd = np.vstack([U[:, :n], after[:n]])
     cmd = np.vstack([U[:, n:], after[n:]])
     p_ee, R_ee = ee_poses_world(problem.robot, q, base)
-    clearance = clearance_report(problem, q, qd, qdd, base, cmd)
+    clearance = clearance_report(problem, q, qd, qdd, base, cmd, steps=2)
     metrics = dataclasses.replace(compute_metrics(problem, q, qd, qdd, base, p_ee, R_ee),
                                   clearance_min_m=clearance.min_m,
                                   clearance_pair=clearance.pair, clearance_t_s=clearance.t_s)
     return Trajectory(problem.t_s, q, qd, qdd, base, cmd, p_ee, matrix_to_quat_xyzw(R_ee),
                       metrics), R_ee, clearance.shortfalls
+
+
+def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory) -> Trajectory:
+    """The returned plan's metrics from a dense evaluation of its exact motion (once a plan:
+    at 2400 samples it costs ~0.4 s): clearance and tracking between the samples."""
+    args = (traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2, traj.base_pose_world, traj.base_cmd)
+    clearance = clearance_report(problem, *args)
+    pos, ori = between_sample_errors(problem, *dense_motion(problem.t_s, *args, DENSE_STEPS))
+    metrics = dataclasses.replace(traj.metrics, position_error_between_max_m=pos,
+                                  orientation_error_between_max_deg=ori,
+                                  clearance_min_m=clearance.min_m,
+                                  clearance_pair=clearance.pair, clearance_t_s=clearance.t_s)
+    return dataclasses.replace(traj, metrics=metrics)
 
 
 def _result(problem: PlanningProblem, tr: Transcription, w: np.ndarray, status: Status,
@@ -406,6 +434,8 @@ def _result(problem: PlanningProblem, tr: Transcription, w: np.ndarray, status: 
             why = f"time budget of {problem.max_solve_time_s:g} s spent"
         problems += failure_hints(problem, start.ik_error_m)
         problems += binding_limits(problem, traj.qdot_rad_s, traj.qddot_rad_s2, traj.base_cmd)
+        problems += binding_clearance(problem, traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2,
+                                      traj.base_pose_world, traj.base_cmd)
         detail = "; ".join(d.message for d in problems[:4])
         message = f"{why} (Ipopt: {ipopt_status})" + (f": {detail}" if detail else "")
         if solved:

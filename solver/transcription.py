@@ -35,9 +35,12 @@ import numpy as np
 from robots.frames import unicycle_step_sx
 from robots.model import RobotModel
 from solver.clearance import ClearanceKey, ClearanceModel
-from solver.problem import OrientationMode, PlanningProblem, TrackingMode
+from solver.problem import OrientationMode, PlanningProblem, TrackingMode, midpoint_references
 
 INF = float("inf")
+
+# The tracking tolerance at each interval's midpoint, as a multiple of the samples' own.
+BETWEEN_SAMPLES_TOLERANCE_FACTOR = 2.0
 
 # Only for CasADi's own derivatives (``block_derivatives=False``, the tests' reference).
 EXPAND_MAX_INTERVALS = 600
@@ -88,13 +91,14 @@ class StructureKey:
     tracking: TrackingMode
     cyclic: bool
     clearance: ClearanceKey = ClearanceKey()
+    between_samples: bool = False  # exact tracking at each interval's midpoint too
 
     @staticmethod
     def of(problem: PlanningProblem) -> StructureKey:
         assert problem.orientation is not None
         return StructureKey(problem.robot.name, problem.n_intervals, problem.orientation,
                             problem.tracking.mode, bool(problem.cyclic),
-                            ClearanceKey.of(problem))
+                            ClearanceKey.of(problem), bool(problem.tracking.between_samples))
 
 
 @dataclass(frozen=True)
@@ -102,8 +106,9 @@ class _StageSymbols:
     """The SX pieces of one stage that the block derivatives are built from.
 
     ``node_rows``: the constraint rows at a node (tracking in exact mode, then clearance), a
-    function of the state; ``mid_rows``: the clearance rows at the interval's midpoint state,
-    a function of the state, control and step.
+    function of the state; ``mid_rows``: the rows at the interval's midpoint state (tracking
+    against the request's interpolant there, then clearance), a function of the state,
+    control and step; the first ``n_mid_curved`` of them keep their curvature.
     """
 
     xs: ca.SX
@@ -116,10 +121,13 @@ class _StageSymbols:
     wts: ca.SX
     ori_scale: ca.SX
     obs: ca.SX
+    p_mid: ca.SX
+    R9_mid: ca.SX
     node_cost: ca.SX
     ctrl_cost: ca.SX
     track: list[ca.SX]
     mid_rows: ca.SX
+    n_mid_curved: int
     step: ca.Function
 
 
@@ -138,6 +146,8 @@ class _NLPSymbols:
     node_wt: ca.MX
     ori_scale: ca.MX
     obs: ca.MX
+    P_mid: ca.MX  # 3 x N: the reference at each interval's midpoint (linear interpolant)
+    R_mid: ca.MX  # 9 x N: the reference rotation there (slerp), column-major
     p: ca.MX
 
 
@@ -196,10 +206,11 @@ class Transcription:
         self._u_start = np.arange(N) * stride + self.nx
         self.has_ori = self.key.orientation is not OrientationMode.FREE
         self.exact = self.key.tracking is TrackingMode.EXACT
+        self.between = self.exact and self.key.between_samples
 
     def _stage_symbols(self, kin: RobotModel) -> _StageSymbols:
         """The SX functions of one stage, inlined at every stage (see :class:`_StageSymbols`)."""
-        n, key = self.n, self.key
+        n = self.n
         xs = ca.SX.sym("x", self.nx)
         us = ca.SX.sym("u", self.nu)
         hs = ca.SX.sym("h")
@@ -209,22 +220,9 @@ class Transcription:
                             unicycle_step_sx(pose, v, om, hs))
         step = ca.Function("step", [xs, us, hs], [x_next])
 
-        p_base, R_base = kin.fk_base(q)
-        c, s = ca.cos(pose[2]), ca.sin(pose[2])
-        Rz = ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
-        p_world = ca.vertcat(pose[0], pose[1], 0) + Rz @ p_base
-        R_world = Rz @ R_base
         p_ref = ca.SX.sym("p_ref", 3)
         R9 = ca.SX.sym("R9", 9)
-        R_ref = ca.reshape(R9, 3, 3)
-        ep = p_world - p_ref
-        if key.orientation is OrientationMode.FULL:
-            # 3 - tr(Rd^T R) = 2 (1 - cos angle): zero only at the target, no 180-degree twin.
-            eo = 3.0 - ca.sum1(ca.sum2(R_ref * R_world))
-        elif key.orientation is OrientationMode.TOOL_AXIS:
-            eo = 1.0 - ca.dot(R_ref[:, 2], R_world[:, 2])
-        else:
-            eo = ca.SX(0)
+        ep, eo = self._tracking_errors(kin, xs, p_ref, R9)
         wts_s = ca.SX.sym("wts", 5)
         qref_s = ca.SX.sym("qref", n)
         nw_s = ca.SX.sym("nw")
@@ -236,16 +234,43 @@ class Transcription:
         ctrl_cost = hs * (wts_s[0] * ca.sumsqr(us[:n])
                           + wts_s[1] * (us[n] ** 2 + wts_s[3] * us[n + 1] ** 2))
         track = ([ep, eo] if self.has_ori else [ep]) if self.exact else []
-        mid_rows = ca.SX(0, 1)
+        half = 0.5 * hs
+        x_mid = ca.vertcat(q + qd * half + 0.5 * qdd * half * half, qd + qdd * half,
+                           unicycle_step_sx(pose, v, om, half))
+        p_mid = ca.SX.sym("p_mid", 3)
+        R9_mid = ca.SX.sym("R9_mid", 9)
+        mid: list[ca.SX] = []
+        if self.between:
+            ep_m, eo_m = self._tracking_errors(kin, x_mid, p_mid, R9_mid)
+            mid = [ep_m, eo_m] if self.has_ori else [ep_m]
+        n_mid_curved = sum(int(m.numel()) for m in mid)
         if self.clearance.n_nlp_rows:
             clr = self.clearance.nlp_function()
             track.append(clr(xs, obs))
-            half = 0.5 * hs
-            x_mid = ca.vertcat(q + qd * half + 0.5 * qdd * half * half, qd + qdd * half,
-                               unicycle_step_sx(pose, v, om, half))
-            mid_rows = clr(x_mid, obs)
-        return _StageSymbols(xs, us, hs, p_ref, R9, qref_s, nw_s, wts_s, os_s, obs, node_cost,
-                             ctrl_cost, track, mid_rows, step)
+            mid.append(clr(x_mid, obs))
+        mid_rows = ca.vertcat(*mid) if mid else ca.SX(0, 1)
+        return _StageSymbols(xs, us, hs, p_ref, R9, qref_s, nw_s, wts_s, os_s, obs, p_mid,
+                             R9_mid, node_cost, ctrl_cost, track, mid_rows, n_mid_curved, step)
+
+    def _tracking_errors(self, kin: RobotModel, x: ca.SX, p_ref: ca.SX, R9: ca.SX
+                         ) -> tuple[ca.SX, ca.SX]:
+        """Position error (3, m, world) and orientation error of the end effector at state x."""
+        n = self.n
+        pose = x[2 * n:]
+        p_base, R_base = kin.fk_base(x[:n])
+        c, s = ca.cos(pose[2]), ca.sin(pose[2])
+        Rz = ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+        p_world = ca.vertcat(pose[0], pose[1], 0) + Rz @ p_base
+        R_world = Rz @ R_base
+        R_ref = ca.reshape(R9, 3, 3)
+        if self.key.orientation is OrientationMode.FULL:
+            # 3 - tr(Rd^T R) = 2 (1 - cos angle): zero only at the target, no 180-degree twin.
+            eo = 3.0 - ca.sum1(ca.sum2(R_ref * R_world))
+        elif self.key.orientation is OrientationMode.TOOL_AXIS:
+            eo = 1.0 - ca.dot(R_ref[:, 2], R_world[:, 2])
+        else:
+            eo = ca.SX(0)
+        return p_world - p_ref, eo
 
     def _nlp_symbols(self) -> _NLPSymbols:
         """The decision vector and parameters.
@@ -267,12 +292,20 @@ class Transcription:
         node_wt = ca.MX.sym("node_wt", 1, N + 1)  # trapezoid weights of the nodes, seconds
         ori_scale = ca.MX.sym("ori_scale")  # m^2 per unit of e_ori in the weighted cost
         obs = ca.MX.sym("clearance", self.clearance.n_nlp_par)
+        mid_n = N if self.between else 0
+        P_mid = ca.MX.sym("P_mid", 3, mid_n)
+        R_mid = ca.MX.sym("R_mid", 9, mid_n if self.has_ori else 0)
         p = ca.vertcat(ca.vec(h), ca.vec(P_ref),
                        ca.vec(R_refs) if self.has_ori else ca.MX(0, 1), wts, ca.vec(node_wt),
-                       ori_scale, ca.vec(Q_ref), obs)
+                       ori_scale, ca.vec(Q_ref), obs, ca.vec(P_mid), ca.vec(R_mid))
+        eye = ca.vec(ca.DM.eye(3))
         if not self.has_ori:
-            R_refs = ca.repmat(ca.vec(ca.DM.eye(3)), 1, N + 1)
-        return _NLPSymbols(w, Xs, Us, h, P_ref, R_refs, wts, Q_ref, node_wt, ori_scale, obs, p)
+            R_refs = ca.repmat(eye, 1, N + 1)
+            R_mid = ca.repmat(eye, 1, N)
+        if not self.between:  # unused by any row: placeholders of the mapped shapes
+            P_mid, R_mid = ca.MX.zeros(3, N), ca.repmat(eye, 1, N)
+        return _NLPSymbols(w, Xs, Us, h, P_ref, R_refs, wts, Q_ref, node_wt, ori_scale, obs,
+                           P_mid, R_mid, p)
 
     def _cost(self, st: _StageSymbols, sym: _NLPSymbols) -> ca.MX:
         N = self.N
@@ -317,10 +350,19 @@ class Transcription:
         rows += nx * N
         n_mid = int(st.mid_rows.numel())
         self.g_mid = np.zeros((N, 0), dtype=int)
+        self.g_mid_pos = np.zeros((N, 0), dtype=int)
+        self.g_mid_ori = np.zeros(0, dtype=int)
+        self.g_mid_clr = np.zeros((N, 0), dtype=int)
         if n_mid:
-            mid_fn = ca.Function("mid_g", [st.xs, st.us, st.hs, st.obs], [st.mid_rows]).map(N)
-            g.append(ca.vec(mid_fn(Xs[:, :N], Us, sym.h, sym.obs)))
+            mid_fn = ca.Function("mid_g", [st.xs, st.us, st.hs, st.p_mid, st.R9_mid, st.obs],
+                                 [st.mid_rows]).map(N)
+            g.append(ca.vec(mid_fn(Xs[:, :N], Us, sym.h, sym.P_mid, sym.R_mid, sym.obs)))
             self.g_mid = rows + np.arange(N)[:, None] * n_mid + np.arange(n_mid)[None, :]
+            if self.between:
+                self.g_mid_pos = self.g_mid[:, :3]
+                if self.has_ori:
+                    self.g_mid_ori = self.g_mid[:, 3]
+            self.g_mid_clr = self.g_mid[:, st.n_mid_curved:]
             rows += n_mid * N
         # Base accelerations on successive commands (bounds scale with time).
         self.g_acc = np.zeros((max(N - 1, 0), 2), dtype=int)
@@ -389,11 +431,14 @@ class Transcription:
         node_in = [s.p_ref, s.R9, s.qref, s.node_wt, s.wts, s.ori_scale, s.obs]
         tracked = (ca.dot(lam_tr[:n_curved], node[:n_curved]) if n_curved else ca.SX(0))
         L_stage = sigma * (s.node_cost + s.ctrl_cost) + tracked + ca.dot(lam_dyn, defect)
+        if s.n_mid_curved:
+            k = s.n_mid_curved
+            L_stage += ca.dot(lam_mid[:k], s.mid_rows[:k])
         L_last = sigma * s.node_cost + tracked
         H_stage = ca.triu(ca.hessian(L_stage, z)[0])
         H_last = ca.triu(ca.hessian(L_last, xs)[0])
-        f_stage = ca.Function("hess_stage", [xs, us, hs, *node_in, sigma, lam_tr, lam_dyn,
-                                             lam_mid], [H_stage.nz[:]])
+        f_stage = ca.Function("hess_stage", [xs, us, hs, *node_in, s.p_mid, s.R9_mid, sigma,
+                                             lam_tr, lam_dyn, lam_mid], [H_stage.nz[:]])
         f_last = ca.Function("hess_last", [xs, *node_in, sigma, lam_tr], [H_last.nz[:]])
 
         lam_f = ca.MX.sym("lam_f")
@@ -405,7 +450,8 @@ class Transcription:
         last = [a[:, N] for a in nodes]
         shared = [sym.wts, sym.ori_scale, sym.obs]
         H_nz = ca.vertcat(
-            ca.vec(f_stage.map(N)(Xk, Uk, sym.h, *first, *shared, lam_f, Lt[:, :N], Ld, Lm)),
+            ca.vec(f_stage.map(N)(Xk, Uk, sym.h, *first, *shared, sym.P_mid, sym.R_mid, lam_f,
+                                  Lt[:, :N], Ld, Lm)),
             f_last(X_N, *last, *shared, lam_f, Lt[:, N]))
         sp_H = ca.diagcat(*([H_stage.sparsity()] * N), H_last.sparsity())
         return ca.Function("nlp_hess_l", [sym.w, sym.p, lam_f, lam_g], [ca.MX(sp_H, H_nz)],
@@ -441,11 +487,12 @@ class Transcription:
         vals.append(ca.vec(ca.repmat(1.0 / sym.h, nx, 1)))
         if s.mid_rows.numel():
             J_mid = ca.jacobian(s.mid_rows, z)
-            f_jmid = ca.Function("jac_mid", [xs, us, hs, s.obs], [J_mid.nz[:]])
+            f_jmid = ca.Function("jac_mid", [xs, us, hs, s.p_mid, s.R9_mid, s.obs],
+                                 [J_mid.nz[:]])
             r, c = (np.array(v) for v in J_mid.sparsity().get_triplet())
             rows.append((self.g_mid[:, :1] + r[None, :]).ravel())
             cols.append((self._x_start[:N, None] + c[None, :]).ravel())
-            vals.append(ca.vec(f_jmid.map(N)(Xk, Uk, sym.h, sym.obs)))
+            vals.append(ca.vec(f_jmid.map(N)(Xk, Uk, sym.h, sym.P_mid, sym.R_mid, sym.obs)))
         const_r, const_c, const_v = self._linear_entries()
         if const_r.size:
             rows.append(const_r)
@@ -530,6 +577,11 @@ class Transcription:
                   node_wt, np.array([ori_scale]), np.asarray(q_posture, dtype=float).ravel(),
                   self.clearance.nlp_parameters(problem)
                   if self.clearance.n_nlp_par else np.zeros(0)]
+        if self.between:
+            p_mid, R_mid = midpoint_references(problem)
+            parts.append(p_mid.ravel())  # node by node: column-major of 3 x N
+            if self.has_ori:
+                parts.append(np.stack([Rk.ravel(order="F") for Rk in R_mid]).ravel())
         return np.concatenate(parts)
 
     def bounds(self, problem: PlanningProblem, winding: int
@@ -577,12 +629,25 @@ class Transcription:
                          else 1.0 - np.cos(tol))
                 lbg[self.g_ori] = -INF
                 ubg[self.g_ori] = bound
+        if self.between:
+            # Between samples, twice the tolerance: the motion may round a corner that the
+            # request's piecewise-linear interpolant turns at a sample (the triangle's corners
+            # plan at the samples' own tolerance nowhere near its 0.2 s samples).
+            wide = BETWEEN_SAMPLES_TOLERANCE_FACTOR
+            lbg[self.g_mid_pos] = wide * lbg[self.g_pos[:-1]]
+            ubg[self.g_mid_pos] = wide * ubg[self.g_pos[:-1]]
+            if self.has_ori:
+                tol = 0.995 * wide * np.radians(problem.tracking.orientation_tolerance_deg)
+                lbg[self.g_mid_ori] = -INF
+                ubg[self.g_mid_ori] = (2.0 * (1.0 - np.cos(tol))
+                                       if self.key.orientation is OrientationMode.FULL
+                                       else 1.0 - np.cos(tol))
         if self.clearance.n_nlp_rows:
             nodes, mids = self.clearance.lower_bounds(problem)
             lbg[self.g_clr] = nodes
             ubg[self.g_clr] = INF
-            lbg[self.g_mid] = mids
-            ubg[self.g_mid] = INF
+            lbg[self.g_mid_clr] = mids
+            ubg[self.g_mid_clr] = INF
         if N >= 2:
             h_mid = 0.5 * (h[:-1] + h[1:])
             a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])

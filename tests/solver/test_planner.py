@@ -30,7 +30,7 @@ from solver.guess import (
     initial_guess,
 )
 from solver.metrics import ee_poses_world
-from solver.problem import rotation_angle_deg
+from solver.problem import Collision, rotation_angle_deg
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
 from solver.tuning import TUNING
@@ -260,9 +260,11 @@ def test_a_long_trajectory_planned_coarse_to_fine_holds_every_constraint() -> No
 
 
 def _saved_case(name: str) -> PlanningProblem:
-    """A robustness case saved under bench/cases, as the benchmark plans it (60 s budget)."""
+    """A robustness case saved under bench/cases, as the benchmark planned it when it was
+    saved: 60 s budget, no collision rows (they pin the last resorts, which the collision
+    rows do not change; collision-aware robustness is bench/ROBUSTNESS.md's)."""
     case = Case.load(Path(__file__).parents[2] / "bench" / "cases" / f"{name}.json")
-    return case.problem(max_solve_time_s=60.0)
+    return case.problem(max_solve_time_s=60.0, collision=Collision(enabled=False))
 
 
 def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_last() -> None:

@@ -1,0 +1,154 @@
+"""Collision-aware plans: the robot's own body, itself, the floor and obstacles of each shape.
+
+Plans are judged twice: by the planner's own sphere model (``metrics.clearance_min_m``) and by
+the independent exact check on the URDF's shapes (``evaluation.clearance``, coal at 1 kHz)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from app.convert import result_to_body
+from evaluation.clearance import check_plan
+from robots.frames import matrix_to_quat_xyzw
+from robots.model import load_robot
+from solver import PlanningProblem, Status, plan
+from solver.clearance import (
+    ClearanceKey,
+    ClearanceModel,
+    obstacle_distance_m,
+    obstacle_parameters,
+)
+from solver.problem import Collision, Environment, Obstacle, ObstacleShape, OrientationMode
+from solver.trajectories import SEED_TRAJECTORIES
+
+TOOL_DOWN = matrix_to_quat_xyzw(np.diag([1.0, -1.0, -1.0]))
+TABLE = Obstacle(ObstacleShape.BOX, (1.2, 0.0, 0.35), size_m=(1.2, 0.8, 0.7))
+
+
+def _edge_print(environment: Environment, robot: str = "ur5e_mir100_tool150"
+                ) -> PlanningProblem:
+    """The table example's path: 0.8 m along the table's near edge, nozzle down, rest to rest."""
+    t = np.linspace(0.0, 20.0, 101)
+    s = 0.5 - 0.5 * np.cos(np.pi * t / 20.0)
+    p = np.column_stack([0.8 + 0.8 * s, np.full(t.size, -0.22),
+                         0.72 + 0.03 * np.sin(8 * np.pi * s)])
+    return PlanningProblem(t, p, np.repeat(TOOL_DOWN[None], t.size, axis=0),
+                           robot=load_robot(robot), orientation=OrientationMode.TOOL_AXIS,
+                           environment=environment)
+
+
+def _exact(problem: PlanningProblem, result, environment: dict, **thresholds: float):
+    _, body = result_to_body(result, problem)
+    return check_plan(body, problem.robot.name, environment, **thresholds)
+
+
+def test_a_print_beside_a_table_keeps_the_margin_from_it_everywhere() -> None:
+    problem = _edge_print(Environment(obstacles=(TABLE,)))
+    r = plan(problem)
+    assert r.success, r.message
+    m = r.metrics
+    # The sphere model at samples and between them, the nozzle's task contact left out.
+    assert m.clearance_min_m >= 0.02 - 1e-3, (m.clearance_min_m, m.clearance_pair)
+    exact = _exact(problem, r, {"floor": True, "obstacles": [
+        {"shape": "box", "center": [1.2, 0.0, 0.35], "size": [1.2, 0.8, 0.7], "yaw": 0.0}]},
+        clearance_m=0.02, tool_clearance_m=-1.0)
+    assert exact.ok, exact.violations[:3]
+
+
+def _lane_obstacle(free: PlanningProblem, r_free, shape: ObstacleShape) -> Obstacle:
+    """An obstacle in the free plan's base lane half way, on the side away from the path."""
+    k = free.t_s.size // 2
+    x, y, _ = r_free.base_pose_world[k]
+    away = np.sign(y - free.positions_world_m[k, 1])
+    if shape is ObstacleShape.CYLINDER:  # a pillar
+        return Obstacle(shape, (float(x), float(y + 0.4 * away), 1.0), radius_m=0.1,
+                        height_m=2.0)
+    return Obstacle(shape, (float(x), float(y + 0.5 * away), 0.2), radius_m=0.2)  # a ball
+
+
+@pytest.mark.parametrize("shape", [ObstacleShape.CYLINDER, ObstacleShape.SPHERE])
+def test_the_base_drives_around_an_obstacle_in_its_lane(shape: ObstacleShape) -> None:
+    free = _edge_print(Environment())
+    r_free = plan(free)
+    assert r_free.success, r_free.message
+    obstacle = _lane_obstacle(free, r_free, shape)
+    problem = dataclasses.replace(free, environment=Environment(obstacles=(obstacle,)))
+    model = ClearanceModel(free.robot, ClearanceKey.of(problem))
+    X_free = np.hstack([r_free.q_rad, r_free.qdot_rad_s, r_free.base_pose_world])
+    assert model.distances_m(problem, X_free).min() < 0.0  # the free plan runs into it
+    r = plan(problem)
+    assert r.success, r.message
+    assert r.metrics.clearance_min_m >= 0.02 - 1e-3
+    spec = {"shape": shape.value, "center": list(obstacle.center_m), "radius": obstacle.radius_m}
+    if shape is ObstacleShape.CYLINDER:
+        spec["height"] = obstacle.height_m
+    exact = _exact(problem, r, {"floor": True, "obstacles": [spec]}, clearance_m=0.02,
+                   tool_clearance_m=-1.0)
+    assert exact.ok, exact.violations[:3]
+
+
+def test_a_path_inside_an_obstacle_fails_at_once_naming_the_obstacle_and_times() -> None:
+    crate = Obstacle(ObstacleShape.BOX, (1.2, -0.2, 0.6), size_m=(2.4, 1.4, 1.2))
+    problem = _edge_print(Environment(obstacles=(TABLE, crate)))
+    r = plan(problem)
+    assert r.status is Status.IN_COLLISION and not r.has_trajectory
+    (why,) = r.diagnostics
+    assert "obstacle 1" in why.message and why.kind == "in_collision"
+    assert why.t_s[0] == pytest.approx(0.0) and why.value > why.limit > 0
+    assert r.solve_time_s < 1.0
+
+
+def test_a_plan_in_collision_names_the_pair_and_when() -> None:
+    # A pillar the base cannot get past within its speed limits: every guess runs into it.
+    pillar = Obstacle(ObstacleShape.CYLINDER, (1.2, -0.9, 1.0), radius_m=0.3, height_m=2.0)
+    table = Obstacle(ObstacleShape.BOX, (1.2, 0.0, 0.35), size_m=(3.0, 0.8, 0.7))
+    problem = dataclasses.replace(_edge_print(Environment(obstacles=(table, pillar))),
+                                  max_solve_time_s=6.0)
+    r = plan(problem)
+    assert not r.success
+    named = [d for d in r.diagnostics if d.kind in ("clearance", "binding_clearance")]
+    assert named and "obstacle" in named[0].message, r.message
+    assert named[0].t_s and named[0].value < 2e-3
+
+
+def test_collision_off_plans_as_before_and_still_reports_its_clearance() -> None:
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    r = plan(PlanningProblem(t, p, o, cyclic=True, collision=Collision(enabled=False)))
+    assert r.success and r.iterations == 38  # the iterations of the plan without clearance
+    assert r.metrics.clearance_min_m is not None and r.metrics.clearance_pair
+
+
+@pytest.mark.parametrize("shape, kwargs, point, expected", [
+    (ObstacleShape.BOX, {"size_m": (2.0, 1.0, 1.0), "yaw_rad": np.pi / 2}, (0.0, 1.5, 0.0), 0.5),
+    (ObstacleShape.SPHERE, {"radius_m": 0.5}, (0.0, 0.0, 2.0), 1.5),
+    (ObstacleShape.CYLINDER, {"radius_m": 0.5, "height_m": 2.0}, (1.5, 0.0, 2.0), np.sqrt(2.0)),
+])
+def test_obstacle_distances_are_exact(shape, kwargs, point, expected) -> None:
+    o = Obstacle(shape, (0.0, 0.0, 0.0), **kwargs)
+    assert obstacle_distance_m(o, np.array([point]))[0] == pytest.approx(expected, abs=1e-12)
+
+
+def test_the_smooth_nlp_rows_never_claim_more_room_than_there_is() -> None:
+    # A random cloud of states near a box, sphere and cylinder: the soft-minimum group value
+    # (what the NLP keeps >= 0) is never above the exact smallest slack of its rows.
+    kin = load_robot("ur5e_mir100")
+    env = Environment(obstacles=(
+        Obstacle(ObstacleShape.BOX, (0.8, 0.3, 0.5), size_m=(0.4, 0.3, 0.2), yaw_rad=0.4),
+        Obstacle(ObstacleShape.SPHERE, (0.2, -0.7, 1.0), radius_m=0.2),
+        Obstacle(ObstacleShape.CYLINDER, (-0.9, 0.4, 0.8), radius_m=0.15, height_m=1.6)))
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    problem = PlanningProblem(t, p, o, cyclic=True, robot=kin, environment=env)
+    model = ClearanceModel(kin, ClearanceKey.of(problem))
+    rng = np.random.default_rng(3)
+    states = np.zeros((200, 15))
+    states[:, :6] = rng.uniform(-np.pi, np.pi, (200, 6))
+    states[:, 12:] = rng.uniform([-0.5, -0.5, -np.pi], [0.5, 0.5, np.pi], (200, 3))
+    par = model.nlp_parameters(problem)
+    groups = np.asarray(model.nlp_function().map(200)(states.T, par)).T
+    slack = model.distances_m(problem, states) - model.margins_m(problem)  # gap less margin
+    for g, idx in enumerate(model.groups()):
+        assert np.all(groups[:, g] <= slack[:, idx].min(axis=1) + 1e-9)
+    assert obstacle_parameters(env.obstacles).size == 30
