@@ -426,6 +426,8 @@ def _report(args: argparse.Namespace) -> int:
     from evaluation import report
 
     argv = ["--out", args.out] + (["--quick"] if args.quick else [])
+    if args.physics is not None:
+        argv.append("--physics" if args.physics else "--no-physics")
     return int(report.main(argv))
 
 
@@ -520,6 +522,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="the evaluation report against the seed's method")
     p.add_argument("--out", required=True, help="directory for report.md, report.json, PNGs")
     p.add_argument("--quick", action="store_true", help="skip the slow SLSQP baseline (CI)")
+    p.add_argument("--physics", action=argparse.BooleanOptionalAction, default=None,
+                   help="the MuJoCo replay (default: in the full report, not with --quick)")
     p.set_defaults(func=_report)
 
     _add_export_command(sub)

@@ -104,9 +104,12 @@ class RobotSpec:
 # Joint acceleration default: pi rad/s^2 (180 deg/s^2). UR publishes no hard joint acceleration
 # limit; URScript's movej default is 1.4 rad/s^2 and the hardware does far more, so pi binds only
 # on aggressive paths while keeping commands gentle on the gearboxes.
+# Joint positions: the UR's own ranges, +-2 pi for every joint but the elbow (+-pi). The
+# thesis' +-pi stays available through a request's limits; with it, plans parked joints on
+# the bound (the infinity's shoulder_pan at pi) where a turn of 2 pi was free.
 _UR_LIMITS = Limits(
-    q_min_rad=(-math.pi,) * 6,
-    q_max_rad=(math.pi,) * 6,
+    q_min_rad=(-2 * math.pi, -2 * math.pi, -math.pi, -2 * math.pi, -2 * math.pi, -2 * math.pi),
+    q_max_rad=(2 * math.pi, 2 * math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi),
     qdot_max_rad_s=(math.pi,) * 6,
     qddot_max_rad_s2=(math.pi,) * 6,
 )

@@ -79,6 +79,9 @@ def compute_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.
         base_rotation_rad=float(np.sum(np.abs(np.diff(base_pose_world[:, 2])))),
         manipulability_min=float(np.min(manip)),
         manipulability_mean=float(np.mean(manip)),
+        # UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0.
+        wrist_singularity_margin_min=float(np.min(np.abs(np.sin(q_rad[:, 4])))),
+        elbow_singularity_margin_min=float(np.min(np.abs(np.sin(q_rad[:, 2])))),
         cyclic_residual=cyc,
         max_lateral_velocity_m_s=float(np.max(np.abs(lateral))) if lateral.size else 0.0,
         joint_limit_violation_rad=violation,

@@ -76,6 +76,8 @@ class Metrics:
     base_rotation_rad: float  # total |dphi|
     manipulability_min: float
     manipulability_mean: float
+    wrist_singularity_margin_min: float  # min |sin q5| over the samples (0: singular)
+    elbow_singularity_margin_min: float  # min |sin q3|
     cyclic_residual: float | None  # max |state(t_N) - state(t_0)| (phi modulo 2 pi)
     max_lateral_velocity_m_s: float  # from the poses: nonholonomic residual
     joint_limit_violation_rad: float  # >= 0; 0 when every q is inside its limits
