@@ -1,7 +1,7 @@
 """Robustness benchmark: plan seeded random cases, re-check every returned plan, write JSON.
 
     python -m bench.robustness --cases 200 --out bench/results/robustness.json
-    python -m bench.robustness --quick            # 12 small cases, a couple of minutes
+    python -m bench.robustness --quick            # 19 small cases, a couple of minutes
     python -m bench.robustness --only 017,045     # re-run some cases of the suite
 
 Cases come from ``evaluation.generate.generate_cases(n, seed)`` (reachable ones in exact tracking
@@ -10,7 +10,15 @@ with ``solver.plan``; a returned plan (``success``) is re-checked independently 
 ``evaluation.recheck.plan_violations``. A reachable case counts as solved when the plan succeeds
 and passes the re-check; an unreachable case counts as correct when it comes back as
 ``Status.UNREACHABLE`` naming exactly its offending time stamps. Every failure must carry a
-reason (a message and at least one diagnostic). Rows are appended to ``<out>.jsonl`` as they
+reason (a message and at least one diagnostic).
+
+Collision avoidance is on (the default) and each case's ``environment`` (tables, pillars, balls,
+boxes of the scene kinds) goes into its problem. Every returned plan is also checked for
+clearance by ``evaluation.clearance.check_plan`` (coal on the URDF's collision shapes, 1 kHz and
+at every sample, no code shared with the planner) on the service's JSON of the plan: the
+request's ``clearance_m`` from the robot's body, the floor and the obstacles, the request's
+``tool_clearance_m`` for the tool, 0 between arm links. A reachable case counts as solved only
+when that check passes too. Rows are appended to ``<out>.jsonl`` as they
 finish, so a long run can be watched and a crash loses nothing.
 """
 
@@ -29,9 +37,11 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.generate import Case, generate_case, generate_cases
+from app.convert import result_to_body
+from evaluation.clearance import check_plan
+from evaluation.generate import ROBOT, SCENE_KINDS, Case, generate_case, generate_cases
 from evaluation.recheck import plan_violations
-from solver import Status, plan
+from solver import PlanningProblem, PlanResult, Status, plan
 
 BUCKETS = ((50, 100), (101, 300), (301, 1000), (1001, 3000))
 
@@ -77,10 +87,18 @@ def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
             violations = [f"re-check raised {type(exc).__name__}: {exc}"]
     row["recheck"] = violations
     row["recheck_passed"] = None if violations is None else not violations
+    if r.has_trajectory:
+        row["planner_clearance"] = {"min_m": r.metrics.clearance_min_m,
+                                    "pair": r.metrics.clearance_pair,
+                                    "t_s": r.metrics.clearance_t_s}
+    row["clearance"] = exact_clearance(case, problem, r) if r.success else None
+    row["clearance_passed"] = None if row["clearance"] is None else row["clearance"]["passed"]
     if case.expect == "reachable":
-        row["solved"] = bool(r.success and not violations)
+        row["solved"] = bool(r.success and not violations and row["clearance_passed"])
         if r.success and violations:
             row["failure_reason"] = "recheck: " + "; ".join(violations)
+        elif r.success and not row["clearance_passed"]:
+            row["failure_reason"] = "clearance: " + row["clearance"]["summary"]
         elif not r.success:
             kinds = sorted({d.kind for d in r.diagnostics})
             row["failure_reason"] = r.status.value + (f" ({', '.join(kinds)})" if kinds else "")
@@ -96,6 +114,35 @@ def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
             row["failure_reason"] = (f"expected unreachable, got {r.status.value}"
                                      + ("" if stamps_ok else " (time stamps differ)"))
     return row
+
+
+def exact_clearance(case: Case, problem: PlanningProblem, result: PlanResult,
+                    max_violations: int = 5) -> dict:
+    """The exact clearance check of a returned plan (see the module doc), as a JSON row part:
+    smallest distance with pair and time, per kind, the worst violations and whether it passed
+    (a check that raises counts as not passed and says why)."""
+    env = case.environment or {"floor": problem.environment.floor, "obstacles": []}
+    col = problem.collision
+    try:
+        body = result_to_body(result, problem)[1]
+        res = check_plan(body, ROBOT, env, self_collision=col.self_collision,
+                         clearance_m=col.clearance_m, self_clearance_m=0.0,
+                         tool_clearance_m=col.tool_clearance_m)
+    except Exception as exc:  # a crash of the check is a finding too
+        return {"passed": False, "summary": f"check raised {type(exc).__name__}: {exc}"}
+    worst = [{"a": v.a, "b": v.b, "kind": v.kind, "threshold_m": v.threshold_m,
+              "min_distance_m": round(v.min_distance_m, 5), "t_min_s": round(v.t_min_s, 4),
+              "t_start_s": round(v.t_start_s, 4), "t_end_s": round(v.t_end_s, 4)}
+             for v in res.violations[:max_violations]]
+    summary = "; ".join(f"{v['a']} / {v['b']} {v['min_distance_m'] * 1e3:.1f} mm < "
+                        f"{v['threshold_m'] * 1e3:.0f} mm at t = {v['t_min_s']:.3f} s"
+                        for v in worst[:2])
+    return {"passed": res.ok, "min_clearance_m": round(res.min_clearance_m, 5),
+            "pair": list(res.pair), "t_s": round(res.t_s, 4), "n_times": res.n_times,
+            "elapsed_s": round(res.elapsed_s, 3),
+            "by_kind": {k: {"distance_m": round(d, 5), "pair": list(pair), "t_s": round(t, 4)}
+                        for k, (d, pair, t) in res.by_kind().items()},
+            "violations": len(res.violations), "worst_violations": worst, "summary": summary}
 
 
 def has_reason(row: dict) -> bool:
@@ -136,6 +183,9 @@ def summarise(rows: list[dict]) -> dict:
         k = by_kind.setdefault(r["kind"], {"cases": 0, "solved": 0})
         k["cases"] += 1
         k["solved"] += int(r["solved"])
+    checked = [r for r in returned if r.get("clearance") is not None]
+    clear = [r for r in checked if r["clearance_passed"]]
+    scene = [r for r in reach if r.get("environment") is not None]
     by_mode: dict[str, dict] = {}
     for r in reach:
         k = by_mode.setdefault(r["orientation"], {"cases": 0, "solved": 0})
@@ -150,6 +200,16 @@ def summarise(rows: list[dict]) -> dict:
         "returned_plans": len(returned),
         "recheck_passed": len(passed),
         "recheck_pass_rate": round(len(passed) / len(returned), 4) if returned else None,
+        "clearance_checked": len(checked),
+        "clearance_passed": len(clear),
+        "clearance_pass_rate": round(len(clear) / len(checked), 4) if checked else None,
+        "clearance_min_m": (min(r["clearance"]["min_clearance_m"] for r in checked
+                                if "min_clearance_m" in r["clearance"]) if checked else None),
+        "clearance_min_by_kind_m": _min_by_clearance_kind(checked),
+        "scene_cases": len(scene),
+        "scene_solved": sum(r["solved"] for r in scene),
+        "plain_cases": len(reach) - len(scene),
+        "plain_solved": sum(r["solved"] for r in reach if r.get("environment") is None),
         "unreachable_cases": len(bad),
         "unreachable_reported_with_stamps": sum(r["solved"] for r in bad),
         "failures_with_reason": sum(has_reason(r) for r in failures),
@@ -165,6 +225,17 @@ def summarise(rows: list[dict]) -> dict:
         "by_orientation_mode": by_mode,
         "total_solve_time_s": round(sum(r["solve_time_s"] for r in rows), 1),
     }
+
+
+def _min_by_clearance_kind(rows: list[dict]) -> dict[str, dict]:
+    """Per clearance kind (self, body, floor, obstacle): the smallest exact distance over the
+    rows, with its case, pair and time."""
+    out: dict[str, dict] = {}
+    for r in rows:
+        for kind, v in (r["clearance"].get("by_kind") or {}).items():
+            if kind not in out or v["distance_m"] < out[kind]["distance_m"]:
+                out[kind] = dict(v, case_id=r["case_id"])
+    return out
 
 
 def _git_state() -> dict:
@@ -189,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="bench/results/robustness.json")
     ap.add_argument("--quick", action="store_true",
-                    help="12 small cases (<= 150 samples, <= 20 s), for a smoke run")
+                    help="19 small cases (<= 150 samples, <= 20 s; 7 scene cases), a smoke run")
     ap.add_argument("--only", default="", help="comma-separated case ids or index prefixes")
     ap.add_argument("--max-solve-time", type=float, default=60.0)
     ap.add_argument("--shard", default="", help="k/m: run only cases with index % m == k")
@@ -221,6 +292,11 @@ def main(argv: list[str] | None = None) -> int:
                                case_id=f"q{i:02d}-{k}") for i, k in enumerate(kinds)]
         cases += [generate_case(args.seed + 500 + i, kind=k, n_samples=80, case_id=f"q{10+i}-{k}")
                   for i, k in enumerate(("unreachable_above", "unreachable_below"))]
+        cases += [generate_case(args.seed * 1_000_003 + 20 + i, kind=k,
+                                n_samples=int(np.random.default_rng(i + 20).integers(50, 151)),
+                                duration_s=float(np.random.default_rng(i + 119).uniform(8, 20)),
+                                case_id=f"q{12 + i:02d}-{k}")
+                  for i, k in enumerate(SCENE_KINDS)]
     else:
         cases = generate_cases(args.cases, seed=args.seed)
     if args.only:
@@ -259,6 +335,8 @@ def main(argv: list[str] | None = None) -> int:
         "quick": args.quick,
         "max_solve_time_s": args.max_solve_time,
         "tracking": "exact, position tolerance 1 mm, orientation tolerance 0.5 deg",
+        "collision": "on (the default: body, self, floor, the case's obstacles), clearance "
+                     "re-checked exactly (evaluation.clearance, 1 kHz)",
         "git": git_at_start,
         "machine": {"python": platform.python_version(), "platform": platform.platform(),
                     "cpus": os.cpu_count()},
@@ -269,6 +347,7 @@ def main(argv: list[str] | None = None) -> int:
     out.write_text(json.dumps(report, indent=1))
     s = report["summary"]
     print(json.dumps({k: s[k] for k in ("success_rate_exact", "recheck_pass_rate",
+                                        "clearance_pass_rate", "scene_solved", "scene_cases",
                                         "unreachable_reported_with_stamps", "unreachable_cases",
                                         "failure_reasons")}, indent=1))
     return 0

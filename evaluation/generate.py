@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -71,7 +72,15 @@ from scipy.spatial.transform import Rotation, Slerp
 from evaluation.ik import arm_ik, pin_model
 from robots.frames import matrix_to_quat_xyzw, rot_z
 from robots.model import load_robot
-from solver.problem import Boundary, FixedStart, OrientationMode, PlanningProblem
+from solver.problem import (
+    Boundary,
+    Environment,
+    FixedStart,
+    Obstacle,
+    ObstacleShape,
+    OrientationMode,
+    PlanningProblem,
+)
 
 ROBOT = "ur5e_mir100"
 SAMPLES_RANGE = (50, 3000)
@@ -124,6 +133,9 @@ class Case:
     expect: str = "reachable"  # or "unreachable"
     unreachable_t_s: list[float] = field(default_factory=list)
     params: dict = field(default_factory=dict)
+    # The request's ``environment`` as JSON (``floor``, ``obstacles``: shape dicts in the world
+    # frame); None: the planner's default (the floor, no obstacles).
+    environment: dict | None = None
 
     @property
     def n_samples(self) -> int:
@@ -136,6 +148,8 @@ class Case:
             orientations_xyzw=self.orientations_xyzw, robot=load_robot(ROBOT),
             orientation=self.orientation, cyclic=self.cyclic, boundary=self.boundary,
             start=self.start)
+        if self.environment is not None:
+            kwargs["environment"] = environment_from_json(self.environment)
         kwargs.update(overrides)
         return PlanningProblem(**kwargs)
 
@@ -148,7 +162,7 @@ class Case:
             "orientation": self.orientation.value, "cyclic": self.cyclic,
             "boundary": self.boundary.value, "fixed_start": self.start is not None,
             "fixed_start_joints": self.start is not None and self.start.q_rad is not None,
-            "expect": self.expect, "params": self.params,
+            "expect": self.expect, "params": self.params, "environment": self.environment,
         }
 
     def to_json(self) -> dict:
@@ -177,7 +191,8 @@ class Case:
             orientations_xyzw=None if o is None else np.asarray(o, float),
             orientation=OrientationMode(d["orientation"]), cyclic=d["cyclic"],
             boundary=Boundary(d["boundary"]), start=start, expect=d["expect"],
-            unreachable_t_s=list(d.get("unreachable_t_s", [])), params=d.get("params", {}))
+            unreachable_t_s=list(d.get("unreachable_t_s", [])), params=d.get("params", {}),
+            environment=d.get("environment"))
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(self.to_json()))
@@ -185,6 +200,19 @@ class Case:
     @classmethod
     def load(cls, path: str | Path) -> Case:
         return cls.from_json(json.loads(Path(path).read_text()))
+
+
+def environment_from_json(env: dict) -> Environment:
+    """The planner's :class:`Environment` of a request-style ``environment`` dict (world frame,
+    metres: ``center``, box ``size`` and ``yaw``, sphere/cylinder ``radius``, ``height``)."""
+    def obstacle(o: dict) -> Obstacle:
+        size = o.get("size")
+        return Obstacle(ObstacleShape(o["shape"]), tuple(float(v) for v in o["center"]),
+                        size_m=None if size is None else tuple(float(v) for v in size),
+                        yaw_rad=float(o.get("yaw", 0.0)), radius_m=o.get("radius"),
+                        height_m=o.get("height"))
+    return Environment(floor=bool(env.get("floor", True)),
+                       obstacles=tuple(obstacle(o) for o in env.get("obstacles", ())))
 
 
 # ---- geometry: dense paths of positions and rotations -------------------------------------
@@ -457,25 +485,56 @@ def _wall(kind: str, rng: np.random.Generator, across: float, n: int, closed: bo
                   "height_range_m": [round(float(z.min()), 3), round(float(z.max()), 3)]}
 
 
-def _floor(kind: str, rng: np.random.Generator, across: float, n: int, closed: bool,
-           yaw_follows: bool) -> tuple[np.ndarray, np.ndarray, dict]:
-    centre = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2)])
-    turn = rng.uniform(-np.pi, np.pi)
-    if kind == "floor_ellipse":
+def _planar_curve(shape: str, rng: np.random.Generator, n: int) -> np.ndarray:
+    """A unit-ish planar curve of a family (ellipse, fourier, polygon, raster, spline)."""
+    if shape == "ellipse":
         u = np.linspace(0, 2 * np.pi, n + 1)
         xy = np.column_stack([np.cos(u), rng.uniform(0.3, 1.0) * np.sin(u)])
         xy[-1] = xy[0]
-    elif kind == "floor_fourier":
-        xy = _fourier_curve(rng, n)
-    elif kind == "floor_polygon":
-        xy = _resample_polyline(_polygon(rng), n)
-    elif kind == "floor_raster":
+        return xy
+    if shape == "fourier":
+        return _fourier_curve(rng, n)
+    if shape == "polygon":
+        return _resample_polyline(_polygon(rng), n)
+    if shape == "raster":
         r = _raster(rng) * np.array([1.0, rng.uniform(0.3, 1.0)])
-        xy = _resample_polyline(r[:, ::-1], n)  # strokes along x, stepping along y
-    else:  # floor_spline
-        xy = _spline(rng, n)
+        return _resample_polyline(r[:, ::-1], n)  # strokes along x, stepping along y
+    return _spline(rng, n)
+
+
+def _down_rotations(P: np.ndarray, xy: np.ndarray, shape: str, closed: bool,
+                    yaw_follows: bool, rng: np.random.Generator, tilt: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Tool-down rotations along P (tool z down, tilted by ``tilt``): yaw along the tangent
+    where it can follow (turning in place at polygon corners, which inserts points into P),
+    else a drawn constant yaw. Returns P, the rotations and whether the yaw follows."""
+    follows = yaw_follows and shape != "raster"
+    if yaw_follows and shape == "polygon":
+        yaw, corners = _segment_yaw(P)
+        if closed:
+            # Close the lap: turn at the last vertex back to the first segment's yaw.
+            yaw[-1] = yaw[0]
+            corners = corners + [len(P) - 1]
+        P, yaw = _insert_turns(P, yaw, corners)
+    elif yaw_follows and shape != "raster" and np.max(np.abs(np.diff(
+            _yaw_rotations(xy, closed)))) < math.radians(1.0):
+        yaw = _yaw_rotations(xy, closed)
+    else:  # a constant yaw (also where the path has a cusp the tool could not turn through)
+        follows = False
+        yaw = np.full(len(P), rng.uniform(-np.pi, np.pi))
+    R = np.stack([rot_z(float(y)) @ TOOL_DOWN @ tilt for y in yaw])
+    return P, R, follows
+
+
+def _floor(kind: str, rng: np.random.Generator, across: float, n: int, closed: bool,
+           yaw_follows: bool, heights_m: tuple[float, float] = FLOOR_HEIGHTS_M,
+           tilt_max_deg: float = 15.0) -> tuple[np.ndarray, np.ndarray, dict]:
+    centre = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2)])
+    turn = rng.uniform(-np.pi, np.pi)
+    shape = kind.split("_", 1)[1]
+    xy = _planar_curve(shape, rng, n)
     xy = _scale_to(xy, across) @ rot_z(turn)[:2, :2].T + centre
-    lo, hi = FLOOR_HEIGHTS_M
+    lo, hi = heights_m
     z0 = rng.uniform(lo, hi)
     amp = rng.uniform(0.0, 0.1)
     u = np.linspace(0, 2 * np.pi, len(xy))
@@ -484,22 +543,8 @@ def _floor(kind: str, rng: np.random.Generator, across: float, n: int, closed: b
     if closed:
         z[-1] = z[0]
     P = np.column_stack([xy, z])
-    tilt, _ = _tilt(rng, 15.0)
-    follows = yaw_follows and kind != "floor_raster"
-    if yaw_follows and kind in ("floor_polygon",):
-        yaw, corners = _segment_yaw(P)
-        if closed:
-            # Close the lap: turn at the last vertex back to the first segment's yaw.
-            yaw[-1] = yaw[0]
-            corners = corners + [len(P) - 1]
-        P, yaw = _insert_turns(P, yaw, corners)
-    elif yaw_follows and kind != "floor_raster" and np.max(np.abs(np.diff(
-            _yaw_rotations(xy, closed)))) < math.radians(1.0):
-        yaw = _yaw_rotations(xy, closed)
-    else:  # a constant yaw (also where the path has a cusp the tool could not turn through)
-        follows = False
-        yaw = np.full(len(P), rng.uniform(-np.pi, np.pi))
-    R = np.stack([rot_z(float(y)) @ TOOL_DOWN @ tilt for y in yaw])
+    tilt, _ = _tilt(rng, tilt_max_deg)
+    P, R, follows = _down_rotations(P, xy, shape, closed, yaw_follows, rng, tilt)
     return P, R, {"height_range_m": [round(float(P[:, 2].min()), 3),
                                      round(float(P[:, 2].max()), 3)],
                   "yaw_follows_path": bool(follows)}
@@ -524,6 +569,235 @@ def _helix(rng: np.random.Generator, across: float, n: int) -> tuple[np.ndarray,
     R = np.stack([rot_z(float(a) + np.pi / 2) @ TOOL_ALONG_Y @ tilt for a in ang])
     return P, R, {"radius_m": round(r, 3), "laps": round(laps, 3),
                   "height_range_m": [round(min(z_a, z_b), 3), round(max(z_a, z_b), 3)]}
+
+
+# ---- scenes: low paths, tables, obstacles in the base's lane -------------------------------
+
+SCENE_KINDS = ("low_ellipse", "low_fourier", "low_spline", "table_top", "table_edge",
+               "lane_spline", "lane_loop")
+SCENE_WEIGHTS = (0.8, 0.6, 0.8, 1.0, 0.8, 1.0, 1.0)
+# Tool down, beside the MiR (body 0.352 m high). Not from 0.2 m: with the planner's spheres
+# kept 2 cm from the MiR and the top module, tool0 reaches no lower than 0.331 m (tool within
+# 1 deg of down), 0.317 m (10 deg), 0.310 m (15 deg): the top module stops the upper arm from
+# pointing further down (SLSQP from 40 random starts over the sphere model, see ROBUSTNESS.md).
+LOW_HEIGHTS_M = (0.35, 0.6)
+LANE_HEIGHTS_M = (0.35, 1.2)
+LOW_ACROSS_M = (0.8, 3.0)
+LANE_LOOP_ACROSS_M = (3.0, 6.0)  # large enough for obstacles inside the loop
+TABLE_LENGTH_M = (0.8, 2.0)
+TABLE_DEPTH_M = (0.5, 0.8)  # every point of the top within 0.4 m of a long edge
+TABLE_HEIGHT_M = (0.4, 0.9)
+TABLE_BORDER_M = 0.06  # a path on the top stays this far inside its edges
+# tool0 above the top: wrist_1's sphere hangs ~14 mm below a level wrist (the NLP keeps 2 cm
+# between it and the table), and a tilted flange dips by its radius (45 mm) x sin(tilt)
+TABLE_GAP_M = (0.02, 0.05)
+TABLE_TILT_MAX_DEG = 5.0
+LANE_GAP_M = (0.3, 1.0)  # obstacle surface beyond the path's outermost point (half-plane)
+LOOP_OBSTACLE_CLEARANCE_M = 0.35  # obstacle surface to every path point, horizontally
+SCENE_CLOSED_SHAPES = {"ellipse", "fourier", "polygon"}
+
+
+def _obstacle(rng: np.random.Generator) -> dict:
+    """A pillar (cylinder to 2-2.5 m), a ball (sphere, 0.1-0.3 m) or a crate (box), at the
+    origin of the floor plane (centre x, y = 0); the caller moves it."""
+    what = str(rng.choice(["pillar", "ball", "box"]))
+    if what == "pillar":
+        h = rng.uniform(2.0, 2.5)
+        return {"shape": "cylinder", "center": [0.0, 0.0, h / 2],
+                "radius": round(rng.uniform(0.05, 0.2), 4), "height": round(h, 4)}
+    if what == "ball":
+        r = rng.uniform(0.1, 0.3)
+        return {"shape": "sphere", "center": [0.0, 0.0, round(rng.uniform(r, 1.6), 4)],
+                "radius": round(r, 4)}
+    size = [round(rng.uniform(0.2, 0.8), 4), round(rng.uniform(0.2, 0.8), 4),
+            round(rng.uniform(0.3, 1.0), 4)]
+    return {"shape": "box", "center": [0.0, 0.0, size[2] / 2], "size": size,
+            "yaw": round(rng.uniform(-np.pi, np.pi), 4)}
+
+
+def _footprint_half_extent(o: dict, direction_rad: float) -> float:
+    """Half the obstacle's width (m) along a floor direction at angle ``direction_rad``."""
+    if o["shape"] != "box":
+        return float(o["radius"])
+    a = float(o["yaw"]) - direction_rad
+    return abs(math.cos(a)) * o["size"][0] / 2 + abs(math.sin(a)) * o["size"][1] / 2
+
+
+def _footprint_distance(o: dict, xy: np.ndarray) -> np.ndarray:
+    """Horizontal distances (K,) from floor points (K, 2) to the obstacle's footprint."""
+    d = xy - np.asarray(o["center"][:2])
+    if o["shape"] != "box":
+        return np.maximum(np.linalg.norm(d, axis=1) - float(o["radius"]), 0.0)
+    c, s = math.cos(o["yaw"]), math.sin(o["yaw"])
+    local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+    excess = np.maximum(np.abs(local) - 0.5 * np.asarray(o["size"][:2]), 0.0)
+    return np.linalg.norm(excess, axis=1)
+
+
+def _inside_loop(xy_loop: np.ndarray, point: np.ndarray) -> bool:
+    """Whether a floor point lies inside the closed polyline (even-odd ray casting)."""
+    a, b = xy_loop[:-1], xy_loop[1:]
+    crosses = (a[:, 1] > point[1]) != (b[:, 1] > point[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = a[:, 0] + (point[1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return bool(np.count_nonzero(crosses & (x_at > point[0])) % 2)
+
+
+def _moved(o: dict, xy: np.ndarray) -> dict:
+    return dict(o, center=[round(float(xy[0]), 4), round(float(xy[1]), 4), o["center"][2]])
+
+
+def _lane_obstacles(rng: np.random.Generator, xy_local: np.ndarray, turn: float,
+                    centre: np.ndarray) -> tuple[list[dict], int]:
+    """1-4 obstacles beside an open path, all in the half-plane beyond the path's outermost
+    point on one side (side = +-1 in the path's frame, x along the path); the other side's
+    half-plane stays free. Returns world-frame obstacles and the side."""
+    side = 1 if rng.random() < 0.5 else -1
+    y_out = float(np.max(side * xy_local[:, 1]))
+    x_lo, x_hi = float(xy_local[:, 0].min()) - 0.3, float(xy_local[:, 0].max()) + 0.3
+    out = []
+    for _ in range(int(rng.integers(1, 5))):
+        o = _obstacle(rng)
+        lateral = y_out + rng.uniform(*LANE_GAP_M) + _footprint_half_extent(
+            o, turn + side * np.pi / 2)
+        local = np.array([rng.uniform(x_lo, x_hi), side * lateral])
+        out.append(_moved(o, rot_z(turn)[:2, :2] @ local + centre))
+    return out, side
+
+
+def _loop_obstacles(rng: np.random.Generator, xy: np.ndarray, tries: int = 200) -> list[dict]:
+    """1-3 obstacles inside a closed path (world frame), each footprint at least
+    LOOP_OBSTACLE_CLEARANCE_M from every path point; outside the loop stays free."""
+    want = int(rng.integers(1, 4))
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    sub = xy[:: max(1, len(xy) // 600)]
+    out: list[dict] = []
+    for _ in range(tries):
+        if len(out) == want:
+            break
+        o = _moved(_obstacle(rng), rng.uniform(lo, hi))
+        if _inside_loop(xy, np.asarray(o["center"][:2])) and float(
+                _footprint_distance(o, sub).min()) >= LOOP_OBSTACLE_CLEARANCE_M:
+            out.append(o)
+    return out
+
+
+def _low_or_lane(kind: str, shape: str, rng: np.random.Generator, across: float, n: int,
+                 closed: bool, yaw_follows: bool) -> tuple[np.ndarray, np.ndarray, dict, dict]:
+    """Tool-down paths low beside the robot (``low_*``) or at any tool-down height with
+    obstacles where the base would drive (``lane_*``)."""
+    heights = LOW_HEIGHTS_M
+    if kind.startswith("lane") and rng.random() < 0.5:
+        heights = LANE_HEIGHTS_M
+    centre = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2)])
+    turn = rng.uniform(-np.pi, np.pi)
+    xy_local = _scale_to(_planar_curve(shape, rng, n), across)
+    xy = xy_local @ rot_z(turn)[:2, :2].T + centre
+    u = np.linspace(0, 2 * np.pi, len(xy))
+    z = _fit_interval(rng.uniform(*heights) + rng.uniform(0.0, 0.05)
+                      * np.sin(u + rng.uniform(0, 6.3)), *heights)
+    if closed:
+        z[-1] = z[0]
+    P = np.column_stack([xy, z])
+    tilt, _ = _tilt(rng, 10.0)
+    P, R, follows = _down_rotations(P, xy, shape, closed, yaw_follows, rng, tilt)
+    extra: dict = {"shape": shape, "height_range_m": [round(float(z.min()), 3),
+                                                      round(float(z.max()), 3)],
+                   "yaw_follows_path": bool(follows)}
+    obstacles: list[dict] = []
+    if kind == "lane_spline":
+        obstacles, extra["obstacle_side"] = _lane_obstacles(rng, xy_local, turn, centre)
+    elif kind == "lane_loop":
+        obstacles = _loop_obstacles(rng, xy)
+    return P, R, extra, {"floor": True, "obstacles": obstacles}
+
+
+def _table(kind: str, shape: str, rng: np.random.Generator, scale: float, n: int,
+           closed: bool, yaw_follows: bool) -> tuple[np.ndarray, np.ndarray, dict, dict]:
+    """A box table and a tool-down path just above its top: inside the top (``table_top``) or
+    along one of its long edges, up to 6 cm inside or 3 cm outside it (``table_edge``)."""
+    length, depth = rng.uniform(*TABLE_LENGTH_M), rng.uniform(*TABLE_DEPTH_M)
+    height = rng.uniform(*TABLE_HEIGHT_M)
+    yaw = rng.uniform(-np.pi, np.pi)
+    centre = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2)])
+    inner = np.array([length, depth]) - 2 * TABLE_BORDER_M
+    if kind == "table_top":
+        xy = _planar_curve(shape, rng, n)
+        xy = xy - 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+        xy = xy * (scale * float(np.min(inner / np.maximum(np.ptp(xy, axis=0), 1e-9))))
+    else:
+        sp = _spline(rng, n)
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        edge = depth / 2 + rng.uniform(-0.06, 0.03)
+        xy = np.column_stack([(sp[:, 0] - 0.5) * inner[0] * scale,
+                              side * (edge + 0.1 * sp[:, 1])])
+    xy = xy @ rot_z(yaw)[:2, :2].T + centre
+    tilt, _ = _tilt(rng, TABLE_TILT_MAX_DEG)
+    tilt_rad = math.acos(float(np.clip(tilt[2, 2], -1.0, 1.0)))
+    gap = rng.uniform(*TABLE_GAP_M) + 0.1 * math.sin(tilt_rad)
+    P = np.column_stack([xy, np.full(len(xy), height + gap)])
+    P, R, follows = _down_rotations(P, xy, shape, closed, yaw_follows, rng, tilt)
+    table = {"shape": "box", "center": [round(float(centre[0]), 4), round(float(centre[1]), 4),
+                                        round(height / 2, 4)],
+             "size": [round(length, 4), round(depth, 4), round(height, 4)],
+             "yaw": round(yaw, 4)}
+    P[:, 2] = np.round(height, 4) + gap  # on the table as rounded in the request
+    extra = {"shape": shape, "table_gap_m": round(gap, 4), "yaw_follows_path": bool(follows),
+             "height_range_m": [round(float(P[:, 2].min()), 3), round(float(P[:, 2].max()), 3)]}
+    return P, R, extra, {"floor": True, "obstacles": [table]}
+
+
+def _scene_shape(kind: str, rng: np.random.Generator) -> str:
+    if kind in ("low_ellipse", "low_fourier"):
+        return kind.split("_")[1]
+    if kind in ("low_spline", "lane_spline"):
+        return "spline"
+    if kind == "lane_loop":
+        return str(rng.choice(["ellipse", "fourier"]))
+    if kind == "table_top":
+        return str(rng.choice(["ellipse", "fourier", "polygon", "raster", "spline"]))
+    return "edge"
+
+
+def _scene_case(seed: int, kind: str, rng: np.random.Generator, n_samples: int | None,
+                duration_s: float | None, orientation: OrientationMode | str | None,
+                case_id: str | None) -> Case:
+    """A case of a scene kind (see ``SCENE_KINDS`` and the module doc), no fixed start."""
+    n = int(n_samples) if n_samples is not None else int(round(_log_uniform(rng, *SAMPLES_RANGE)))
+    modes = ["full", "tool_axis"] if kind.startswith("table") else ["full", "tool_axis", "free"]
+    mode = OrientationMode(orientation if orientation is not None else str(rng.choice(modes)))
+    shape = _scene_shape(kind, rng)
+    closed = shape in SCENE_CLOSED_SHAPES
+    across = _log_uniform(rng, *(LANE_LOOP_ACROSS_M if kind == "lane_loop" else LOW_ACROSS_M))
+    v_max = rng.uniform(*TOOL_SPEED_RANGE)
+    a_max = rng.uniform(*TOOL_ACCEL_RANGE)
+    is_cyclic = closed and bool(rng.random() < 0.8)
+    boundary = Boundary.REST if closed or rng.random() < 0.8 else Boundary.FREE
+    t_target = rng.uniform(*DURATION_RANGE_S) if duration_s is None else float(duration_s)
+    geo_seed = int(rng.integers(2**31))
+    built: dict = {}
+
+    def make(size: float) -> tuple[np.ndarray, np.ndarray, dict]:
+        grng = np.random.default_rng(geo_seed)
+        build = _table if kind.startswith("table") else _low_or_lane
+        # a table's size is drawn; its path shrinks by size / across when too long
+        arg = size / across if kind.startswith("table") else size
+        P, R, extra, built["env"] = build(kind, shape, grng, arg, DENSE_POINTS, closed,
+                                          mode is OrientationMode.FULL)
+        return P, R, extra
+
+    t, pos, rot, extra = _timed_samples(make, across, v_max, a_max, v_max / TOOL_ROTATION_RATE_MAX,
+                                        closed, is_cyclic, boundary, t_target, n)
+    params: dict = {"v_max_m_s": round(v_max, 4), "a_max_m_s2": round(a_max, 4), **extra,
+                    **_peaks(t, pos, rot), "across_m": round(_horizontal_extent(pos[:, :2]), 3),
+                    "obstacles": len(built["env"]["obstacles"])}
+    oris = matrix_to_quat_xyzw(rot)
+    if mode is OrientationMode.FREE and rng.random() < 0.5:
+        oris = None
+    return Case(case_id=case_id or f"{kind}-{seed}", seed=int(seed), kind=kind, closed=closed,
+                corners=shape in ("polygon", "raster"), t_s=t, positions_world_m=pos,
+                orientations_xyzw=oris, orientation=mode, cyclic=is_cyclic, boundary=boundary,
+                params=params, environment=built["env"])
 
 
 # ---- fixed starts: an independent IK ------------------------------------------------------
@@ -570,20 +844,49 @@ def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
     return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
 
 
+def _timed_samples(make: Callable[[float], tuple[np.ndarray, np.ndarray, dict]],
+                   across: float, v_max: float, a_max: float, lam: float, closed: bool,
+                   is_cyclic: bool, boundary: Boundary, t_target_s: float, n: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Times (n,), positions (n, 3) and rotations (n, 3, 3) of the dense path ``make(across)``
+    timed by the velocity profile and slowed to ``t_target_s`` (clipped to the duration range);
+    a path whose fastest profile needs more than 60 s is made again smaller."""
+    for _ in range(20):
+        P, R, extra = make(across)
+        tau, v_path = _time_law(P, R, v_max, a_max, lam, periodic=closed and is_cyclic,
+                                rest=boundary is Boundary.REST)
+        if tau[-1] <= DURATION_RANGE_S[1]:
+            break
+        across *= 0.8 * DURATION_RANGE_S[1] / tau[-1]  # too long to run in 60 s: shrink
+    T = float(np.clip(t_target_s, max(tau[-1], DURATION_RANGE_S[0]), DURATION_RANGE_S[1]))
+    t = np.linspace(0.0, T, n)
+    pos, rot = _sample(P, R, tau, v_path, t * (tau[-1] / T))
+    if closed:
+        pos[-1] = pos[0]
+        rot[-1] = rot[0]
+    return t, pos, rot, extra
+
+
 def generate_case(seed: int, *, kind: str | None = None, n_samples: int | None = None,
                   duration_s: float | None = None, across_m: float | None = None,
                   orientation: OrientationMode | str | None = None,
                   fixed_start: bool | None = None, cyclic: bool | None = None,
-                  case_id: str | None = None) -> Case:
+                  case_id: str | None = None, scene: bool = False) -> Case:
     """One random case, a pure function of ``seed`` and the given overrides.
 
-    ``kind``: one of ``REACHABLE_KINDS``, ``UNREACHABLE_KINDS`` or ``"unreachable_band"``
-    (None: a reachable kind drawn by ``KIND_WEIGHTS``). Other arguments pin what would be drawn.
+    ``kind``: one of ``REACHABLE_KINDS``, ``SCENE_KINDS``, ``UNREACHABLE_KINDS`` or
+    ``"unreachable_band"`` (None: a reachable kind drawn by ``KIND_WEIGHTS``, or with ``scene``
+    a scene kind by ``SCENE_WEIGHTS``). Other arguments pin what would be drawn (a scene case
+    takes ``n_samples``, ``duration_s`` and ``orientation``; it never has a fixed start).
     """
     rng = np.random.default_rng([int(seed), 7_531])
     if kind is None:
-        w = np.asarray(KIND_WEIGHTS) / np.sum(KIND_WEIGHTS)
-        kind = str(rng.choice(REACHABLE_KINDS, p=w))
+        kinds, weights = (SCENE_KINDS, SCENE_WEIGHTS) if scene else (REACHABLE_KINDS,
+                                                                     KIND_WEIGHTS)
+        w = np.asarray(weights) / np.sum(weights)
+        kind = str(rng.choice(kinds, p=w))
+    if kind in SCENE_KINDS:
+        return _scene_case(seed, kind, rng, n_samples, duration_s, orientation, case_id)
     if kind.startswith("unreachable"):
         return _unreachable_case(seed, kind, rng, n_samples, duration_s, case_id)
     if kind not in REACHABLE_KINDS:
@@ -608,26 +911,17 @@ def generate_case(seed: int, *, kind: str | None = None, n_samples: int | None =
     t_target = rng.uniform(*DURATION_RANGE_S) if duration_s is None else float(duration_s)
     geo_seed = int(rng.integers(2**31))
     params: dict = {"v_max_m_s": round(v_max, 4), "a_max_m_s2": round(a_max, 4)}
-    for _ in range(20):
+    def make(across: float) -> tuple[np.ndarray, np.ndarray, dict]:
         grng = np.random.default_rng(geo_seed)
         if kind.startswith("wall"):
-            P, R, extra = _wall(kind, grng, across, DENSE_POINTS, closed)
-        elif kind.startswith("floor"):
-            P, R, extra = _floor(kind, grng, across, DENSE_POINTS, closed,
-                                 yaw_follows=mode is OrientationMode.FULL)
-        else:
-            P, R, extra = _helix(grng, across, DENSE_POINTS)
-        tau, v_path = _time_law(P, R, v_max, a_max, lam, periodic=closed and is_cyclic,
-                                rest=boundary is Boundary.REST)
-        if tau[-1] <= DURATION_RANGE_S[1]:
-            break
-        across *= 0.8 * DURATION_RANGE_S[1] / tau[-1]  # too long to run in 60 s: shrink
-    T = float(np.clip(t_target, max(tau[-1], DURATION_RANGE_S[0]), DURATION_RANGE_S[1]))
-    t = np.linspace(0.0, T, n)
-    pos, rot = _sample(P, R, tau, v_path, t * (tau[-1] / T))
-    if closed:
-        pos[-1] = pos[0]
-        rot[-1] = rot[0]
+            return _wall(kind, grng, across, DENSE_POINTS, closed)
+        if kind.startswith("floor"):
+            return _floor(kind, grng, across, DENSE_POINTS, closed,
+                          yaw_follows=mode is OrientationMode.FULL)
+        return _helix(grng, across, DENSE_POINTS)
+
+    t, pos, rot, extra = _timed_samples(make, across, v_max, a_max, lam, closed, is_cyclic,
+                                        boundary, t_target, n)
     params.update(extra)
     params.update(_peaks(t, pos, rot))
     params["across_m"] = round(_horizontal_extent(pos[:, :2]), 3)
@@ -677,8 +971,12 @@ def _unreachable_case(seed: int, kind: str, rng: np.random.Generator, n_samples:
                 unreachable_t_s=[float(x) for x in base.t_s[bad]], params=params)
 
 
-def generate_cases(n: int, seed: int = 0, unreachable_fraction: float = 0.05) -> list[Case]:
-    """A reproducible suite: ``n`` cases, about ``unreachable_fraction`` of them unreachable."""
+def generate_cases(n: int, seed: int = 0, unreachable_fraction: float = 0.05,
+                   scene_fraction: float = 0.5) -> list[Case]:
+    """A reproducible suite: ``n`` cases, about ``unreachable_fraction`` of them unreachable
+    and ``scene_fraction`` of the others scene cases (low, tables, obstacles: odd indices at
+    0.5). The plain cases keep their index, seed and content at any ``scene_fraction``
+    (``scene_fraction=0`` is the suite before scenes, case for case)."""
     n_bad = int(round(n * unreachable_fraction))
     bad_at = set(np.linspace(0, n - 1, n_bad + 2).round().astype(int)[1:-1]) if n_bad else set()
     cases = []
@@ -688,7 +986,8 @@ def generate_cases(n: int, seed: int = 0, unreachable_fraction: float = 0.05) ->
             kind = UNREACHABLE_KINDS[len([j for j in bad_at if j < i]) % len(UNREACHABLE_KINDS)]
             cases.append(generate_case(case_seed, kind=kind, case_id=f"{i:03d}-{kind}"))
         else:
-            c = generate_case(case_seed)
+            scene = math.floor((i + 1) * scene_fraction) > math.floor(i * scene_fraction)
+            c = generate_case(case_seed, scene=scene)
             c.case_id = f"{i:03d}-{c.kind}"
             cases.append(c)
     return cases
