@@ -138,9 +138,46 @@ def _status_value(status: Any) -> str:
 
 _URDF_ROOT = re.compile(r"<link\s+name=\"([^\"]+)\"")
 
+# The UR drivers' trajectory actions (ROS 1 ur_robot_driver, ROS 2 Universal_Robots_ROS2_Driver).
+ROS1_ARM_ACTION = "/scaled_pos_joint_traj_controller/follow_joint_trajectory"
+ROS2_ARM_ACTION = "/scaled_joint_trajectory_controller/follow_joint_trajectory"
+# The UR driver's own trajectory constraints (ROS 1 config/ur5e_controllers.yaml: trajectory
+# 0.2 rad, goal 0.1 rad, goal_time 0.6 s; ROS 2 ur_controllers.yaml has the same joint values
+# and goal_time 0, i.e. no bound), sent in the goal so that they hold whatever the driver loads.
+UR_PATH_TOLERANCE_RAD = 0.2
+UR_GOAL_TOLERANCE_RAD = 0.1
+UR_GOAL_TIME_TOLERANCE_S = 0.6
+# diff_drive_controller brakes when the newest command is older than cmd_vel_timeout (0.5 s by
+# default, ROS 1 and ROS 2): the command in force is re-published at this rate, 25 per timeout.
+BASE_COMMAND_TIMEOUT_S = 0.5
+BASE_COMMAND_RATE_HZ = 50.0
+# ur_description's base_link is REP-103 aligned (x forward); its 'base' (the UR controller's
+# Base, DH frame 0, our URDF's arm base_link) is base_link turned by pi about z.
+_UR_BASE_FROM_BASE_LINK_YAW_RAD = math.pi
+
+
+@dataclass(frozen=True)
+class RosOptions:
+    """How the answer names things for the robot's ROS drivers (the request's ``ros``).
+
+    ``joint_prefix``: the UR driver's ``tf_prefix``, put before every arm joint and arm frame
+    name; ``world_frame_id``: the fixed frame of every pose and path (``odom`` or ``map``).
+    """
+
+    joint_prefix: str = ""
+    world_frame_id: str = "odom"
+
+
+def ros_options(req: PlanRequest) -> RosOptions:
+    """The request's ROS naming options (defaults when it has none)."""
+    if req.ros is None:
+        return RosOptions()
+    return RosOptions(joint_prefix=req.ros.joint_prefix, world_frame_id=req.ros.world_frame_id)
+
 
 def base_frame(spec: RobotSpec) -> str:
-    """The URDF's first link: the base frame on the floor (base_footprint for the MiR100)."""
+    """The URDF's first link: the base frame on the floor (base_footprint for the MiR100, as
+    mir_description names it; its base_link coincides with it)."""
     try:
         match = _URDF_ROOT.search(spec.urdf_path.read_text())
     except OSError:
@@ -148,26 +185,137 @@ def base_frame(spec: RobotSpec) -> str:
     return match.group(1) if match else "base_footprint"
 
 
-def ros_messages(result: PlanResult, joint_names: list[str], frame_id: str) -> dict[str, Any]:
-    """The plan as a trajectory_msgs/JointTrajectory and timed geometry_msgs/Twist commands.
+def ros_frames(options: RosOptions, base_frame_id: str, spec: RobotSpec | None = None
+               ) -> dict[str, Any]:
+    """The frames of the answer as the drivers name them, and our URDF's frames mapped to them.
 
-    time_from_start is measured from the first time stamp of the request.
+    The MiR's frames (mir_description: ``base_footprint``, and ``base_link`` at the same pose)
+    carry no prefix; the arm's (ur_description: ``base_link``, ``base``, ``tool0``) carry
+    ``joint_prefix``. Our URDF's arm ``base_link`` is the DH base frame, i.e. ur_description's
+    ``base``; without a prefix ur_description's ``base_link`` clashes with the MiR's, so a
+    robot with both descriptions in one TF tree uses a prefix (e.g. ``ur_``).
     """
+    p = options.joint_prefix
+    frames: dict[str, Any] = {
+        "world": options.world_frame_id, "base": base_frame_id, "base_link": "base_link",
+        "arm_base_link": p + "base_link", "arm_base": p + "base", "tool": p + "tool0",
+        "urdf": {base_frame_id: base_frame_id, "base_link": p + "base", "tool0": p + "tool0"},
+        "arm_mount": None}
+    if spec is not None:
+        frames["arm_mount"] = _arm_mount(spec, base_frame_id, p + "base_link")
+    return frames
+
+
+def _arm_mount(spec: RobotSpec, parent: str, child: str) -> dict[str, Any]:
+    """ur_description's ``base_link`` in the base frame (m, rad; URDF rpy): our mount joint
+    places the DH base (ur_description's ``base``), which is base_link turned by pi about z."""
+    from scipy.spatial.transform import Rotation
+
+    ur_base_in_base = Rotation.from_euler("xyz", spec.mount_rpy_rad)
+    base_link = ur_base_in_base * Rotation.from_euler("z", -_UR_BASE_FROM_BASE_LINK_YAW_RAD)
+    rpy = [0.0 if abs(a) < 1e-12 else float(a) for a in base_link.as_euler("xyz")]
+    return {"parent": parent, "child": child, "xyz_m": [float(v) for v in spec.mount_xyz_m],
+            "rpy_rad": rpy}
+
+
+def ros_time(seconds: float) -> dict[str, int]:
+    """builtin_interfaces/Time of an instant ``seconds`` after the plan's start (>= 0)."""
+    return duration(seconds)
+
+
+def _joint_tolerances(names: list[str], position_rad: float) -> list[dict[str, Any]]:
+    """control_msgs/JointTolerance per joint; 0 velocity and acceleration: the driver's own."""
+    return [{"name": n, "position": position_rad, "velocity": 0.0, "acceleration": 0.0}
+            for n in names]
+
+
+def _joint_trajectory(result: PlanResult, names: list[str], t_rel_s: np.ndarray
+                      ) -> dict[str, Any]:
+    """trajectory_msgs/JointTrajectory: positions and velocities, accelerations left empty.
+
+    The plan holds each joint acceleration from t_k to t_k+1, so its motion is a quadratic per
+    interval; the controllers (ros2_control's JointTrajectoryController, ROS 1's too) fit the
+    cubic through positions and velocities, which is that quadratic exactly. With the
+    accelerations they would fit the quintic through them, whose end acceleration is the next
+    interval's: every segment bends off the plan (1.85e-3 rad on the triangle).
+    """
+    q, qd = (np.asarray(a, dtype=float) for a in (result.q_rad, result.qdot_rad_s))
+    points = [{"positions": q[k].tolist(), "velocities": qd[k].tolist(), "accelerations": [],
+               "effort": [], "time_from_start": duration(t_rel_s[k])}
+              for k in range(t_rel_s.size)]
+    # stamp 0: the controller starts the trajectory when it receives it
+    return {"header": {"stamp": ros_time(0.0), "frame_id": ""}, "joint_names": names,
+            "points": points}
+
+
+def _twist(v_m_s: float, omega_rad_s: float) -> dict[str, Any]:
+    """geometry_msgs/Twist of a unicycle command in the base frame."""
+    return {"linear": {"x": float(v_m_s), "y": 0.0, "z": 0.0},
+            "angular": {"x": 0.0, "y": 0.0, "z": float(omega_rad_s)}}
+
+
+def _pose_path(t_rel_s: np.ndarray, xyz: np.ndarray, quat_xyzw: np.ndarray, frame_id: str
+               ) -> dict[str, Any]:
+    """nav_msgs/Path: each pose stamped with its time from the plan start, all in frame_id."""
+    poses = [{"header": {"stamp": ros_time(t_rel_s[k]), "frame_id": frame_id},
+              "pose": {"position": dict(zip("xyz", map(float, xyz[k]), strict=True)),
+                       "orientation": dict(zip("xyzw", map(float, quat_xyzw[k]), strict=True))}}
+             for k in range(t_rel_s.size)]
+    return {"header": {"stamp": ros_time(0.0), "frame_id": frame_id}, "poses": poses}
+
+
+def _paths(result: PlanResult, t_rel_s: np.ndarray, world: str) -> dict[str, Any]:
+    """The planned base poses (on the floor) and the achieved tool poses as paths in world."""
+    base = np.asarray(result.base_pose_world, dtype=float)
+    half_yaw = 0.5 * base[:, 2]
+    base_quat = np.column_stack([np.zeros_like(half_yaw), np.zeros_like(half_yaw),
+                                 np.sin(half_yaw), np.cos(half_yaw)])
+    base_xyz = np.column_stack([base[:, :2], np.zeros(len(base))])
+    return {"base_path": _pose_path(t_rel_s, base_xyz, base_quat, world),
+            "tool_path": _pose_path(t_rel_s, np.asarray(result.ee_position_world_m, dtype=float),
+                                    np.asarray(result.ee_orientation_xyzw, dtype=float), world)}
+
+
+def ros_messages(result: PlanResult, joint_names: list[str], frame_id: str,
+                 options: RosOptions | None = None, spec: RobotSpec | None = None
+                 ) -> dict[str, Any]:
+    """The plan as the ROS messages its drivers take (JSON layouts of the ROS 2 messages).
+
+    ``frame_id`` is the base frame (cmd_vel's), ``options`` the request's naming, ``spec`` the
+    robot (for the arm's mount). Every time is measured from the request's first time stamp:
+    ``time_from_start`` (Duration) and the stamps (Time) of the stamped commands and the
+    paths; a publisher adds its start instant T0. The base commands (Twist and TwistStamped)
+    are one per sample, each held until the next; the command in force is to be re-published
+    every 1 / ``base_command_rate_hz`` s (a TwistStamped stamped with the instant it is sent),
+    which keeps diff_drive_controller's ``cmd_vel_timeout`` from firing mid-plan.
+    """
+    options = options or RosOptions()
+    names = [options.joint_prefix + n for n in joint_names]
     t = np.asarray(result.t_s, dtype=float)
     t_rel = t - t[0]
-    q, qd, qdd = (np.asarray(a, dtype=float) for a in
-                  (result.q_rad, result.qdot_rad_s, result.qddot_rad_s2))
-    points = [{"positions": q[k].tolist(), "velocities": qd[k].tolist(),
-               "accelerations": qdd[k].tolist(), "effort": [],
-               "time_from_start": duration(t_rel[k])} for k in range(t.size)]
+    trajectory = _joint_trajectory(result, names, t_rel)
     cmd = np.asarray(result.base_cmd, dtype=float)
-    twists = [{"time_from_start": duration(t_rel[k]),
-               "twist": {"linear": {"x": float(cmd[k, 0]), "y": 0.0, "z": 0.0},
-                         "angular": {"x": 0.0, "y": 0.0, "z": float(cmd[k, 1])}}}
-              for k in range(t.size)]
-    return {"joint_trajectory": {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
-                                 "joint_names": joint_names, "points": points},
-            "base_commands": twists, "base_frame_id": frame_id}
+    twists = [_twist(cmd[k, 0], cmd[k, 1]) for k in range(t.size)]
+    return {
+        "joint_trajectory": trajectory,
+        "follow_joint_trajectory_goal": {
+            "trajectory": trajectory,  # the same message
+            "path_tolerance": _joint_tolerances(names, UR_PATH_TOLERANCE_RAD),
+            "goal_tolerance": _joint_tolerances(names, UR_GOAL_TOLERANCE_RAD),
+            "goal_time_tolerance": duration(UR_GOAL_TIME_TOLERANCE_S)},
+        "arm_action": {"ros1": ROS1_ARM_ACTION, "ros2": ROS2_ARM_ACTION},
+        "base_commands": [{"time_from_start": duration(t_rel[k]), "twist": twists[k]}
+                          for k in range(t.size)],
+        "base_commands_stamped": [
+            {"header": {"stamp": ros_time(t_rel[k]), "frame_id": frame_id}, "twist": twists[k]}
+            for k in range(t.size)],
+        "base_command_rate_hz": BASE_COMMAND_RATE_HZ,
+        "base_command_timeout_s": BASE_COMMAND_TIMEOUT_S,
+        "base_frame_id": frame_id,
+        "world_frame_id": options.world_frame_id,
+        "frames": ros_frames(options, frame_id, spec),
+        **_paths(result, t_rel, options.world_frame_id),
+    }
 
 
 def diagnostics(result: PlanResult) -> list[dict[str, Any]]:

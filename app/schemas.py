@@ -95,6 +95,17 @@ class LimitsIn(_Strict):
     omega_accel_max_rad_s2: NonNegative | None = None
 
 
+class RosOptionsIn(_Strict):
+    """How the answer's ROS messages name joints and frames for the robot's drivers."""
+
+    joint_prefix: Annotated[str, Field(pattern=r"^([A-Za-z0-9_][A-Za-z0-9_/]{0,63})?$")] = Field(
+        "", description="the UR driver's tf_prefix (e.g. 'ur_'): put before every arm joint "
+        "name and arm frame (base_link, base, tool0) in the ROS messages")
+    world_frame_id: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_/]{0,99}$")] = Field(
+        "odom", description="the fixed frame of every pose and path: 'odom' (the base's "
+        "odometry, default) or 'map'")
+
+
 class PlanRequest(_Strict):
     """A whole-body planning request: an end-effector pose trajectory and how to follow it."""
 
@@ -112,6 +123,7 @@ class PlanRequest(_Strict):
     weights: WeightsIn | None = None
     tracking: TrackingIn | None = None
     limits: LimitsIn | None = None
+    ros: RosOptionsIn | None = None
     max_solve_time_s: Positive | None = Field(
         None, description="time budget of this plan in seconds (initial guess and solve; the "
         "one-time NLP build of a new request shape comes on top); capped by the server's "
@@ -131,21 +143,36 @@ class PlanRequest(_Strict):
 
 
 class Duration(BaseModel):
-    """builtin_interfaces/Duration."""
+    """builtin_interfaces/Duration: sec + nanosec * 1e-9 seconds, 0 <= nanosec < 10^9."""
+
+    sec: int
+    nanosec: int
+
+
+class Time(BaseModel):
+    """builtin_interfaces/Time. In this answer an instant after the plan's start (the request's
+    first time stamp): a publisher adds its own start instant T0; 0 in a JointTrajectory's
+    header means "start when received"."""
 
     sec: int
     nanosec: int
 
 
 class Header(BaseModel):
-    stamp: Duration
+    """std_msgs/Header."""
+
+    stamp: Time
     frame_id: str
 
 
 class JointTrajectoryPoint(BaseModel):
+    """trajectory_msgs/JointTrajectoryPoint: positions and velocities of the plan, accelerations
+    and effort empty, so the controller interpolates the cubic that is the plan's own motion."""
+
     positions: list[float]
     velocities: list[float]
-    accelerations: list[float]
+    accelerations: list[float] = Field(description="empty: the controller's cubic through "
+                                       "positions and velocities reproduces the plan exactly")
     effort: list[float]
     time_from_start: Duration
 
@@ -154,8 +181,34 @@ class JointTrajectory(BaseModel):
     """trajectory_msgs/JointTrajectory; the header stamp is zero (start when received)."""
 
     header: Header
-    joint_names: list[str]
+    joint_names: list[str] = Field(description="the arm's joints with the request's "
+                                   "ros.joint_prefix (the UR driver's tf_prefix)")
     points: list[JointTrajectoryPoint]
+
+
+class JointTolerance(BaseModel):
+    """control_msgs/JointTolerance (0: the controller's own value, negative: none)."""
+
+    name: str
+    position: float
+    velocity: float
+    acceleration: float
+
+
+class FollowJointTrajectoryGoal(BaseModel):
+    """control_msgs/FollowJointTrajectory goal with the UR driver's tolerances (0.2 rad on the
+    path, 0.1 rad at the goal, 0.6 s goal time); a sender sets trajectory.header.stamp to the
+    common start T0."""
+
+    trajectory: JointTrajectory
+    path_tolerance: list[JointTolerance]
+    goal_tolerance: list[JointTolerance]
+    goal_time_tolerance: Duration
+
+
+class ArmActions(BaseModel):
+    ros1: str = Field(description="ur_robot_driver's FollowJointTrajectory action")
+    ros2: str = Field(description="the UR ROS 2 driver's FollowJointTrajectory action")
 
 
 class Vector3(BaseModel):
@@ -178,11 +231,93 @@ class TimedTwist(BaseModel):
     twist: Twist
 
 
+class TwistStamped(BaseModel):
+    """geometry_msgs/TwistStamped (Jazzy's diff_drive_controller): header.stamp is the time from
+    the plan start the command begins at, frame_id the base frame; when re-publishing the held
+    command, stamp it with the instant it is sent (the controller drops commands older than its
+    cmd_vel_timeout)."""
+
+    header: Header
+    twist: Twist
+
+
+class Point(BaseModel):
+    x: float
+    y: float
+    z: float
+
+
+class Quaternion(BaseModel):
+    x: float
+    y: float
+    z: float
+    w: float
+
+
+class Pose(BaseModel):
+    position: Point
+    orientation: Quaternion
+
+
+class PoseStamped(BaseModel):
+    header: Header
+    pose: Pose
+
+
+class NavPath(BaseModel):
+    """nav_msgs/Path in the world frame; each pose stamped with its time from the plan start."""
+
+    header: Header
+    poses: list[PoseStamped]
+
+
+class ArmMount(BaseModel):
+    """Where ur_description's base_link sits in the base frame (a fixed joint's origin)."""
+
+    parent: str
+    child: str
+    xyz_m: list[float]
+    rpy_rad: list[float] = Field(description="URDF roll, pitch, yaw (rad)")
+
+
+class RosFrames(BaseModel):
+    """The frames as the drivers name them: mir_description's base_footprint / base_link (no
+    prefix), ur_description's base_link / base / tool0 (with ros.joint_prefix)."""
+
+    world: str = Field(description="ros.world_frame_id: the frame of every pose and path")
+    base: str = Field(description="the MiR's base_footprint: cmd_vel's frame, odom's child")
+    base_link: str = Field(description="the MiR's base_link (the same pose as base_footprint)")
+    arm_base_link: str = Field(description="ur_description's base_link (REP-103, x forward)")
+    arm_base: str = Field(description="ur_description's base: the UR controller's Base, DH "
+                          "frame 0, base_link turned by pi about z")
+    tool: str = Field(description="ur_description's tool0 (the flange, DH frame 6)")
+    urdf: dict[str, str] = Field(description="this service's URDF frames -> the drivers' "
+                                 "names (its arm base_link is ur_description's base)")
+    arm_mount: ArmMount | None = None
+
+
 class RosPlan(BaseModel):
+    """The plan as ROS messages (JSON layouts of the ROS 2 messages). Times are from the plan's
+    start: the sender picks T0 and starts the arm's goal and the base commands at it."""
+
     joint_trajectory: JointTrajectory
+    follow_joint_trajectory_goal: FollowJointTrajectoryGoal
+    arm_action: ArmActions
     base_commands: list[TimedTwist] = Field(
         description="geometry_msgs/Twist per time stamp, zero-order hold")
+    base_commands_stamped: list[TwistStamped] = Field(
+        description="the same commands as geometry_msgs/TwistStamped, stamped with their time "
+        "from the plan start (Time), in the base frame")
+    base_command_rate_hz: float = Field(
+        description="re-publish the command in force at this rate (any rate >= 2 Hz keeps a "
+        "0.5 s cmd_vel_timeout from firing mid-plan; 50 Hz as the executor does)")
+    base_command_timeout_s: float = Field(
+        description="diff_drive_controller's default cmd_vel_timeout the rate is chosen for")
     base_frame_id: str = Field(description="the frame cmd_vel is expressed in")
+    world_frame_id: str = Field(description="the frame of every pose and path")
+    frames: RosFrames
+    base_path: NavPath = Field(description="nav_msgs/Path: planned base poses on the floor")
+    tool_path: NavPath = Field(description="nav_msgs/Path: achieved end-effector poses")
 
 
 class Joints(BaseModel):
