@@ -235,9 +235,10 @@ def _joint_trajectory(result: PlanResult, names: list[str], t_rel_s: np.ndarray
 
     The plan holds each joint acceleration from t_k to t_k+1, so its motion is a quadratic per
     interval; the controllers (ros2_control's JointTrajectoryController, ROS 1's too) fit the
-    cubic through positions and velocities, which is that quadratic exactly. With the
-    accelerations they would fit the quintic through them, whose end acceleration is the next
-    interval's: every segment bends off the plan (1.85e-3 rad on the triangle).
+    cubic through positions and velocities, which is that quadratic exactly (9e-16 rad from
+    the plan at 1 kHz on the seed's ellipse). With the accelerations they would fit the quintic
+    through them, whose end acceleration is the next interval's: every segment bends off the
+    plan (7.3e-6 rad on the ellipse, more where the acceleration jumps further).
     """
     q, qd = (np.asarray(a, dtype=float) for a in (result.q_rad, result.qdot_rad_s))
     points = [{"positions": q[k].tolist(), "velocities": qd[k].tolist(), "accelerations": [],
