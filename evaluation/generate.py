@@ -974,8 +974,8 @@ def _unreachable_case(seed: int, kind: str, rng: np.random.Generator, n_samples:
 def generate_cases(n: int, seed: int = 0, unreachable_fraction: float = 0.05,
                    scene_fraction: float = 0.5) -> list[Case]:
     """A reproducible suite: ``n`` cases, about ``unreachable_fraction`` of them unreachable
-    and ``scene_fraction`` of the others scene cases (low, tables, obstacles: odd indices at
-    0.5). The plain cases keep their index, seed and content at any ``scene_fraction``
+    and ``scene_fraction`` of the others scene cases (low, tables, obstacles: at 0.5 indices
+    2, 3, 6, 7, ...). The plain cases keep their index, seed and content at any ``scene_fraction``
     (``scene_fraction=0`` is the suite before scenes, case for case)."""
     n_bad = int(round(n * unreachable_fraction))
     bad_at = set(np.linspace(0, n - 1, n_bad + 2).round().astype(int)[1:-1]) if n_bad else set()
@@ -986,7 +986,9 @@ def generate_cases(n: int, seed: int = 0, unreachable_fraction: float = 0.05,
             kind = UNREACHABLE_KINDS[len([j for j in bad_at if j < i]) % len(UNREACHABLE_KINDS)]
             cases.append(generate_case(case_seed, kind=kind, case_id=f"{i:03d}-{kind}"))
         else:
-            scene = math.floor((i + 1) * scene_fraction) > math.floor(i * scene_fraction)
+            # by pairs of indices, so both shards of a two-way split (index % 2) get scenes
+            pair = i // 2
+            scene = math.floor((pair + 1) * scene_fraction) > math.floor(pair * scene_fraction)
             c = generate_case(case_seed, scene=scene)
             c.case_id = f"{i:03d}-{c.kind}"
             cases.append(c)
