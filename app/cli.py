@@ -179,7 +179,7 @@ class Progress:
 def _plan_local(raw: Any, progress: Progress) -> tuple[int, dict[str, Any]]:
     from pydantic import ValidationError
 
-    from app.convert import field_loc, plan_job, request_to_problem
+    from app.convert import field_loc, plan_job, request_to_problem, ros_options
     from app.schemas import PlanRequest
     from app.settings import Settings
     from robots.spec import UnknownRobotError
@@ -207,7 +207,7 @@ def _plan_local(raw: Any, progress: Progress) -> tuple[int, dict[str, Any]]:
     # the planner's iteration hook, once plan_job takes one (``progress(iteration, inf_pr)``)
     hook = ({"progress": progress.iteration}
             if "progress" in inspect.signature(plan_job).parameters else {})
-    outcome = plan_job(problem, note=note, **hook)
+    outcome = plan_job(problem, note=note, ros=ros_options(req), **hook)
     return outcome.http_status, json.loads(outcome.body)
 
 

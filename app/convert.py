@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import pickle
@@ -15,11 +16,16 @@ import numpy as np
 
 from app.errors import error_body, invalid_field
 from app.errors import field_loc as field_loc  # re-exported: app/cli.py imports it from here
-from app.schemas import PlanRequest
+from app.schemas import BoxIn, CylinderIn, PlanRequest
+from robots.model import load_robot
 from robots.spec import RobotSpec, get_robot
 from solver.problem import (
     Boundary,
+    Collision,
+    Environment,
     FixedStart,
+    Obstacle,
+    ObstacleShape,
     OrientationMode,
     PlanningProblem,
     ProblemError,
@@ -31,6 +37,27 @@ from solver.result import PlanResult
 
 _NS = 1_000_000_000
 MAX_DURATION_S = 1e6  # ~11.6 days: longer is no motion plan, and its sums lose precision
+
+
+def _collision(req: PlanRequest) -> dict[str, Any]:
+    """The problem's environment and collision settings from the request (core defaults)."""
+    out: dict[str, Any] = {}
+    if req.environment is not None:
+        obstacles = tuple(
+            Obstacle(ObstacleShape(o.shape), tuple(o.center),  # type: ignore[arg-type]
+                     size_m=tuple(o.size) if isinstance(o, BoxIn) else None,  # type: ignore[arg-type]
+                     yaw_rad=o.yaw if isinstance(o, BoxIn) else 0.0,
+                     radius_m=None if isinstance(o, BoxIn) else o.radius,
+                     height_m=o.height if isinstance(o, CylinderIn) else None)
+            for o in req.environment.obstacles)
+        out["environment"] = Environment(floor=req.environment.floor, obstacles=obstacles)
+    if req.collision is not None:
+        c = req.collision
+        given = {"clearance_m": c.clearance_m, "tool_clearance_m": c.tool_clearance_m,
+                 "self_clearance_m": c.self_clearance_m}
+        out["collision"] = Collision(enabled=c.enabled, self_collision=c.self,
+                                     **{k: v for k, v in given.items() if v is not None})
+    return out
 
 
 def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: float
@@ -74,9 +101,9 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
         start = FixedStart(
             base_pose_world=tuple(req.start.base) if req.start.base is not None else None,
             q_rad=tuple(req.start.joints) if req.start.joints is not None else None)
+    extra: dict[str, Any] = _collision(req)
     budget = max_solve_time_s if req.max_solve_time_s is None else min(req.max_solve_time_s,
                                                                         max_solve_time_s)
-    extra: dict[str, Any] = {}
     if req.max_iterations is not None:
         extra["max_iterations"] = req.max_iterations
     return PlanningProblem(
@@ -84,7 +111,7 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
         positions_world_m=np.asarray(traj.positions, dtype=float),
         orientations_xyzw=(None if traj.orientations is None
                            else np.asarray(traj.orientations, dtype=float)),
-        robot=spec.name,
+        robot=load_robot(spec.name),
         orientation=None if req.orientation is None else OrientationMode(req.orientation),
         cyclic=req.cyclic,
         boundary=Boundary(req.boundary),
@@ -338,15 +365,17 @@ class PlanOutcome:
     warm_started: bool = False
 
 
-def result_to_body(result: PlanResult, problem: PlanningProblem) -> tuple[int, dict[str, Any]]:
-    """(HTTP status, JSON-ready dict) for a core result: 200 with the plan, or 422 saying why."""
+def result_to_body(result: PlanResult, problem: PlanningProblem,
+                   ros: RosOptions | None = None) -> tuple[int, dict[str, Any]]:
+    """(HTTP status, JSON-ready dict) for a core result: 200 with the plan, or 422 saying why;
+    ``ros`` names the ROS messages' joints and frames (the request's ``ros``)."""
     status = _status_value(result.status)
-    if not result.success or not result.has_trajectory or result.base_cmd is None:
+    if not result.success or not result.has_trajectory:
         return 422, error_body(status, result.message or f"no plan: {status}",
                                diagnostics=diagnostics(result), solver=solver_info(result))
-    spec = get_robot(problem.robot)
+    spec = problem.robot.spec
     names = list(result.joint_names) or list(spec.arm_joints)
-    metrics = result.metrics.as_dict() if result.metrics is not None else {}
+    metrics = result.metrics.as_dict()
     body = {
         "status": status,
         "message": result.message,
@@ -361,19 +390,19 @@ def result_to_body(result: PlanResult, problem: PlanningProblem) -> tuple[int, d
         "metrics": metrics,
         "diagnostics": diagnostics(result),
         "solver": solver_info(result),
-        "ros": ros_messages(result, names, base_frame(spec)),
+        "ros": ros_messages(result, names, base_frame(spec), ros, spec),
     }
     return 200, _finite_or_none(body)
 
 
 def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
              plan_id: str | None = None, note: str = "",
-             max_warm_start_bytes: int = 0) -> PlanOutcome:
+             max_warm_start_bytes: int = 0, ros: RosOptions | None = None) -> PlanOutcome:
     """Run the core on ``problem`` and pack the answer; runs inside a solver worker process.
 
     ``warm_start``: a blob of an earlier outcome to start from; ``plan_id``: the id to give this
     plan, when its blob fits in ``max_warm_start_bytes`` (the outcome then carries the blob);
-    ``note``: appended to the message.
+    ``note``: appended to the message; ``ros``: the ROS messages' naming (default names).
     """
     # imported here: workers pay the CasADi import, not the server
     from solver.solve import plan
@@ -392,9 +421,10 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
         return PlanOutcome(http_status=invalid.http_status, body=dumps(invalid.body),
                            status=invalid.status,
                            iterations=0, build_time_s=0.0, solve_time_s=0.0)
-    for text in notes:
-        result.message += f" [{text}]"
-    code, body = result_to_body(result, problem)
+    if notes:
+        result = dataclasses.replace(
+            result, message=result.message + "".join(f" [{text}]" for text in notes))
+    code, body = result_to_body(result, problem, ros)
     blob = None
     if code == 200 and plan_id is not None and result.warm_start is not None:
         blob = pickle.dumps(result.warm_start, protocol=pickle.HIGHEST_PROTOCOL)

@@ -78,6 +78,10 @@ class TrackingIn(_Strict):
         "'weighted': the error is a cost term times weights.tracking")
     position_tolerance_m: Positive | None = Field(None, description="per-axis position bound (m)")
     orientation_tolerance_deg: Positive | None = Field(None, description="orientation bound (deg)")
+    between_samples: bool | None = Field(
+        None, description="exact mode: hold twice the tolerances at each interval's midpoint "
+        "too, against the request's own interpolant (linear positions, slerp orientations); "
+        "default false")
 
 
 class LimitsIn(_Strict):
@@ -93,6 +97,65 @@ class LimitsIn(_Strict):
     omega_max_rad_s: NonNegative | None = None
     v_accel_max_m_s2: NonNegative | None = None
     omega_accel_max_rad_s2: NonNegative | None = None
+
+
+Size = Annotated[float, Field(allow_inf_nan=False, gt=0, le=100)]
+Margin = Annotated[float, Field(allow_inf_nan=False, ge=0, le=0.5)]
+MAX_OBSTACLES = 32
+
+
+class BoxIn(_Strict):
+    """A box in the world frame: its middle, edge lengths (m), turned by yaw about z."""
+
+    shape: Literal["box"]
+    center: Vec3 = Field(description="middle of the box [x, y, z] (m), world frame")
+    size: Annotated[list[Size], Field(min_length=3, max_length=3)] = Field(
+        description="edge lengths [x, y, z] (m) before the yaw, each in (0, 100]")
+    yaw: Finite = Field(0.0, description="turn about world z (rad)")
+
+
+class SphereIn(_Strict):
+    shape: Literal["sphere"]
+    center: Vec3 = Field(description="centre [x, y, z] (m), world frame")
+    radius: Size = Field(description="radius (m), in (0, 100]")
+
+
+class CylinderIn(_Strict):
+    """An upright cylinder (axis along world z)."""
+
+    shape: Literal["cylinder"]
+    center: Vec3 = Field(description="middle of the cylinder [x, y, z] (m), world frame")
+    radius: Size = Field(description="radius (m), in (0, 100]")
+    height: Size = Field(description="height along z (m), in (0, 100]")
+
+
+ObstacleIn = Annotated[BoxIn | SphereIn | CylinderIn, Field(discriminator="shape")]
+
+
+class EnvironmentIn(_Strict):
+    """What the robot keeps clear of besides itself, world frame, metres."""
+
+    floor: bool = Field(True, description="keep the arm above the floor plane z = 0")
+    obstacles: Annotated[list[ObstacleIn], Field(max_length=MAX_OBSTACLES)] = Field(
+        default_factory=list, description=f"at most {MAX_OBSTACLES} boxes, spheres and "
+        "upright cylinders; arm and base keep the clearance from each")
+
+
+class CollisionIn(_Strict):
+    """Collision avoidance: on by default with the robot's own body, itself and the floor."""
+
+    enabled: bool = Field(True, description="keep clear at every sample and midpoint")
+    clearance_m: Margin | None = Field(
+        None, description="margin from the robot's body, the floor and obstacles (default "
+        "0.02 m)")
+    self: bool = Field(True, description="keep the arm's links apart from each other")
+    tool_clearance_m: Margin | None = Field(
+        None, description="margin of the tool's collision spheres from obstacles and the floor "
+        "(default 0); none at samples where the requested tool point itself is that close "
+        "(the task puts the tool there)")
+    self_clearance_m: Margin | None = Field(
+        None, description="margin between the arm's own links (default 0: the collision "
+        "spheres already enclose each link)")
 
 
 class RosOptionsIn(_Strict):
@@ -123,6 +186,8 @@ class PlanRequest(_Strict):
     weights: WeightsIn | None = None
     tracking: TrackingIn | None = None
     limits: LimitsIn | None = None
+    environment: EnvironmentIn | None = None
+    collision: CollisionIn | None = None
     ros: RosOptionsIn | None = None
     max_solve_time_s: Positive | None = Field(
         None, description="time budget of this plan in seconds (initial guess and solve; the "

@@ -118,9 +118,15 @@ def goal_from_plan(plan: dict[str, Any], joint_prefix: str = "") -> dict[str, An
     ros = plan["ros"]
     goal = copy.deepcopy(ros.get("follow_joint_trajectory_goal") or
                          {"trajectory": ros["joint_trajectory"]})
-    names = [n if n.startswith(joint_prefix) else joint_prefix + n
-             for n in goal["trajectory"]["joint_names"]]
+
+    def prefixed(name: str) -> str:
+        return name if name.startswith(joint_prefix) else joint_prefix + name
+
+    names = [prefixed(n) for n in goal["trajectory"]["joint_names"]]
     goal["trajectory"]["joint_names"] = names
+    for field in ("path_tolerance", "goal_tolerance"):   # the answer's own tolerances too
+        for tol in goal.get(field) or []:
+            tol["name"] = prefixed(tol["name"])
     if not goal.get("path_tolerance"):
         goal["path_tolerance"] = _joint_tolerances(names, UR_PATH_TOLERANCE_RAD)
     if not goal.get("goal_tolerance"):

@@ -25,7 +25,7 @@ from fastapi import APIRouter, Body, Path
 from fastapi.responses import Response
 
 from app import errors, examples
-from app.convert import PlanOutcome, plan_job, request_to_problem
+from app.convert import PlanOutcome, RosOptions, plan_job, request_to_problem, ros_options
 from app.deps import AppSettings, Info, Plans, Pool, RequestInfo
 from app.errors import ApiError
 from app.logs import kv
@@ -77,7 +77,10 @@ GET_PLAN_RESPONSES: dict[int | str, dict[str, Any]] = {
 _PLAN_BODY = Body(openapi_examples={
     "ellipse": {"summary": "The seed's ellipse (cyclic)",
                 "description": examples.DESCRIPTIONS["ellipse"],
-                "value": examples.example("ellipse")}})
+                "value": examples.example("ellipse")},
+    "table": {"summary": "A print beside a table, kept 2 cm clear of it",
+              "description": examples.DESCRIPTIONS["table"],
+              "value": examples.example("table")}})
 _PLAN_ID = Path(pattern=r"^[0-9a-f]{32}$", description="the plan_id of a POST /plan answer")
 
 
@@ -90,7 +93,7 @@ async def plan(body: Annotated[PlanRequest, _PLAN_BODY], settings: AppSettings, 
     warm_start, note = _warm_start(plans, body.warm_start_plan_id)
     plan_id = plans.new_id() if plans.enabled else None
     outcome = await _solve(pool, settings, info, problem, warm_start, plan_id, note,
-                           plans.max_bytes)
+                           plans.max_bytes, ros_options(body))
     info.log.update(plan_status=outcome.status, iterations=outcome.iterations,
                     build_time_s=outcome.build_time_s, solve_time_s=outcome.solve_time_s,
                     warm_start=outcome.warm_started)
@@ -144,7 +147,7 @@ def _warm_start(plans: RecentPlans, plan_id: str | None) -> tuple[bytes | None, 
 
 async def _solve(pool: WorkerPool, settings: Settings, info: RequestInfo,
                  problem: PlanningProblem, warm_start: bytes | None, plan_id: str | None,
-                 note: str, max_warm_start_bytes: int) -> PlanOutcome:
+                 note: str, max_warm_start_bytes: int, ros: RosOptions) -> PlanOutcome:
     """Run :func:`app.convert.plan_job` in a worker, within the budget plus the grace."""
     budget_s = float(problem.max_solve_time_s)
     timeout_s = (budget_s + settings.grace_s
@@ -152,7 +155,7 @@ async def _solve(pool: WorkerPool, settings: Settings, info: RequestInfo,
     info.log["budget_s"] = budget_s
     try:
         return await pool.run(plan_job, problem, warm_start, plan_id, note,
-                              max_warm_start_bytes, timeout_s=timeout_s)
+                              max_warm_start_bytes, ros, timeout_s=timeout_s)
     except PoolError as exc:
         raise _pool_failure(exc, settings, info, budget_s, timeout_s - budget_s) from exc
 

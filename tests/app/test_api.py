@@ -107,7 +107,9 @@ def test_unknown_robot_route_404(client):
 def test_examples(client):
     r = client.get("/examples")
     assert r.status_code == 200
-    assert set(r.json()) == {"ellipse", "infinity", "triangle"}
+    assert set(r.json()) == {"ellipse", "infinity", "triangle", "table"}
+    table = client.get("/examples/table").json()
+    assert table["environment"]["obstacles"][0]["shape"] == "box"
     ell = client.get("/examples/ellipse").json()
     assert ell["cyclic"] is True and len(ell["trajectory"]["times"]) == 100
     assert client.get("/examples/square").status_code == 404
@@ -475,3 +477,39 @@ def test_cors_is_off_by_default_and_on_for_listed_origins(client, pool):
         assert r.headers["access-control-allow-origin"] == "http://robot-pc:3000"
         r = c.get("/health", headers={"Origin": "http://elsewhere"})
         assert "access-control-allow-origin" not in r.headers
+
+
+@pytest.mark.parametrize("obstacle, loc, why", [
+    ({"shape": "box", "center": [1, 0, 0.3], "size": [1, -0.5, 1]}, ["size", 1], "greater"),
+    ({"shape": "sphere", "center": [1, 0, 0.3], "radius": float("nan")}, ["radius"], "finite"),
+    ({"shape": "cylinder", "center": [1, 0, 0.3], "radius": 0.1}, ["height"], "required"),
+    ({"shape": "cone", "center": [1, 0, 0.3]}, [], "tag"),
+    ({"shape": "box", "center": [1, 0], "size": [1, 1, 1]}, ["center"], "3"),
+])
+def test_bad_obstacles_get_a_422_naming_the_field(client, obstacle, loc, why):
+    req = line_request()
+    req["environment"] = {"obstacles": [obstacle]}
+    r = client.post("/plan", content=json.dumps(req, allow_nan=True),
+                    headers={"Content-Type": "application/json"})
+    assert r.status_code == 422, r.text
+    body = r.json()
+    assert body["status"] == "invalid_request"
+    hits = [d for d in body["detail"] if d["loc"][:4] == ["body", "environment", "obstacles", 0]]
+    assert hits, body["detail"]
+    assert any(why in (d["msg"] + d["type"]).lower() and all(x in d["loc"] for x in loc)
+               for d in hits), hits
+
+
+def test_more_obstacles_than_the_limit_get_a_422(client):
+    req = line_request()
+    box = {"shape": "box", "center": [5, 5, 0.3], "size": [0.1, 0.1, 0.1]}
+    req["environment"] = {"obstacles": [box] * 33}
+    r = client.post("/plan", json=req)
+    assert r.status_code == 422
+    assert any(d["loc"][:3] == ["body", "environment", "obstacles"] for d in r.json()["detail"])
+
+
+def test_robot_info_shows_its_collision_geometry(client):
+    g = client.get("/robots/ur5e_mir100").json()["geometry"]
+    assert len(g["arm_spheres"]) >= 10 and {b["name"] for b in g["body_boxes"]} >= {
+        "mir_body", "top_module"}

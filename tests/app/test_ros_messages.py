@@ -237,3 +237,37 @@ def test_the_ros_request_field_gives_the_prefix_and_world_frame():
 def test_a_bad_ros_field_is_rejected(ros):
     with pytest.raises(ValidationError):
         PlanRequest.model_validate({**example("ellipse"), "ros": ros})
+
+
+# ------------------------------------------------------------------------- over HTTP
+
+
+@pytest.fixture(scope="module")
+def client():
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+    from app.workers import WorkerPool
+
+    settings = Settings(workers=1, queue_size=1, max_samples=500)
+    with WorkerPool(settings.workers, settings.queue_size) as pool, \
+            TestClient(create_app(settings, pool=pool)) as c:
+        yield c
+
+
+def test_the_requests_ros_field_names_the_answers_joints_and_frames(client):
+    from solver.trajectories import line
+
+    t, p, o = line((0.6, 0.4, 1.2), (0.9, 0.5, 1.3), 4.0, 21)
+    req = {"trajectory": {"times": t.tolist(), "positions": p.tolist(),
+                          "orientations": o.tolist()},
+           "ros": {"joint_prefix": "ur_", "world_frame_id": "map"}}
+    r = client.post("/plan", json=req)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    ros = body["ros"]
+    assert ros["joint_trajectory"]["joint_names"] == ["ur_" + n for n in body["joint_names"]]
+    assert ros["world_frame_id"] == "map" and ros["tool_path"]["header"]["frame_id"] == "map"
+    assert ros["frames"]["arm_mount"]["child"] == "ur_base_link"
+    PlanResponse.model_validate(body)

@@ -104,7 +104,8 @@ def test_the_answers_own_goal_is_preferred_and_prefixed():
            "goal_tolerance": [], "goal_time_tolerance": {"sec": 1, "nanosec": 0}}
     goal = ex.goal_from_plan(_plan(own), joint_prefix="ur_")
     assert goal["trajectory"]["joint_names"] == ["ur_a", "ur_b"]
-    assert goal["path_tolerance"] == own["path_tolerance"]
+    # the answer's own tolerance values, on the prefixed names the controller knows
+    assert goal["path_tolerance"] == [{**own["path_tolerance"][0], "name": "ur_a"}]
     assert goal["goal_time_tolerance"] == {"sec": 1, "nanosec": 0}
     assert [t["name"] for t in goal["goal_tolerance"]] == ["ur_a", "ur_b"]
 
