@@ -13,23 +13,34 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from bench.robustness import exact_clearance, run_case
 from evaluation.generate import (
     ACROSS_RANGE_M,
     DURATION_RANGE_S,
     FLOOR_HEIGHTS_M,
     HELIX_HEIGHTS_M,
+    LANE_GAP_M,
+    LANE_HEIGHTS_M,
+    LOOP_OBSTACLE_CLEARANCE_M,
+    LOW_HEIGHTS_M,
     REACHABLE_KINDS,
     SAMPLES_RANGE,
+    SCENE_KINDS,
+    TABLE_BORDER_M,
+    TABLE_GAP_M,
+    TABLE_HEIGHT_M,
     TOOL_ACCEL_RANGE,
     TOOL_SPEED_RANGE,
     UNREACHABLE_KINDS,
     WALL_HEIGHTS_M,
     Case,
+    environment_from_json,
     generate_case,
     generate_cases,
 )
 from evaluation.recheck import plan_violations, world_ee
 from solver import OrientationMode, ProblemError, Status, Tracking, plan
+from solver.clearance import obstacle_distance_m
 
 SMALL = settings(max_examples=14, deadline=None, derandomize=True, database=None,
                  suppress_health_check=[HealthCheck.too_slow])
@@ -122,7 +133,9 @@ def test_generated_cases_stay_inside_the_documented_envelope() -> None:
     assert any(c.start is not None for c in cases)
     for c in cases:
         z = c.positions_world_m[:, 2]
-        lo, hi = {"wall": WALL_HEIGHTS_M, "floor": FLOOR_HEIGHTS_M}.get(
+        lo, hi = {"wall": WALL_HEIGHTS_M, "floor": FLOOR_HEIGHTS_M, "low": LOW_HEIGHTS_M,
+                  "lane": LANE_HEIGHTS_M,
+                  "table": (TABLE_HEIGHT_M[0], TABLE_HEIGHT_M[1] + 0.06)}.get(
             c.kind.split("_")[0], HELIX_HEIGHTS_M)
         assert lo - 1e-9 <= z.min() and z.max() <= hi + 1e-9, c.case_id
         assert SAMPLES_RANGE[0] <= c.n_samples <= SAMPLES_RANGE[1]
@@ -153,3 +166,115 @@ def test_unreachable_cases_come_back_unreachable_with_the_offending_time_stamps(
     diag = next(d for d in r.diagnostics if d.kind == "unreachable")
     assert diag.t_s == pytest.approx(case.unreachable_t_s[:50])
     assert f"{case.unreachable_t_s[0]:.3f}" in r.message
+
+
+def test_adding_scenes_leaves_the_plain_cases_as_they_were() -> None:
+    plain = generate_cases(16, seed=2, scene_fraction=0.0)
+    mixed = generate_cases(16, seed=2)
+    scenes = [i for i, c in enumerate(mixed) if c.environment is not None]
+    assert scenes and len(scenes) < len(mixed)
+    assert all(mixed[i].kind in SCENE_KINDS for i in scenes)
+    for i, c in enumerate(mixed):
+        if i not in scenes:
+            assert c.to_json() == plain[i].to_json(), c.case_id
+    assert all(c.environment is None for c in plain)
+
+
+def test_a_scene_case_survives_a_json_round_trip_with_its_obstacles(tmp_path) -> None:
+    case = generate_case(5, kind="lane_spline", n_samples=60)
+    assert case.environment is not None and case.environment["obstacles"]
+    case.save(tmp_path / "c.json")
+    again = Case.load(tmp_path / "c.json")
+    assert again.to_json() == case.to_json()
+    env = again.problem().environment
+    assert env.floor and len(env.obstacles) == len(case.environment["obstacles"])
+    assert env == environment_from_json(case.environment)
+
+
+def _horizontal_gap_m(obstacle: dict, xy: np.ndarray) -> float:
+    """Smallest horizontal distance from the path's floor points to the obstacle's footprint
+    (the obstacle made a tall prism round the floor plane, measured by the planner's code)."""
+    tall = dict(obstacle, center=[*obstacle["center"][:2], 0.0])
+    if "height" in tall:
+        tall["height"] = 100.0
+    if "size" in tall:
+        tall["size"] = [*obstacle["size"][:2], 100.0]
+    flat = environment_from_json({"obstacles": [tall]}).obstacles[0]
+    return float(obstacle_distance_m(flat, np.column_stack([xy, np.zeros(len(xy))])).min())
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_lane_obstacles_keep_off_the_path_and_leave_one_side_free(seed: int) -> None:
+    for kind, least_m in (("lane_spline", LANE_GAP_M[0]), ("lane_loop", LOOP_OBSTACLE_CLEARANCE_M)):
+        case = generate_case(seed, kind=kind, n_samples=80)
+        xy = case.positions_world_m[:, :2]
+        obstacles = case.environment["obstacles"]
+        assert 1 <= len(obstacles) <= 4, case.case_id
+        for o in obstacles:
+            assert _horizontal_gap_m(o, xy) >= least_m - 1e-3, (case.case_id, o)
+    # one side of an open lane path has no obstacle at all: every obstacle's centre lies on the
+    # side the generator drew, seen from the path's centre line
+    case = generate_case(seed, kind="lane_spline", n_samples=80)
+    side = case.params["obstacle_side"]
+    d = np.diff(case.positions_world_m[[0, -1], :2], axis=0)[0]
+    normal = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+    mid = case.positions_world_m[:, :2].mean(axis=0)
+    offsets = [float(normal @ (np.asarray(o["center"][:2]) - mid))
+               for o in case.environment["obstacles"]]
+    assert all(side * v > 0 for v in offsets), offsets
+
+
+@pytest.mark.parametrize("kind", ["table_top", "table_edge"])
+@pytest.mark.parametrize("seed", range(4))
+def test_table_paths_run_just_above_the_top(kind: str, seed: int) -> None:
+    case = generate_case(seed, kind=kind, n_samples=80)
+    (table,) = case.environment["obstacles"]
+    top_m = table["center"][2] + table["size"][2] / 2
+    gap = case.positions_world_m[:, 2] - top_m
+    assert np.all(gap >= TABLE_GAP_M[0] - 1e-9) and np.all(gap <= TABLE_GAP_M[1] + 0.01)
+    assert case.orientation in (OrientationMode.FULL, OrientationMode.TOOL_AXIS)
+    c, s = math.cos(table["yaw"]), math.sin(table["yaw"])
+    rel = case.positions_world_m[:, :2] - np.asarray(table["center"][:2])
+    local = np.column_stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]])
+    half = np.asarray(table["size"][:2]) / 2
+    if kind == "table_top":
+        # the request rounds the table's centre and yaw to 0.1 mm and 1e-4 rad
+        assert np.all(np.abs(local) <= half - TABLE_BORDER_M + 1e-3)
+    else:  # within 6 cm inside or 3 cm outside a long edge, and along it
+        edge = np.abs(local[:, 1]) - half[1]
+        assert np.all(edge >= -0.06 - 0.04) and np.all(edge <= 0.03 + 0.04)
+        assert np.all(np.abs(local[:, 0]) <= half[0])
+
+
+def test_low_paths_stay_inside_the_collision_aware_envelope() -> None:
+    for seed in range(6):
+        for kind in ("low_ellipse", "low_fourier", "low_spline"):
+            z = generate_case(seed, kind=kind, n_samples=60).positions_world_m[:, 2]
+            assert LOW_HEIGHTS_M[0] - 1e-9 <= z.min() and z.max() <= LOW_HEIGHTS_M[1] + 1e-9
+
+
+def test_a_lane_case_plans_clear_of_its_obstacles_by_the_exact_check() -> None:
+    case = generate_case(2, kind="lane_spline", n_samples=60, duration_s=10.0)
+    assert len(case.environment["obstacles"]) == 4
+    row = run_case(case, max_solve_time_s=60.0)
+    assert row["success"], row["message"]
+    assert row["clearance"]["passed"], row["clearance"]["summary"]
+    assert row["clearance"]["n_times"] >= 10_000  # 1 kHz over 10 s
+    assert "obstacle" in row["clearance"]["by_kind"]
+    assert row["solved"]
+
+
+def test_the_exact_check_fails_a_plan_that_runs_through_an_obstacle() -> None:
+    case = generate_case(1, kind="floor_ellipse", n_samples=40, duration_s=10.0,
+                         fixed_start=False)
+    problem = case.problem(max_solve_time_s=30.0)
+    r = plan(problem)
+    assert r.success, r.message
+    mid = r.ee_position_world_m[len(r.t_s) // 2]
+    # a ball the planner never heard of, round the tool at mid-path
+    case.environment = {"floor": True, "obstacles": [
+        {"shape": "sphere", "center": [float(v) for v in mid], "radius": 0.15}]}
+    check = exact_clearance(case, problem, r)
+    assert not check["passed"]
+    assert check["worst_violations"][0]["b"] == "obstacle[0]"
+    assert check["min_clearance_m"] < 0.0
