@@ -34,9 +34,13 @@ from solver.problem import (
     Weights,
 )
 from solver.result import PlanResult
+from solver.schedule import Schedule, scheduled
 
 _NS = 1_000_000_000
 MAX_DURATION_S = 1e6  # ~11.6 days: longer is no motion plan, and its sums lose precision
+
+
+DEFAULT_RUN_OUT_S = 2.0  # a cyclic path asked to end at rest stops over this long
 
 
 def _collision(req: PlanRequest) -> dict[str, Any]:
@@ -106,7 +110,7 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
                                                                         max_solve_time_s)
     if req.max_iterations is not None:
         extra["max_iterations"] = req.max_iterations
-    return PlanningProblem(
+    problem = PlanningProblem(
         t_s=np.asarray(traj.times, dtype=float),
         positions_world_m=np.asarray(traj.positions, dtype=float),
         orientations_xyzw=(None if traj.orientations is None
@@ -122,6 +126,20 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
         max_solve_time_s=float(budget),
         **extra,
     )
+    out = scheduled(problem, _schedule(req))
+    if out.t_s.size > max_samples:
+        raise ProblemError("laps", f"the laps, run-up and run-out make {out.t_s.size} samples "
+                           f"> {max_samples} (the server's max_samples)")
+    return out
+
+
+def _schedule(req: PlanRequest) -> Schedule:
+    """Laps, run-up and run-out of the request; a cyclic path asked to end at rest gets a
+    run-out of ``DEFAULT_RUN_OUT_S`` unless it names one."""
+    run_out = req.run_out_s
+    if run_out is None:
+        run_out = DEFAULT_RUN_OUT_S if (req.cyclic and req.end_at_rest) else 0.0
+    return Schedule(laps=req.laps, approach_s=req.approach_s or 0.0, run_out_s=run_out)
 
 
 def duration(seconds: float) -> dict[str, int]:

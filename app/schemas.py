@@ -193,6 +193,20 @@ class PlanRequest(_Strict):
         None, description="time budget of this plan in seconds (initial guess and solve; the "
         "one-time NLP build of a new request shape comes on top); capped by the server's "
         "setting")
+    laps: Annotated[int, Field(ge=1, le=100)] = Field(
+        1, description="rounds of a cyclic path in one plan (the time stamps of lap k are "
+        "those of the path shifted by k periods)")
+    approach_s: Annotated[float, Field(allow_inf_nan=False, ge=0, le=600)] | None = Field(
+        None, description="a run-up of this many seconds before the first time stamp: the plan "
+        "begins at rest (at `start`, the robot's current state, when given) and reaches the "
+        "path's first sample by its time stamp, the tool free but every limit and clearance "
+        "kept; the answer's times then begin before the request's")
+    end_at_rest: bool = Field(
+        False, description="a cyclic path: end at rest after a run-out (run_out_s, default "
+        "2 s) instead of in its first state, so that the last point does not move (open paths "
+        "end at rest anyway with boundary 'rest')")
+    run_out_s: Annotated[float, Field(allow_inf_nan=False, ge=0, le=600)] | None = Field(
+        None, description="a run-out to rest of this many seconds after the last time stamp")
     max_iterations: Annotated[int, Field(ge=1, le=100000)] | None = Field(
         None, description="Ipopt iteration cap of each solve (default 1000; a cold plan's "
         "first initial guess gets at most 400 of them and each further guess 250 before the "

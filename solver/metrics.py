@@ -49,9 +49,11 @@ def compute_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.
     if ee_position_world_m is None or ee_rotation_world is None:
         ee_position_world_m, ee_rotation_world = ee_poses_world(problem.robot, q_rad,
                                                                 base_pose_world)
-    e = ee_position_world_m - problem.positions_world_m
+    # Tracking errors over the samples the end effector follows (not a run-up or run-out).
+    tracked = problem.tracked_mask
+    e = (ee_position_world_m - problem.positions_world_m)[tracked]
     ori = orientation_errors_deg(problem.target_rotations(), ee_rotation_world,
-                                 problem.orientation)
+                                 problem.orientation)[tracked]
     manip = np.array([kin.manipulability(q) for q in q_rad])
     dxy = np.diff(base_pose_world[:, :2], axis=0)
     phim = 0.5 * (base_pose_world[:-1, 2] + base_pose_world[1:, 2])
@@ -110,14 +112,16 @@ def _tracking_problems(problem: PlanningProblem, ee_position_world_m: np.ndarray
     assert problem.orientation is not None
     t = problem.t_s
     tol = problem.tracking.position_tolerance_m
-    err = np.linalg.norm(ee_position_world_m - problem.positions_world_m, axis=1)
+    tracked = problem.tracked_mask
+    err = np.where(tracked, np.linalg.norm(ee_position_world_m - problem.positions_world_m,
+                                           axis=1), 0.0)
     bad = err > tol * (1 + 1e-3) + slack * 1e-3
     if np.any(bad):
         out.append(Diagnostic("position_error", f"position error above {tol * 1e3:.3g} mm "
                               f"at {_span(t, bad)}", _times(t, bad), float(err.max()), tol))
     tol_deg = problem.tracking.orientation_tolerance_deg
-    ori = orientation_errors_deg(problem.target_rotations(), ee_rotation_world,
-                                 problem.orientation)
+    ori = np.where(tracked, orientation_errors_deg(problem.target_rotations(),
+                                                   ee_rotation_world, problem.orientation), 0.0)
     bad = ori > tol_deg * (1 + 1e-3) + 1e-6
     if np.any(bad):
         out.append(Diagnostic("orientation_error", f"orientation error above {tol_deg:.3g}"
@@ -227,9 +231,14 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     t = problem.t_s
     p_ref = np.column_stack([np.interp(t_dense, t, problem.positions_world_m[:, i])
                              for i in range(3)])
-    pos = float(np.max(np.linalg.norm(p_ee - p_ref, axis=1)))
+    # Only between two followed samples (not on a run-up or run-out).
+    tracked = problem.tracked_mask
+    k = np.minimum(np.searchsorted(t, t_dense, side="right") - 1, t.size - 2)
+    inside = tracked[k] & tracked[k + 1]
+    pos = float(np.max(np.linalg.norm(p_ee - p_ref, axis=1)[inside], initial=0.0))
     if problem.orientation is OrientationMode.FREE:
         return pos, 0.0
     R_ref = Slerp(t, Rotation.from_matrix(problem.target_rotations()))(
         np.clip(t_dense, t[0], t[-1])).as_matrix()
-    return pos, float(np.max(orientation_errors_deg(R_ref, R_ee, problem.orientation)))
+    ori = orientation_errors_deg(R_ref, R_ee, problem.orientation)[inside]
+    return pos, float(np.max(ori, initial=0.0))

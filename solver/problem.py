@@ -207,6 +207,10 @@ class PlanningProblem:
     limits: Limits | None = None
     environment: Environment = field(default_factory=Environment)
     collision: Collision = field(default_factory=Collision)
+    # (N+1,) which samples the end effector must follow; None: all. Untracked samples (a
+    # run-up from rest, a run-out to rest, see solver/schedule.py) keep every limit and
+    # clearance but no tracking.
+    tracked: np.ndarray | None = None
     max_solve_time_s: float = 60.0
     max_iterations: int = 1000
 
@@ -278,6 +282,11 @@ class PlanningProblem:
                 if ang > self.tracking.orientation_tolerance_deg:
                     raise ProblemError("cyclic", f"the last orientation is {ang:.3g} deg from "
                                        "the first; a cyclic plan needs a closed path")
+        if self.tracked is not None:
+            mask = np.asarray(self.tracked, dtype=bool).ravel()
+            if mask.shape != t.shape or not mask.any():
+                raise ProblemError("tracked", f"needs {t.size} flags, at least one true")
+            self.tracked = mask
         if not (0 < self.max_solve_time_s <= 3600):
             raise ProblemError("max_solve_time_s", "must be in (0, 3600] s")
 
@@ -313,6 +322,12 @@ class PlanningProblem:
             lo, hi = np.asarray(self.limits.q_min_rad), np.asarray(self.limits.q_max_rad)
             if np.any(q < lo) or np.any(q > hi):
                 raise ProblemError("start.joints", "outside the joint position limits")
+
+    @property
+    def tracked_mask(self) -> np.ndarray:
+        """(N+1,) True at the samples the end effector must follow."""
+        return (np.ones(self.t_s.size, dtype=bool) if self.tracked is None
+                else np.asarray(self.tracked, dtype=bool))
 
     @property
     def n_intervals(self) -> int:

@@ -629,6 +629,11 @@ class Transcription:
                          else 1.0 - np.cos(tol))
                 lbg[self.g_ori] = -INF
                 ubg[self.g_ori] = bound
+        free = ~problem.tracked_mask  # a run-up or run-out: no tracking rows there
+        if self.key.tracking is TrackingMode.EXACT and free.any():
+            lbg[self.g_pos[free].ravel()], ubg[self.g_pos[free].ravel()] = -INF, INF
+            if self.has_ori:
+                lbg[self.g_ori[free]], ubg[self.g_ori[free]] = -INF, INF
         if self.between:
             # Between samples, twice the tolerance: the motion may round a corner that the
             # request's piecewise-linear interpolant turns at a sample (the triangle's corners
@@ -642,6 +647,11 @@ class Transcription:
                 ubg[self.g_mid_ori] = (2.0 * (1.0 - np.cos(tol))
                                        if self.key.orientation is OrientationMode.FULL
                                        else 1.0 - np.cos(tol))
+            mid_free = free[:-1] | free[1:]
+            lbg[self.g_mid_pos[mid_free].ravel()] = -INF
+            ubg[self.g_mid_pos[mid_free].ravel()] = INF
+            if self.has_ori:
+                ubg[self.g_mid_ori[mid_free]] = INF
         if self.clearance.n_nlp_rows:
             nodes, mids = self.clearance.lower_bounds(problem)
             lbg[self.g_clr] = nodes

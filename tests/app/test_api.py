@@ -513,3 +513,20 @@ def test_robot_info_shows_its_collision_geometry(client):
     g = client.get("/robots/ur5e_mir100").json()["geometry"]
     assert len(g["arm_spheres"]) >= 10 and {b["name"] for b in g["body_boxes"]} >= {
         "mir_body", "top_module"}
+
+
+def test_a_run_up_begins_before_the_first_time_stamp_from_rest(client):
+    req = line_request(approach_s=1.0)
+    r = client.post("/plan", json=req)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["times"][0] == pytest.approx(req["trajectory"]["times"][0] - 1.0)
+    first = body["ros"]["joint_trajectory"]["points"][0]
+    assert first["time_from_start"] == {"sec": 0, "nanosec": 0}
+    assert max(abs(v) for v in first["velocities"]) == 0.0
+
+
+def test_laps_on_an_open_path_get_a_422_naming_laps(client):
+    r = client.post("/plan", json=line_request(laps=2))
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "laps"]

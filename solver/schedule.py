@@ -1,0 +1,88 @@
+"""How a path is run: laps of a closed path, a run-up from rest, a run-out to rest.
+
+A request's path is its samples; a robot runs more: it starts where it stands, at rest, gets
+onto the path by its first time stamp, may go round a closed path several times, and stops.
+:func:`scheduled` turns a problem and a :class:`Schedule` into the one problem the planner
+solves: the laps' samples one after another, and untracked samples before and after them
+(spaced like the path's own) on which the end effector is free and every limit and clearance
+still holds, from rest to rest (``Boundary.REST``). Time stamps keep the request's clock: a
+run-up's samples come before its first time stamp.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.problem import Boundary, PlanningProblem, ProblemError
+
+MAX_LAPS = 100
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """``laps`` rounds of a cyclic path (1: once), ``approach_s`` seconds of run-up from rest
+    before its first sample, ``run_out_s`` seconds of run-out to rest after its last."""
+
+    laps: int = 1
+    approach_s: float = 0.0
+    run_out_s: float = 0.0
+
+    def check(self, problem: PlanningProblem) -> None:
+        if not 1 <= self.laps <= MAX_LAPS:
+            raise ProblemError("laps", f"must be in [1, {MAX_LAPS}], got {self.laps}")
+        if self.laps > 1 and not problem.cyclic:
+            raise ProblemError("laps", "more than one lap needs a cyclic (closed) path")
+        for name in ("approach_s", "run_out_s"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and 0.0 <= value <= 600.0):
+                raise ProblemError(name, f"must be in [0, 600] s, got {value}")
+
+    @property
+    def is_plain(self) -> bool:
+        return self.laps == 1 and self.approach_s == 0.0 and self.run_out_s == 0.0
+
+
+def _laps(problem: PlanningProblem, laps: int) -> tuple[np.ndarray, np.ndarray,
+                                                        np.ndarray | None]:
+    """Times, positions and orientations of ``laps`` rounds (each lap's first sample, equal to
+    the previous lap's last, is not repeated)."""
+    t, p, o = problem.t_s, problem.positions_world_m, problem.orientations_xyzw
+    period = t[-1] - t[0]
+    ts = [t] + [t[1:] + k * period for k in range(1, laps)]
+    ps = [p] + [p[1:]] * (laps - 1)
+    os_ = None if o is None else np.concatenate([o] + [o[1:]] * (laps - 1))
+    return np.concatenate(ts), np.concatenate(ps), os_
+
+
+def _padding(duration_s: float, step_s: float) -> np.ndarray:
+    """Offsets (s) of untracked samples covering ``duration_s`` at about ``step_s``."""
+    if duration_s <= 0:
+        return np.zeros(0)
+    n = max(1, int(np.ceil(duration_s / step_s)))
+    return np.linspace(duration_s / n, duration_s, n)
+
+
+def scheduled(problem: PlanningProblem, schedule: Schedule) -> PlanningProblem:
+    """The problem the planner solves for ``problem`` run as ``schedule`` says."""
+    schedule.check(problem)
+    if schedule.is_plain:
+        return problem
+    t, p, o = _laps(problem, schedule.laps)
+    step = float(np.median(np.diff(problem.t_s)))
+    before = t[0] - _padding(schedule.approach_s, step)[::-1]
+    after = t[-1] + _padding(schedule.run_out_s, step)
+    n_b, n_a = before.size, after.size
+    times = np.concatenate([before, t, after])
+    positions = np.concatenate([np.repeat(p[:1], n_b, 0), p, np.repeat(p[-1:], n_a, 0)])
+    orientations = None if o is None else np.concatenate(
+        [np.repeat(o[:1], n_b, 0), o, np.repeat(o[-1:], n_a, 0)])
+    tracked = np.concatenate([np.zeros(n_b, bool), np.ones(t.size, bool), np.zeros(n_a, bool)])
+    # A run-up or run-out makes the plan an open one from rest to rest; laps alone stay cyclic.
+    cyclic = problem.cyclic and n_b == 0 and n_a == 0
+    return dataclasses.replace(
+        problem, t_s=times, positions_world_m=positions, orientations_xyzw=orientations,
+        cyclic=cyclic, boundary=Boundary.REST if not cyclic else problem.boundary,
+        tracked=tracked)

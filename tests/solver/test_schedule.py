@@ -1,0 +1,66 @@
+"""Laps, a run-up from where the robot is, a run-out to rest: one plan from rest to rest."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.convert import result_to_body
+from solver import FixedStart, PlanningProblem, ProblemError, plan
+from solver.schedule import Schedule, scheduled
+from solver.trajectories import SEED_TRAJECTORIES
+
+
+def _ellipse(**kw: object) -> PlanningProblem:
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    return PlanningProblem(t, p, o, cyclic=True, **kw)
+
+
+def test_two_laps_with_a_run_up_and_a_run_out_go_from_rest_to_rest() -> None:
+    base = _ellipse()
+    problem = scheduled(base, Schedule(laps=2, approach_s=3.0, run_out_s=3.0))
+    t0, t_end = base.t_s[0], base.t_s[-1]
+    period = t_end - t0
+    # The request's clock: the run-up before its first time stamp, the laps, the run-out.
+    assert problem.t_s[0] == pytest.approx(t0 - 3.0)
+    assert problem.t_s[-1] == pytest.approx(t0 + 2 * period + 3.0)
+    assert not problem.cyclic and problem.tracked_mask.sum() == 2 * base.t_s.size - 1
+    r = plan(problem)
+    assert r.success, r.message
+    assert np.abs(r.qdot_rad_s[[0, -1]]).max() == 0.0
+    assert np.abs(r.base_cmd[[0, -2]]).max() == 0.0
+    # Both laps tracked; the run-up and run-out are free.
+    on = problem.tracked_mask
+    err = np.linalg.norm(r.ee_position_world_m - problem.positions_world_m, axis=1)
+    assert err[on].max() <= 1e-3 + 1e-6
+    assert r.metrics.position_error_norm_max_m <= 1e-3 + 1e-6
+    # The answer's last JointTrajectory point does not move (Jazzy's controller accepts it).
+    _, body = result_to_body(r, problem)
+    last = body["ros"]["joint_trajectory"]["points"][-1]
+    assert max(abs(v) for v in last["velocities"]) == 0.0
+    assert body["times"][0] == pytest.approx(t0 - 3.0)
+
+
+def test_the_plan_begins_at_the_robots_own_state_and_reaches_the_path_in_time() -> None:
+    probe = plan(_ellipse())
+    start = FixedStart(base_pose_world=tuple(probe.base_pose_world[0] + [0.3, -0.2, 0.2]),
+                       q_rad=tuple(probe.q_rad[0] + 0.3))
+    problem = scheduled(_ellipse(start=start), Schedule(approach_s=4.0, run_out_s=2.0))
+    r = plan(problem)
+    assert r.success, r.message
+    assert np.allclose(r.base_pose_world[0], start.base_pose_world, atol=1e-9)
+    assert np.allclose(r.q_rad[0], start.q_rad, atol=1e-9)
+    k0 = int(np.argmax(problem.tracked_mask))  # the path's first sample, reached in time
+    assert np.linalg.norm(r.ee_position_world_m[k0] - problem.positions_world_m[k0]) <= 1e-3
+
+
+def test_laps_need_a_closed_path_and_a_sane_count() -> None:
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    open_path = PlanningProblem(t, p, o)
+    with pytest.raises(ProblemError) as exc:
+        scheduled(open_path, Schedule(laps=2))
+    assert exc.value.field == "laps"
+    with pytest.raises(ProblemError) as exc:
+        scheduled(_ellipse(), Schedule(approach_s=-1.0))
+    assert exc.value.field == "approach_s"
+    assert scheduled(_ellipse(), Schedule()) is not None
