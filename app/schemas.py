@@ -97,6 +97,9 @@ class LimitsIn(_Strict):
     omega_max_rad_s: NonNegative | None = None
     v_accel_max_m_s2: NonNegative | None = None
     omega_accel_max_rad_s2: NonNegative | None = None
+    base_ramp_error_m: Positive | None = Field(
+        None, description="the lag (m) a base driver ramping at the acceleration limits may add "
+        "to the path; bounds the step between successive base commands (default 0.001)")
 
 
 Size = Annotated[float, Field(allow_inf_nan=False, gt=0, le=100)]

@@ -307,6 +307,8 @@ class PlanningProblem:
             value = float(getattr(lim, name))
             if not math.isfinite(value) or value < 0:
                 raise ProblemError(f"limits.{name}", "must be finite and >= 0")
+        if not float(lim.base_ramp_error_m) > 0:  # inf: no bound on the command steps
+            raise ProblemError("limits.base_ramp_error_m", "must be > 0 (inf: no bound)")
 
     def _check_start(self, n: int) -> None:
         start = self.start

@@ -81,6 +81,22 @@ IPOPT_OPTIONS: dict[str, object] = {
 }
 
 
+def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
+    """The largest step (v m/s, omega rad/s) between successive base commands.
+
+    A base driver ramps to each new command at its acceleration limit a, so a step dv lags
+    the planned path by dv^2 / (2 a); a turn-rate step lags the heading by dw^2 / (2 alpha),
+    which moves the tool by up to the arm's reach times that. Bounding the steps keeps both
+    within ``limits.base_ramp_error_m`` (inf: off).
+    """
+    lim = problem.limits
+    assert lim is not None
+    e = lim.base_ramp_error_m
+    reach = problem.robot.reach_bound_m() + float(np.hypot(*problem.robot.spec.mount_xyz_m[:2]))
+    return np.array([np.sqrt(2.0 * lim.v_accel_max_m_s2 * e),
+                     np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / reach)])
+
+
 @dataclass(frozen=True)
 class StructureKey:
     """What decides the NLP's structure; requests that share it share one built solver."""
@@ -658,11 +674,12 @@ class Transcription:
             ubg[self.g_clr] = INF
             lbg[self.g_mid_clr] = mids
             ubg[self.g_mid_clr] = INF
+        step = command_step_bounds(problem)
         if N >= 2:
             h_mid = 0.5 * (h[:-1] + h[1:])
             a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
-            lbg[self.g_acc] = -(h_mid[:, None] * a)
-            ubg[self.g_acc] = h_mid[:, None] * a
+            lbg[self.g_acc] = -np.minimum(h_mid[:, None] * a, step)
+            ubg[self.g_acc] = np.minimum(h_mid[:, None] * a, step)
         if self.key.cyclic:
             offset = np.zeros(self.nx)
             offset[-1] = 2.0 * np.pi * winding
@@ -670,6 +687,6 @@ class Transcription:
             ubg[self.g_cyc] = offset
             a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
             hw = 0.5 * (h[0] + h[-1])
-            lbg[self.g_acc_wrap] = -hw * a
-            ubg[self.g_acc_wrap] = hw * a
+            lbg[self.g_acc_wrap] = -np.minimum(hw * a, step)
+            ubg[self.g_acc_wrap] = np.minimum(hw * a, step)
         return lbx, ubx, lbg, ubg
