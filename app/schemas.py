@@ -67,6 +67,9 @@ class WeightsIn(_Strict):
         None, description="w3: on the tracking error (tracking.mode 'weighted' only)")
     base_turn_m2: NonNegative | None = Field(
         None, description="how much turning the base costs against driving it (m^2 per rad^2)")
+    singularity: NonNegative | None = Field(
+        None, description="keeps the wrist and elbow away from their singularities (|sin q5|, "
+        "|sin q3| under 0.15 cost as (0.15^2 - sin^2)^2 / 0.15^4, per s; default 0: off)")
     posture: NonNegative | None = Field(
         None, description="pull towards the initial guess' arm posture (per rad^2 s; default "
         "0.01): keeps the arm on one elbow/wrist branch")

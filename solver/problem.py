@@ -59,9 +59,15 @@ class Weights:
     # Pull towards the initial guess' arm posture, per rad^2 s. Small, but it keeps the arm on
     # the guess' branch and halves Ipopt's iterations on the seed's paths.
     posture: float = 0.01
+    # Keeping the wrist and elbow away from their singularities (|sin q5|, |sin q3| below
+    # 0.15 cost as (0.15^2 - sin^2)^2 / 0.15^4), per s. Off by default: at 0.1 the seed paths
+    # took 69 / 121 / 58 iterations instead of 40 / 54 / 48 and their wrists stayed within
+    # |sin q5| < 0.008 (the paths allow no other posture; the elbow got 0.15 / 0.32 clear).
+    singularity: float = 0.0
 
     def check(self) -> None:
-        for name in ("smoothness", "base_motion", "tracking", "base_turn_m2", "posture"):
+        for name in ("smoothness", "base_motion", "tracking", "base_turn_m2", "posture",
+                     "singularity"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ProblemError(f"weights.{name}", f"must be finite and >= 0, got {value}")

@@ -81,6 +81,16 @@ IPOPT_OPTIONS: dict[str, object] = {
 }
 
 
+# UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0. Below this
+# margin of |sin| the cost grows (as (m^2 - sin^2)^2): plans keep away where the path allows.
+SINGULARITY_MARGIN = 0.15
+
+
+def _singularity_penalty(q: ca.SX) -> ca.SX:
+    m2 = SINGULARITY_MARGIN ** 2
+    return sum(ca.fmax(m2 - ca.sin(q[j]) ** 2, 0) ** 2 for j in (2, 4)) / (m2 * m2)
+
+
 def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
     """The largest step (v m/s, omega rad/s) between successive base commands.
 
@@ -239,12 +249,13 @@ class Transcription:
         p_ref = ca.SX.sym("p_ref", 3)
         R9 = ca.SX.sym("R9", 9)
         ep, eo = self._tracking_errors(kin, xs, p_ref, R9)
-        wts_s = ca.SX.sym("wts", 5)
+        wts_s = ca.SX.sym("wts", 6)
         qref_s = ca.SX.sym("qref", n)
         nw_s = ca.SX.sym("nw")
         os_s = ca.SX.sym("os")
         obs = ca.SX.sym("obs", self.clearance.n_nlp_par)
         node_cost = wts_s[4] * nw_s * ca.sumsqr(xs[:n] - qref_s)
+        node_cost += wts_s[5] * nw_s * _singularity_penalty(xs[:n])
         if not self.exact:
             node_cost += wts_s[2] * nw_s * (ca.sumsqr(ep) + os_s * eo)
         ctrl_cost = hs * (wts_s[0] * ca.sumsqr(us[:n])
@@ -303,7 +314,7 @@ class Transcription:
         h = ca.MX.sym("h", 1, N)
         P_ref = ca.MX.sym("P_ref", 3, N + 1)
         R_refs = ca.MX.sym("R_ref", 9, N + 1)
-        wts = ca.MX.sym("weights", 5)  # w1, w2, w3, c, posture
+        wts = ca.MX.sym("weights", 6)  # w1, w2, w3, c, posture, singularity
         Q_ref = ca.MX.sym("Q_ref", n, N + 1)  # posture reference per node
         node_wt = ca.MX.sym("node_wt", 1, N + 1)  # trapezoid weights of the nodes, seconds
         ori_scale = ca.MX.sym("ori_scale")  # m^2 per unit of e_ori in the weighted cost
@@ -589,7 +600,7 @@ class Transcription:
             R = problem.target_rotations()  # (N+1, 3, 3); column-major vec per node
             parts.append(np.stack([Rk.ravel(order="F") for Rk in R], axis=1).ravel(order="F"))
         parts += [np.array([wt.smoothness, wt.base_motion, wt.tracking, wt.base_turn_m2,
-                            wt.posture]),
+                            wt.posture, wt.singularity]),
                   node_wt, np.array([ori_scale]), np.asarray(q_posture, dtype=float).ravel(),
                   self.clearance.nlp_parameters(problem)
                   if self.clearance.n_nlp_par else np.zeros(0)]
