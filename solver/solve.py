@@ -89,9 +89,10 @@ class _Built:
 class _Run:
     """One plan in progress: its problem, budget, attempts and notes for the message."""
 
-    def __init__(self, problem: PlanningProblem, budget: Budget) -> None:
+    def __init__(self, problem: PlanningProblem, budget: Budget, dense: bool = True) -> None:
         self.problem = problem
         self.budget = budget
+        self.dense = dense  # the returned plan's dense metrics (not a sub-plan's)
         self.attempts: list[Attempt] = []
         self.notes: list[str] = []
         self.guess_time_s = 0.0
@@ -103,7 +104,7 @@ class _Run:
     def finish(self, result: PlanResult, warm_started: bool = False) -> PlanResult:
         notes = "".join(f" [{n}]" for n in self.notes)
         traj = result.trajectory
-        if traj is not None:
+        if traj is not None and self.dense and result.success:  # a failure's is not shown
             traj = _with_dense_metrics(self.problem, traj)
         return dataclasses.replace(
             result, trajectory=traj, message=result.message + notes,
@@ -141,14 +142,14 @@ class Planner:
 
     # ---- the strategies ---------------------------------------------------------------------
     def _plan(self, problem: PlanningProblem, warm_start: WarmStart | None,
-              budget: Budget) -> PlanResult:
+              budget: Budget, dense: bool = True) -> PlanResult:
         unreachable = unreachable_targets(problem)
         if unreachable is not None:
             return _no_plan(problem, Status.UNREACHABLE, unreachable, budget)
         inside = targets_in_obstacles(problem)
         if inside is not None:
             return _no_plan(problem, Status.IN_COLLISION, inside, budget)
-        run = _Run(problem, budget)
+        run = _Run(problem, budget, dense)
         key = StructureKey.of(problem)
         if warm_start is not None and warm_start.key == key:  # another shape cannot seed it
             warm = self._warm(run, key, warm_start)
@@ -311,7 +312,7 @@ class Planner:
     def _sub_plan(self, run: _Run, sub_problem: PlanningProblem) -> PlanResult:
         """Plan a derived problem on its own share of the budget; its builds and attempts
         count towards this plan's."""
-        sub = self._plan(sub_problem, None, Budget(sub_problem.max_solve_time_s))
+        sub = self._plan(sub_problem, None, Budget(sub_problem.max_solve_time_s), dense=False)
         run.budget.add_build(sub.build_time_s)
         run.adopt(sub)
         return sub
