@@ -423,7 +423,7 @@ def dense_motion(t_s: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 
 
 def binding_clearance(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray,
-                      qdd: np.ndarray, base: np.ndarray, cmd: np.ndarray, within_m: float = 2e-3
+                      qdd: np.ndarray, base: np.ndarray, cmd: np.ndarray, within_m: float = 1e-2
                       ) -> list[Diagnostic]:
     """The clearance rows a failed solve's last iterate presses against (within ``within_m``
     of their margin) at the samples and midpoints: which pair, by how much, when."""
