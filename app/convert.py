@@ -9,6 +9,7 @@ import json
 import math
 import pickle
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -415,12 +416,14 @@ def result_to_body(result: PlanResult, problem: PlanningProblem,
 
 def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
              plan_id: str | None = None, note: str = "",
-             max_warm_start_bytes: int = 0, ros: RosOptions | None = None) -> PlanOutcome:
+             max_warm_start_bytes: int = 0, ros: RosOptions | None = None,
+             progress: Callable[..., None] | None = None) -> PlanOutcome:
     """Run the core on ``problem`` and pack the answer; runs inside a solver worker process.
 
     ``warm_start``: a blob of an earlier outcome to start from; ``plan_id``: the id to give this
     plan, when its blob fits in ``max_warm_start_bytes`` (the outcome then carries the blob);
-    ``note``: appended to the message; ``ros``: the ROS messages' naming (default names).
+    ``note``: appended to the message; ``ros``: the ROS messages' naming (default names);
+    ``progress(iteration, inf_pr, seconds_left=...)``: hears of every Ipopt iteration.
     """
     # imported here: workers pay the CasADi import, not the server
     from solver.solve import plan
@@ -433,7 +436,11 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
                      "robot); planned cold")
         ws = None
     try:
-        result = plan(problem, warm_start=ws)
+        hook = None
+        if progress is not None:
+            def hook(k: int, violation: float, left_s: float) -> None:
+                progress(k, violation, seconds_left=left_s)
+        result = plan(problem, warm_start=ws, progress=hook)
     except ProblemError as exc:  # a check only the core can make (it names the field)
         invalid = invalid_field(exc.field, exc.reason)
         return PlanOutcome(http_status=invalid.http_status, body=dumps(invalid.body),

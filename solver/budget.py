@@ -9,8 +9,13 @@ built solver carries a :class:`StopCallback` that each solve arms with what is l
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import casadi as ca
+import numpy as np
+
+# Called once per Ipopt iteration: (iteration, constraint violation, seconds of budget left).
+Progress = Callable[[int, float, float], None]
 
 _MIN_SLICE_S = 1e-3  # a spent budget still lets a solve start (and stop at once)
 
@@ -64,7 +69,11 @@ class StopCallback(ca.Callback):
         self.reason = ""
         self.construct("budget", {})
 
-    def arm(self, budget_s: float, max_iterations: int) -> None:
+    def arm(self, budget_s: float, max_iterations: int, progress: Progress | None = None,
+            lbg: np.ndarray | None = None, ubg: np.ndarray | None = None) -> None:
+        """Set the next solve's deadline and iteration cap; ``progress`` (with the constraint
+        bounds, to measure the violation) hears of every iteration."""
+        self.progress, self._lbg, self._ubg = progress, lbg, ubg
         now = time.perf_counter()
         self.deadline = now + budget_s
         self.max_iterations = max_iterations
@@ -95,11 +104,21 @@ class StopCallback(ca.Callback):
             return ca.Sparsity.dense(self._ng)
         return ca.Sparsity(0, 0)
 
+    def _report(self, arg: list, now: float) -> None:
+        violation = 0.0
+        if self._lbg is not None and self._ubg is not None and self._ng:
+            g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+            violation = float(max(np.max(self._lbg - g), np.max(g - self._ubg), 0.0))
+        assert self.progress is not None
+        self.progress(self.iterations, violation, max(self.deadline - now, 0.0))
+
     def eval(self, arg: list) -> list:
         now = time.perf_counter()
         self.step_s = now - self.last
         self.last = now
         self.iterations += 1
+        if self.progress is not None:
+            self._report(arg, now)
         if now + self.step_s > self.deadline:
             self.reason = "time"
             return [1]

@@ -29,7 +29,7 @@ import numpy as np
 
 from robots.frames import laps, matrix_to_quat_xyzw
 from robots.model import RobotModel
-from solver.budget import Budget, StopCallback
+from solver.budget import Budget, Progress, StopCallback
 from solver.clearance import (
     DENSE_STEPS,
     binding_clearance,
@@ -89,9 +89,11 @@ class _Built:
 class _Run:
     """One plan in progress: its problem, budget, attempts and notes for the message."""
 
-    def __init__(self, problem: PlanningProblem, budget: Budget, dense: bool = True) -> None:
+    def __init__(self, problem: PlanningProblem, budget: Budget, dense: bool = True,
+                 progress: Progress | None = None) -> None:
         self.problem = problem
         self.budget = budget
+        self.progress = progress
         self.dense = dense  # the returned plan's dense metrics (not a sub-plan's)
         self.attempts: list[Attempt] = []
         self.notes: list[str] = []
@@ -121,13 +123,22 @@ class Planner:
         self._cache: OrderedDict[tuple[StructureKey, str], _Built] = OrderedDict()
         self.cache_size = cache_size
         self.tuning = tuning
+        self._progress: Progress | None = None
 
     def plan(self, problem: PlanningProblem,
-             warm_start: WarmStart | PlanResult | None = None) -> PlanResult:
-        """Plan ``problem``; never raises for a plan that cannot be made (see ``status``)."""
+             warm_start: WarmStart | PlanResult | None = None,
+             progress: Progress | None = None) -> PlanResult:
+        """Plan ``problem``; never raises for a plan that cannot be made (see ``status``).
+
+        ``progress(iteration, constraint_violation, seconds_left)`` hears of every Ipopt
+        iteration of every attempt (a long plan's progress line)."""
         if isinstance(warm_start, PlanResult):
             warm_start = warm_start.warm_start
-        return self._plan(problem, warm_start, Budget(problem.max_solve_time_s))
+        self._progress = progress
+        try:
+            return self._plan(problem, warm_start, Budget(problem.max_solve_time_s))
+        finally:
+            self._progress = None
 
     def plan_from_point(self, problem: PlanningProblem, x: np.ndarray,
                         q_posture: np.ndarray) -> PlanResult:
@@ -339,7 +350,8 @@ class Planner:
         t0 = time.perf_counter()
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding)
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
-        built.stop.arm(run.budget.left_s(), max_iterations or problem.max_iterations)
+        built.stop.arm(run.budget.left_s(), max_iterations or problem.max_iterations,
+                       self._progress, lbg, ubg)
         sol = tr.solver(x0=np.clip(start.x0, lbx, ubx),
                         p=tr.parameters(problem, start.q_posture), lbx=lbx, ubx=ubx,
                         lbg=lbg, ubg=ubg,
@@ -449,6 +461,7 @@ def _result(problem: PlanningProblem, tr: Transcription, w: np.ndarray, status: 
 _DEFAULT = Planner()
 
 
-def plan(problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None) -> PlanResult:
+def plan(problem: PlanningProblem, warm_start: WarmStart | PlanResult | None = None,
+         progress: Progress | None = None) -> PlanResult:
     """Plan ``problem`` with this process' shared :class:`Planner` (and its NLP cache)."""
-    return _DEFAULT.plan(problem, warm_start)
+    return _DEFAULT.plan(problem, warm_start, progress)

@@ -371,3 +371,15 @@ def test_a_target_just_above_the_arms_highest_point_is_unreachable() -> None:
     assert r.status is Status.UNREACHABLE
     assert r.diagnostics[0].t_s == [pytest.approx(t[10])]
 
+
+
+def test_a_progress_hook_hears_every_iteration_with_its_violation_and_time_left() -> None:
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    seen: list[tuple[int, float, float]] = []
+    r = Planner().plan(PlanningProblem(t, p, o, cyclic=True, max_solve_time_s=30.0),
+                       progress=lambda k, violation, left: seen.append((k, violation, left)))
+    assert r.success, r.message
+    assert [k for k, _, _ in seen] == list(range(1, len(seen) + 1))
+    assert len(seen) >= r.iterations
+    assert seen[-1][1] <= 1e-6 < seen[0][1]  # feasible at the end, not at the start
+    assert 0.0 < seen[-1][2] < seen[0][2] <= 30.0
