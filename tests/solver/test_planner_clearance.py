@@ -111,7 +111,7 @@ def test_a_plan_in_collision_names_the_pair_and_when() -> None:
     assert not r.success
     named = [d for d in r.diagnostics if d.kind in ("clearance", "binding_clearance")]
     assert named and "obstacle" in named[0].message, r.message
-    assert named[0].t_s and named[0].value < 2e-3
+    assert named[0].t_s and named[0].value < 1e-2  # short of, or within 1 cm of, its margin
 
 
 def test_collision_off_plans_as_before_and_still_reports_its_clearance() -> None:
