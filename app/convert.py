@@ -175,7 +175,8 @@ def solver_info(result: PlanResult) -> dict[str, Any]:
             "build_time_s": float(result.build_time_s),
             "solve_time_s": float(result.solve_time_s),
             "guess_time_s": float(result.guess_time_s),
-            "objective": None if result.objective is None else float(result.objective)}
+            "objective": None if result.objective is None else float(result.objective),
+            "attempts": [a.as_dict() for a in result.attempts]}
 
 
 def _status_value(status: Any) -> str:

@@ -425,6 +425,17 @@ class EndEffector(BaseModel):
     orientations: list[list[float]] = Field(description="achieved (N+1) x [x, y, z, w]")
 
 
+class AttemptInfo(BaseModel):
+    """One solve of the planner: which strategy, how it ended, what it cost."""
+
+    strategy: str = Field(description="warm, coarse_to_fine, follow, line, park, "
+                          "follow_tool_yaw, last_resort_coarse or last_resort_open")
+    status: str
+    iterations: int
+    seconds: float = Field(description="initial guess and solve (s)")
+    n_samples: int = Field(description="samples it planned (fewer on a coarse level)")
+
+
 class SolverInfo(BaseModel):
     iterations: int
     ipopt_status: str
@@ -432,6 +443,8 @@ class SolverInfo(BaseModel):
     solve_time_s: float = Field(description="the rest of the plan: initial guess plus solve")
     guess_time_s: float = Field(description="the initial guess (part of solve_time_s)")
     objective: float | None = None
+    attempts: list[AttemptInfo] = Field(default_factory=list,
+                                        description="each solve tried, in order")
 
 
 class DiagnosticOut(BaseModel):
