@@ -17,7 +17,7 @@ from worker_jobs import sleep_job
 from app.main import create_app
 from app.settings import Settings
 from app.workers import WorkerPool
-from solver.trajectories import line
+from solver.trajectories import ellipse, line
 
 SETTINGS = Settings(workers=1, queue_size=1, max_samples=500, max_body_bytes=2 * 1024 * 1024,
                     max_solve_time_s=60, grace_s=2.0, grace_per_sample_s=0.0, retry_after_s=7)
@@ -47,6 +47,15 @@ def wait_busy(pool: WorkerPool, timeout_s: float = 10.0) -> None:
     while pool.stats()["busy"] < 1:
         assert time.monotonic() < end, "the worker never started the job"
         time.sleep(0.01)
+
+
+def long_request() -> dict:
+    """The seed's ellipse on 481 samples: a plan of seconds, still running when a test kills
+    or stops its worker (the 100-sample ellipse may be done by then, and a stopped idle worker
+    would hang every later test)."""
+    t, p, o = ellipse(n_samples=481)
+    return {"trajectory": {"times": t.tolist(), "positions": p.tolist(),
+                           "orientations": o.tolist()}, "cyclic": True}
 
 
 def post_in_thread(client: TestClient, body: dict) -> tuple[threading.Thread, dict]:
@@ -430,8 +439,7 @@ def test_503_when_busy_with_retry_after(client, pool):
 
 
 def test_worker_killed_mid_solve_500_then_next_works(client, pool):
-    req = client.get("/examples/ellipse").json()
-    th, out = post_in_thread(client, req)
+    th, out = post_in_thread(client, long_request())
     wait_busy(pool)
     (pid,) = pool.pids()
     time.sleep(0.2)
@@ -448,14 +456,15 @@ def test_worker_killed_mid_solve_500_then_next_works(client, pool):
 
 
 def test_hung_worker_is_replaced_422_time_limit_then_next_works(client, pool):
-    req = client.get("/examples/ellipse").json()
-    req["max_solve_time_s"] = 1.0  # hard limit: 1 s + 2 s grace
+    req = {**long_request(), "max_solve_time_s": 1.0}  # hard limit: 1 s + 2 s grace
     th, out = post_in_thread(client, req)
     wait_busy(pool)
     (pid,) = pool.pids()
     os.kill(pid, signal.SIGSTOP)  # a hang: the process is there but makes no progress
     started = time.monotonic()
     th.join(30)
+    if pid in pool.pids():  # the pool kept it: let it go on, not hang the tests after this
+        os.kill(pid, signal.SIGCONT)
     r = out["response"]
     assert r.status_code == 422
     assert r.json()["status"] == "time_limit"
