@@ -350,8 +350,9 @@ class Planner:
         t0 = time.perf_counter()
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding)
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
-        built.stop.arm(run.budget.left_s(), max_iterations or problem.max_iterations,
-                       self._progress, lbg, ubg)
+        result_s = self.tuning.result_s_per_sample * (problem.n_intervals + 1)
+        built.stop.arm(max(run.budget.left_s() - result_s, 1e-3),
+                       max_iterations or problem.max_iterations, self._progress, lbg, ubg)
         sol = tr.solver(x0=np.clip(start.x0, lbx, ubx),
                         p=tr.parameters(problem, start.q_posture), lbx=lbx, ubx=ubx,
                         lbg=lbg, ubg=ubg,

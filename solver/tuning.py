@@ -39,6 +39,9 @@ class Tuning:
     # An initial guess that falls this far short of the required clearance (m) is tried after
     # the clear ones.
     guess_collision_m: float = 0.005
+    # What building a result after the last iteration costs, per sample (s): its metrics and
+    # checks (measured ~0.25 s at 2400 samples); each solve stops that much before the budget.
+    result_s_per_sample: float = 1e-4
     # The cold strategies stop once this share of the budget is spent.
     cold_stop_share: float = 0.9
     # Coarse-to-fine for long paths: at 1600 samples 11 fine iterations instead of 97. Below

@@ -456,6 +456,9 @@ def test_worker_killed_mid_solve_500_then_next_works(client, pool):
 
 
 def test_hung_worker_is_replaced_422_time_limit_then_next_works(client, pool):
+    # A plan first: the worker that replaced the last test's killed one is up (a worker
+    # stopped while it still starts never takes the job, and its deadline never runs).
+    assert client.post("/plan", json=line_request()).status_code == 200
     req = {**long_request(), "max_solve_time_s": 1.0}  # hard limit: 1 s + 2 s grace
     th, out = post_in_thread(client, req)
     wait_busy(pool)
@@ -465,6 +468,7 @@ def test_hung_worker_is_replaced_422_time_limit_then_next_works(client, pool):
     th.join(30)
     if pid in pool.pids():  # the pool kept it: let it go on, not hang the tests after this
         os.kill(pid, signal.SIGCONT)
+        th.join(60)
     r = out["response"]
     assert r.status_code == 422
     assert r.json()["status"] == "time_limit"
