@@ -104,6 +104,11 @@ class RobotModel:
     def __repr__(self) -> str:
         return f"RobotModel({self.spec.name!r})"
 
+    def __reduce__(self) -> tuple:
+        # Pickled as its name: a job sent to a solver worker carries a few bytes, not the
+        # Pinocchio model and CasADi functions, and the worker uses its own built model.
+        return load_robot, (self.spec.name,)
+
     # ---- symbolic -------------------------------------------------------------------------
     def _sx_fk(self, q: ca.SX) -> tuple[ca.SX, ca.SX]:
         if cpin is not None:  # pragma: no cover - conda-forge only

@@ -456,10 +456,11 @@ def test_worker_killed_mid_solve_500_then_next_works(client, pool):
 
 
 def test_hung_worker_is_replaced_422_time_limit_then_next_works(client, pool):
-    # A plan first: the worker that replaced the last test's killed one is up (a worker
-    # stopped while it still starts never takes the job, and its deadline never runs).
-    assert client.post("/plan", json=line_request()).status_code == 200
+    # The same request once first: the worker that replaced the last test's killed one is up
+    # and has built this shape's NLPs (the deadline runs from the end of the builds, which
+    # are not part of the budget; a worker stopped while building would never time out).
     req = {**long_request(), "max_solve_time_s": 1.0}  # hard limit: 1 s + 2 s grace
+    assert client.post("/plan", json=req).status_code in (200, 422)
     th, out = post_in_thread(client, req)
     wait_busy(pool)
     (pid,) = pool.pids()
