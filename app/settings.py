@@ -43,6 +43,9 @@ class Settings(BaseSettings):
                                   "bodies) may take, MiB")
     cors_origins: list[str] = Field(default_factory=list,
                                     description="allowed CORS origins (JSON list); none by default")
+    progress_interval_s: float = Field(2.0, ge=0,
+                                       description="a plan's progress is logged this often "
+                                       "(iterations, constraint violation, time left); 0: never")
     log_level: str = Field("info")
     start_method: str = Field("spawn", pattern="^(spawn|forkserver)$",
                               description="multiprocessing start method of the workers")

@@ -13,8 +13,10 @@ repeated request shape does not pay the build again. The pool
   the job that was running gets the error, the next job gets a fresh worker.
 
 Jobs are module-level functions (picklable by reference) with picklable arguments; the
-service's one job is :func:`app.convert.plan_job` (the fault tests bring their own, in
-``tests/app/worker_jobs.py``).
+service's one job is :func:`app.progress.plan_job_with_progress` around
+:func:`app.convert.plan_job` (the fault tests bring their own, in ``tests/app/worker_jobs.py``).
+A job may call :func:`report_progress` while it runs: the payload goes over the same pipe ahead
+of the answer, and the pool hands it to the caller's ``on_progress`` (the service logs it).
 """
 
 from __future__ import annotations
@@ -35,9 +37,14 @@ from typing import Any
 
 log = logging.getLogger("mmplan.workers")
 
+OnProgress = Callable[[dict[str, Any]], None]
+
 
 WORKER_NICENESS = 5
 SOLVER_THREADS = "1"
+
+# The pipe of the job running in this process (set in a worker only): report_progress's way out.
+_job_conn: Any = None
 
 
 class PoolError(Exception):
@@ -89,7 +96,17 @@ def _warm_up() -> None:
         import solver.solve  # noqa: F401
 
 
+def report_progress(payload: dict[str, Any]) -> None:
+    """Send ``payload`` (picklable, small) to the pool ahead of the running job's answer; a
+    no-op outside a worker (a job called directly, the CLI)."""
+    if _job_conn is None:
+        return
+    with contextlib.suppress(Exception):  # progress is best effort, the answer is not
+        _job_conn.send(("progress", payload))
+
+
 def _worker_main(conn: Any, warm: bool) -> None:
+    global _job_conn
     # The server handles Ctrl-C and stops the pool; a worker must not die of the terminal's
     # SIGINT in the middle of a solve.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -99,6 +116,7 @@ def _worker_main(conn: Any, warm: bool) -> None:
         os.nice(WORKER_NICENESS)
     if warm:
         _warm_up()
+    _job_conn = conn
     while True:
         try:
             msg = conn.recv()
@@ -249,22 +267,28 @@ class WorkerPool:
 
     # ------------------------------------------------------------------ jobs
 
-    async def run(self, fn: Callable[..., Any], *args: Any, timeout_s: float) -> Any:
-        """Run ``fn(*args)`` in a worker; raises PoolBusyError at once when the pool is full."""
+    async def run(self, fn: Callable[..., Any], *args: Any, timeout_s: float,
+                  on_progress: OnProgress | None = None) -> Any:
+        """Run ``fn(*args)`` in a worker; raises PoolBusyError at once when the pool is full.
+
+        ``on_progress(payload)`` hears, on a pool thread, of each :func:`report_progress` the
+        job makes (its exceptions are logged and ignored)."""
         self._admit()
         assert self._executor is not None
         loop = asyncio.get_running_loop()
         try:
-            fut = loop.run_in_executor(self._executor, self._execute, fn, args, timeout_s)
+            fut = loop.run_in_executor(self._executor, self._execute, fn, args, timeout_s,
+                                       on_progress)
         except BaseException:
             self._release()
             raise
         return await fut
 
-    def run_sync(self, fn: Callable[..., Any], *args: Any, timeout_s: float) -> Any:
+    def run_sync(self, fn: Callable[..., Any], *args: Any, timeout_s: float,
+                 on_progress: OnProgress | None = None) -> Any:
         """The blocking form of :meth:`run` (for the CLI and tests)."""
         self._admit()
-        return self._execute(fn, args, timeout_s)
+        return self._execute(fn, args, timeout_s, on_progress)
 
     def _admit(self) -> None:
         with self._lock:
@@ -288,13 +312,14 @@ class WorkerPool:
             except queue.Empty:
                 continue
 
-    def _execute(self, fn: Callable[..., Any], args: tuple[Any, ...], timeout_s: float) -> Any:
+    def _execute(self, fn: Callable[..., Any], args: tuple[Any, ...], timeout_s: float,
+                 on_progress: OnProgress | None = None) -> Any:
         try:
             worker = self._take_idle()
             with self._lock:
                 self._running += 1
             try:
-                reply = self._on_worker(worker, fn, args, timeout_s)
+                reply = self._on_worker(worker, fn, args, timeout_s, on_progress)
             finally:
                 with self._lock:
                     self._running -= 1
@@ -309,7 +334,8 @@ class WorkerPool:
             self._idle.put(worker)
 
     def _on_worker(self, worker: _Worker, fn: Callable[..., Any], args: tuple[Any, ...],
-                   timeout_s: float) -> tuple[Any, ...]:
+                   timeout_s: float, on_progress: OnProgress | None = None
+                   ) -> tuple[Any, ...]:
         """Run one job on ``worker``, which this call owns until it gives it (or its
         replacement) back to the idle queue."""
         try:
@@ -320,8 +346,24 @@ class WorkerPool:
             except (BrokenPipeError, EOFError, OSError):
                 worker = self._replace_or_raise(worker)
                 worker.conn.send((fn, args))
-            pid = worker.pid
-            if not worker.conn.poll(timeout_s):
+            reply = self._answer(worker, time.monotonic() + timeout_s, timeout_s, on_progress)
+        except (WorkerTimeoutError, WorkerDiedError, PoolClosedError):
+            raise
+        except BaseException:
+            # Anything else (an unpicklable job, a broken replacement): never leak a worker.
+            self._give_back(self._replace(worker))
+            raise
+        self._give_back(worker)
+        return reply
+
+    def _answer(self, worker: _Worker, deadline: float, timeout_s: float,
+                on_progress: OnProgress | None) -> tuple[Any, ...]:
+        """The job's answer from ``worker`` by ``deadline`` (``time.monotonic()``), handing
+        the progress reports that come first to ``on_progress``; the worker is replaced when
+        it dies or misses the deadline."""
+        pid = worker.pid
+        while True:
+            if not worker.conn.poll(max(deadline - time.monotonic(), 0.0)):
                 self._give_back(self._replace(worker))
                 raise WorkerTimeoutError(timeout_s, pid)
             try:
@@ -331,14 +373,13 @@ class WorkerPool:
                 exitcode = worker.process.exitcode
                 self._give_back(self._replace(worker))
                 raise WorkerDiedError(pid, exitcode) from None
-        except (WorkerTimeoutError, WorkerDiedError, PoolClosedError):
-            raise
-        except BaseException:
-            # Anything else (an unpicklable job, a broken replacement): never leak a worker.
-            self._give_back(self._replace(worker))
-            raise
-        self._give_back(worker)
-        return reply
+            if reply[0] != "progress":
+                return reply
+            if on_progress is not None:
+                try:
+                    on_progress(reply[1])
+                except Exception:  # a logging failure must not lose the answer
+                    log.exception("event=progress_handler_failed pid=%s", pid)
 
     def _replace_or_raise(self, worker: _Worker) -> _Worker:
         new = self._replace(worker)

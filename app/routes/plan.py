@@ -25,10 +25,11 @@ from fastapi import APIRouter, Body, Path
 from fastapi.responses import Response
 
 from app import errors, examples
-from app.convert import PlanOutcome, RosOptions, plan_job, request_to_problem, ros_options
+from app.convert import PlanOutcome, RosOptions, request_to_problem, ros_options
 from app.deps import AppSettings, Info, Plans, Pool, RequestInfo
 from app.errors import ApiError
 from app.logs import kv
+from app.progress import log_progress, plan_job_with_progress
 from app.recent_plans import RecentPlans
 from app.schemas import ErrorResponse, PlanRequest, PlanResponse
 from app.settings import Settings
@@ -148,14 +149,16 @@ def _warm_start(plans: RecentPlans, plan_id: str | None) -> tuple[bytes | None, 
 async def _solve(pool: WorkerPool, settings: Settings, info: RequestInfo,
                  problem: PlanningProblem, warm_start: bytes | None, plan_id: str | None,
                  note: str, max_warm_start_bytes: int, ros: RosOptions) -> PlanOutcome:
-    """Run :func:`app.convert.plan_job` in a worker, within the budget plus the grace."""
+    """Run :func:`app.convert.plan_job` in a worker, within the budget plus the grace, its
+    progress logged every ``settings.progress_interval_s`` (:mod:`app.progress`)."""
     budget_s = float(problem.max_solve_time_s)
     timeout_s = (budget_s + settings.grace_s
                  + settings.grace_per_sample_s * problem.t_s.size)
     info.log["budget_s"] = budget_s
     try:
-        return await pool.run(plan_job, problem, warm_start, plan_id, note,
-                              max_warm_start_bytes, ros, timeout_s=timeout_s)
+        return await pool.run(plan_job_with_progress, settings.progress_interval_s, problem,
+                              warm_start, plan_id, note, max_warm_start_bytes, ros,
+                              timeout_s=timeout_s, on_progress=log_progress(info.request_id))
     except PoolError as exc:
         raise _pool_failure(exc, settings, info, budget_s, timeout_s - budget_s) from exc
 

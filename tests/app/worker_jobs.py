@@ -26,3 +26,12 @@ def crash_job() -> None:
 def pid_job() -> int:
     """The worker's process id."""
     return os.getpid()
+
+
+def progress_job(reports: int) -> int:
+    """Report progress ``reports`` times (payload: the report's index), then answer it."""
+    from app.workers import report_progress
+
+    for i in range(reports):
+        report_progress({"index": i})
+    return reports
