@@ -10,6 +10,9 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     MMPLAN_HOST=0.0.0.0 \
     MMPLAN_PORT=8000
 
+# A C compiler: the planner compiles its stage functions once per machine (solver/compiled.py).
+RUN apt-get update && apt-get install -y --no-install-recommends gcc libc6-dev \
+    && rm -rf /var/lib/apt/lists/*
 RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin mmplan
 WORKDIR /opt/mmplan
 

@@ -38,6 +38,7 @@ from solver.clearance import (
     targets_in_obstacles,
     worst_shortfall_m,
 )
+from solver.compiled import StageCompiler, default_compiler
 from solver.explain import binding_limits, failure_hints, unreachable_targets
 from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
 from solver.metrics import between_sample_errors, check_plan, compute_metrics, ee_poses_world
@@ -79,8 +80,10 @@ class _Start:
 class _Built:
     """A built NLP and the stop callback its solver carries."""
 
-    def __init__(self, key: StructureKey, robot: RobotModel, start: str) -> None:
-        self.tr = Transcription(key, robot, start=start, callback_factory=StopCallback)
+    def __init__(self, key: StructureKey, robot: RobotModel, start: str,
+                 compiler: StageCompiler) -> None:
+        self.tr = Transcription(key, robot, start=start, callback_factory=StopCallback,
+                                compiler=compiler)
         assert isinstance(self.tr.callback, StopCallback)
         self.stop: StopCallback = self.tr.callback
         self.build_time_s = self.tr.build_time_s
@@ -119,8 +122,10 @@ class _Run:
 class Planner:
     """Plans problems, caching one built NLP per structure (robot, sample count, modes)."""
 
-    def __init__(self, cache_size: int = 16, tuning: Tuning = TUNING) -> None:
+    def __init__(self, cache_size: int = 16, tuning: Tuning = TUNING,
+                 compiler: StageCompiler | None = None) -> None:
         self._cache: OrderedDict[tuple[StructureKey, str], _Built] = OrderedDict()
+        self.compiler = compiler or default_compiler()
         self.cache_size = cache_size
         self.tuning = tuning
         self._progress: Progress | None = None
@@ -333,10 +338,13 @@ class Planner:
         build's time goes to the run's budget as build time."""
         ck = (key, start)
         built = self._cache.get(ck)
+        if built is not None and not built.tr.compiled and self.compiler.ready(
+                built.tr.stage_keys):
+            built = None  # its stage functions have been compiled since: rebuild with them
         if built is not None:
             self._cache.move_to_end(ck)
             return built
-        built = _Built(key, run.problem.robot, start)
+        built = _Built(key, run.problem.robot, start, self.compiler)
         self._cache[ck] = built
         while len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)

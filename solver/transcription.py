@@ -35,6 +35,7 @@ import numpy as np
 from robots.frames import unicycle_step_sx
 from robots.model import RobotModel
 from solver.clearance import ClearanceKey, ClearanceModel
+from solver.compiled import StageCompiler
 from solver.problem import OrientationMode, PlanningProblem, TrackingMode, midpoint_references
 
 INF = float("inf")
@@ -189,8 +190,14 @@ class Transcription:
 
     def __init__(self, key: StructureKey, robot: RobotModel, start: str = "cold",
                  callback_factory: Callable[[int, int, int], ca.Callback] | None = None,
-                 block_derivatives: bool = True) -> None:
+                 block_derivatives: bool = True, compiler: StageCompiler | None = None
+                 ) -> None:
         t0 = time.perf_counter()
+        # Compiled stage functions have no derivatives of their own: only the block path,
+        # which supplies every derivative itself, can use them.
+        self._compiler = compiler if block_derivatives else None
+        self.stage_keys: list[tuple[str, str]] = []  # (name, digest) for compiler.ready
+        self.compiled = self._compiler is not None and self._compiler.enabled
         if robot.name != key.robot:
             raise ValueError(f"the key is of robot {key.robot!r}, the model of {robot.name!r}")
         self.key = key
@@ -206,7 +213,10 @@ class Transcription:
             # Derivatives assembled from per-stage SX blocks (see _stage_derivatives): they
             # build in a fraction of a second at any N and evaluate as fast as expanded SX.
             hess, jac = self._stage_derivatives(st, sym, g_all)
-            opts.update({"hess_lag": hess, "jac_g": jac, "expand": False})
+            # no_nlp_grad: the Lagrangian's gradient only feeds lam_p, which nothing reads,
+            # and the compiled stage functions could not give it.
+            opts.update({"hess_lag": hess, "jac_g": jac, "expand": False, "no_nlp_grad": True,
+                         "calc_lam_p": False})
         else:
             # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with
             # N (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
@@ -219,6 +229,16 @@ class Transcription:
             opts.update({"iteration_callback": self.callback, "iteration_callback_step": 1})
         self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
         self.build_time_s = time.perf_counter() - t0
+
+    def _stage(self, f: ca.Function) -> ca.Function:
+        """A stage function as it will be evaluated: compiled when the compiler has it."""
+        if self._compiler is None or not self._compiler.enabled:
+            return f
+        key = self._compiler.digest(f)
+        self.stage_keys.append((f.name(), key))
+        out = self._compiler.function(f, key)
+        self.compiled = self.compiled and out is not f
+        return out
 
     def _layout(self, n: int, N: int) -> None:
         """Sizes and where each stage's states and controls sit in the decision vector."""
@@ -355,8 +375,8 @@ class Transcription:
         n_node = sum(int(t.numel()) for t in st.track)
         self._g_node0 = rows
         if n_node:
-            node_fn = ca.Function("node_g", [st.xs, st.p_ref, st.R9, st.obs],
-                                  [ca.vertcat(*st.track)]).map(N + 1)
+            node_fn = self._stage(ca.Function("node_g", [st.xs, st.p_ref, st.R9, st.obs],
+                                              [ca.vertcat(*st.track)])).map(N + 1)
             g.append(ca.vec(node_fn(Xs, sym.P_ref, sym.R_refs, sym.obs)))
             base = rows + np.arange(N + 1)[:, None] * n_node
             n_tr = (4 if self.has_ori else 3) if self.exact else 0
@@ -370,8 +390,9 @@ class Transcription:
         # Defects divided by the step length (rates, not increments): with fine time grids the
         # raw increments couple accelerations to positions by h^2 / 2 only, and Ipopt's
         # steps degenerate (650 samples over 14 s took 500+ iterations before this).
-        defect = ca.Function("defect", [st.xs, st.us, st.hs, x_next_s],
-                             [(x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs]).map(N)
+        defect = self._stage(ca.Function(
+            "defect", [st.xs, st.us, st.hs, x_next_s],
+            [(x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs])).map(N)
         g.append(ca.vec(defect(Xs[:, :N], Us, sym.h, Xs[:, 1:])))
         self.g_dyn = rows + np.arange(N)[:, None] * nx + np.arange(nx)[None, :]
         rows += nx * N
@@ -381,8 +402,9 @@ class Transcription:
         self.g_mid_ori = np.zeros(0, dtype=int)
         self.g_mid_clr = np.zeros((N, 0), dtype=int)
         if n_mid:
-            mid_fn = ca.Function("mid_g", [st.xs, st.us, st.hs, st.p_mid, st.R9_mid, st.obs],
-                                 [st.mid_rows]).map(N)
+            mid_fn = self._stage(ca.Function(
+                "mid_g", [st.xs, st.us, st.hs, st.p_mid, st.R9_mid, st.obs],
+                [st.mid_rows])).map(N)
             g.append(ca.vec(mid_fn(Xs[:, :N], Us, sym.h, sym.P_mid, sym.R_mid, sym.obs)))
             self.g_mid = rows + np.arange(N)[:, None] * n_mid + np.arange(n_mid)[None, :]
             if self.between:
@@ -464,9 +486,11 @@ class Transcription:
         L_last = sigma * s.node_cost + tracked
         H_stage = ca.triu(ca.hessian(L_stage, z)[0])
         H_last = ca.triu(ca.hessian(L_last, xs)[0])
-        f_stage = ca.Function("hess_stage", [xs, us, hs, *node_in, s.p_mid, s.R9_mid, sigma,
-                                             lam_tr, lam_dyn, lam_mid], [H_stage.nz[:]])
-        f_last = ca.Function("hess_last", [xs, *node_in, sigma, lam_tr], [H_last.nz[:]])
+        f_stage = self._stage(ca.Function(
+            "hess_stage", [xs, us, hs, *node_in, s.p_mid, s.R9_mid, sigma, lam_tr, lam_dyn,
+                           lam_mid], [H_stage.nz[:]]))
+        f_last = self._stage(ca.Function("hess_last", [xs, *node_in, sigma, lam_tr],
+                                         [H_last.nz[:]]))
 
         lam_f = ca.MX.sym("lam_f")
         lam_g = ca.MX.sym("lam_g", self.n_g)
@@ -497,14 +521,15 @@ class Transcription:
         vals: list[ca.MX] = []
         if node.numel():
             J_tr = ca.jacobian(node, xs)
-            f_jtr = ca.Function("jac_node", [xs, s.p_ref, s.R9, s.obs], [J_tr.nz[:]])
+            f_jtr = self._stage(ca.Function("jac_node", [xs, s.p_ref, s.R9, s.obs],
+                                            [J_tr.nz[:]]))
             r, c = (np.array(v) for v in J_tr.sparsity().get_triplet())
             first_row = self._g_node0 + np.arange(N + 1)[:, None] * int(node.numel())
             rows.append((first_row + r[None, :]).ravel())  # node k's rows: contiguous
             cols.append((self._x_start[:, None] + c[None, :]).ravel())
             vals.append(ca.vec(f_jtr.map(N + 1)(sym.Xs, sym.P_ref, sym.R_refs, sym.obs)))
         J_dyn = ca.jacobian(defect, z)
-        f_jdyn = ca.Function("jac_defect", [xs, us, hs], [J_dyn.nz[:]])
+        f_jdyn = self._stage(ca.Function("jac_defect", [xs, us, hs], [J_dyn.nz[:]]))
         r, c = (np.array(v) for v in J_dyn.sparsity().get_triplet())
         rows.append((self.g_dyn[:, :1] + r[None, :]).ravel())
         cols.append((self._x_start[:N, None] + c[None, :]).ravel())
@@ -514,8 +539,8 @@ class Transcription:
         vals.append(ca.vec(ca.repmat(1.0 / sym.h, nx, 1)))
         if s.mid_rows.numel():
             J_mid = ca.jacobian(s.mid_rows, z)
-            f_jmid = ca.Function("jac_mid", [xs, us, hs, s.p_mid, s.R9_mid, s.obs],
-                                 [J_mid.nz[:]])
+            f_jmid = self._stage(ca.Function("jac_mid", [xs, us, hs, s.p_mid, s.R9_mid, s.obs],
+                                             [J_mid.nz[:]]))
             r, c = (np.array(v) for v in J_mid.sparsity().get_triplet())
             rows.append((self.g_mid[:, :1] + r[None, :]).ravel())
             cols.append((self._x_start[:N, None] + c[None, :]).ravel())
