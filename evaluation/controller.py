@@ -20,13 +20,20 @@ Plan's own motion
     interval's, so every segment bends).
 
 Base (a diff-drive controller)
-    Each controller tick (``rate_hz``, 50 Hz; or the plan's own sample instants with
-    ``rate_hz=None``) latches the (v, omega) command in force, row k from t_k to t_k+1. Without a
-    ramp the base holds it until the next tick, an exact unicycle arc. With acceleration limits
-    (the MiR driver's 2.0 m/s^2 and 2.5 rad/s^2) v and omega move towards the latched command at
-    that rate, continuously (the wheels cannot jump), and hold once there; the pose is then
-    integrated by short arcs on the exact mean v and omega of each sub-step (errors far below
-    a micrometre). A step of dv reached by such a ramp lags by dv^2 / (2 a).
+    Each controller tick (``rate_hz``, 50 Hz, from the first time stamp on: the clock of the
+    answer's command stream; or, with ``rate_hz=None``, the instants of the commands
+    themselves) latches the (v, omega) command in force. The commands are either the plan's
+    own rows (``base.velocities``, row k from t_k to t_k+1: ``source="plan"``) or the stream
+    the answer sends to the driver (``ros.base_commands``, each entry from its
+    time_from_start on: ``source="stream"``). Without a ramp the base holds the latched command
+    until the next tick, an exact unicycle arc. With acceleration limits (the MiR driver's
+    2.0 m/s^2 and 2.5 rad/s^2) v and omega move towards it at that rate, continuously (the
+    wheels cannot jump), and hold once there; the pose is then integrated by short arcs on the
+    exact mean v and omega of each sub-step (errors far below a micrometre). A step of dv
+    reached by such a ramp lags by dv^2 / (2 a). The base's error against the plan's own arcs
+    is measured at the base (position, heading) and at the tool: the plan's own joints carried
+    by the replayed base against the same joints on the plan's arcs, which is the heading error
+    times the arm's actual lever plus the position error.
 
 Tool and tracking
     Pinocchio FK of the robot's URDF (root ``base_footprint``; the world pose of the root is the
@@ -75,7 +82,9 @@ class PlanMotion:
     ``base_cmd_world`` row k = (v, omega) held from t_k to t_k+1. ``ros_*`` are the
     JointTrajectory points on the answer's clock (``times[0]`` + time_from_start);
     ``ros_qdd_rad_s2`` is None when the points carry no accelerations, ``ros_qd_rad_s`` None
-    when they carry no velocities.
+    when they carry no velocities. ``stream_t_s`` / ``stream_cmd`` (M,) / (M, 2): the base
+    command stream sent to the driver (``ros.base_commands``, each (v, omega) from its instant
+    on, answer's clock); None when the answer has none.
     """
 
     robot: str
@@ -89,6 +98,8 @@ class PlanMotion:
     ros_q_rad: np.ndarray
     ros_qd_rad_s: np.ndarray | None
     ros_qdd_rad_s2: np.ndarray | None
+    stream_t_s: np.ndarray | None = None
+    stream_cmd: np.ndarray | None = None
 
 
 def _duration_s(d: dict[str, Any]) -> float:
@@ -108,6 +119,11 @@ def motion_from_answer(answer: dict[str, Any]) -> PlanMotion:
     joints, base = answer["joints"], answer["base"]
     points = answer["ros"]["joint_trajectory"]["points"]
     ros_t = t[0] + np.array([_duration_s(p["time_from_start"]) for p in points])
+    stream = answer["ros"].get("base_commands") or []
+    stream_t = (t[0] + np.array([_duration_s(c["time_from_start"]) for c in stream])
+                if stream else None)
+    stream_cmd = (np.array([[c["twist"]["linear"]["x"], c["twist"]["angular"]["z"]]
+                            for c in stream], dtype=float) if stream else None)
     return PlanMotion(
         robot=str(answer.get("robot", "ur5e_mir100")), t_s=t,
         q_rad=np.asarray(joints["positions"], dtype=float),
@@ -116,7 +132,8 @@ def motion_from_answer(answer: dict[str, Any]) -> PlanMotion:
         base_pose_world=np.asarray(base["poses"], dtype=float),
         base_cmd_world=np.asarray(base["velocities"], dtype=float),
         ros_t_s=ros_t, ros_q_rad=np.asarray([p["positions"] for p in points], dtype=float),
-        ros_qd_rad_s=_field(points, "velocities"), ros_qdd_rad_s2=_field(points, "accelerations"))
+        ros_qd_rad_s=_field(points, "velocities"), ros_qdd_rad_s2=_field(points, "accelerations"),
+        stream_t_s=stream_t, stream_cmd=stream_cmd)
 
 
 @dataclass(frozen=True)
@@ -253,11 +270,15 @@ def controller_sample(motion: PlanMotion, t_s: np.ndarray, rule: str = "auto"
 # ---- base -------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class BaseController:
-    """A diff-drive base controller: tick rate (None: the plan's own instants) and ramps."""
+    """A diff-drive base controller: tick rate (None: the commands' own instants), ramps, and
+    the phase of its ticks after the first time stamp (``tick_offset_s``, in [0, 1 / rate):
+    a driver whose clock is not the stream's; the first command is in force until its first
+    tick)."""
 
     rate_hz: float | None = BASE_RATE_HZ
     v_accel_max_m_s2: float | None = None
     omega_accel_max_rad_s2: float | None = None
+    tick_offset_s: float = 0.0
 
     @property
     def ramped(self) -> bool:
@@ -286,7 +307,9 @@ def _ramp_integral(u0: np.ndarray, target: np.ndarray, rate: float, s: np.ndarra
 def _tick_starts(t_plan_s: np.ndarray, ctrl: BaseController, t_end_s: float) -> np.ndarray:
     if ctrl.rate_hz is None:
         return np.asarray(t_plan_s, dtype=float)
-    return dense_times(float(t_plan_s[0]), t_end_s, ctrl.rate_hz)
+    t0 = float(t_plan_s[0])
+    ticks = dense_times(t0 + ctrl.tick_offset_s, t_end_s, ctrl.rate_hz)
+    return ticks if ctrl.tick_offset_s == 0.0 else np.concatenate([[t0], ticks])
 
 
 def _arc(pose: np.ndarray, dist: np.ndarray, dphi: np.ndarray) -> np.ndarray:
@@ -307,17 +330,34 @@ class BaseReplay:
     velocity: np.ndarray
 
 
+def base_commands(motion: PlanMotion, source: str = "plan") -> tuple[np.ndarray, np.ndarray]:
+    """(instants (M,), commands (M, 2)) of the base: each (v, omega) in force from its instant.
+
+    ``source``: "plan" (the plan's rows, ``base.velocities``) or "stream" (the answer's
+    ``ros.base_commands``; ValueError when it has none).
+    """
+    if source == "plan":
+        return motion.t_s, motion.base_cmd_world
+    if source != "stream":
+        raise ValueError(f"source must be plan or stream, got {source!r}")
+    if motion.stream_t_s is None or motion.stream_cmd is None:
+        raise ValueError("the answer carries no base command stream (ros.base_commands)")
+    return motion.stream_t_s, motion.stream_cmd
+
+
 def replay_base(motion: PlanMotion, t_s: np.ndarray, ctrl: BaseController = TICKED_BASE,
-                from_rest: bool = False, substeps: int = 16) -> BaseReplay:
-    """Poses and velocities of the base under ``ctrl`` at ``t_s`` (inside the plan's span).
+                from_rest: bool = False, substeps: int = 16, source: str = "plan"
+                ) -> BaseReplay:
+    """Poses and velocities of the base under ``ctrl`` at ``t_s`` (inside the plan's span),
+    driven by the commands of ``source`` (:func:`base_commands`).
 
     A ramped base starts at the first command (moving as planned) or, ``from_rest``, standing.
     """
     t_s = np.asarray(t_s, dtype=float)
-    t_plan = motion.t_s
-    ticks = _tick_starts(t_plan, ctrl, float(max(t_s.max(), t_plan[-1])))
-    k = np.clip(np.searchsorted(t_plan, ticks + 1e-12, side="right") - 1, 0, t_plan.size - 1)
-    latched = motion.base_cmd_world[k]
+    t_cmd, cmd = base_commands(motion, source)
+    ticks = _tick_starts(t_cmd, ctrl, float(max(t_s.max(), motion.t_s[-1])))
+    k = np.clip(np.searchsorted(t_cmd, ticks + 1e-9, side="right") - 1, 0, t_cmd.size - 1)
+    latched = cmd[k]
     rates = (ctrl.v_accel_max_m_s2 or math.inf, ctrl.omega_accel_max_rad_s2 or math.inf)
     starts_pose = np.empty((ticks.size, 3))
     starts_vel = np.empty((ticks.size, 2))
@@ -540,13 +580,23 @@ class ControllerReplay:
     tracking_plan_own: TrackingErrors  # the plan's own continuous motion, exact base arcs
     tracking_controller_exact_base: TrackingErrors  # JTC joints, base on the exact arcs
     tracking_controller: TrackingErrors  # JTC joints, base ticked at 50 Hz
+    # The MiR-ramped base driven by what the answer sends the driver: the command stream
+    # (ros.base_commands) when it has one, else the plan's rows (``base_commands_source``).
+    base_commands_source: str
     tracking_controller_ramped_base: TrackingErrors  # JTC joints, MiR-ramped base
-    base_command_step_max_m_s: float
+    tracking_controller_ramped_plan_commands: TrackingErrors  # ... the base on the plan's rows
+    base_command_step_max_m_s: float  # between the plan's rows
     base_command_step_max_rad_s: float
-    base_lag_ticked_max_m: float  # base position vs the plan's exact arcs
+    base_command_accel_max_m_s2: float  # sent commands: largest change per 50 Hz tick x rate
+    base_command_accel_max_rad_s2: float
+    base_lag_ticked_max_m: float  # base position vs the plan's exact arcs (plan's rows)
     base_lag_ramped_max_m: float  # ramped base starting at the first command
     base_lag_ramped_from_rest_max_m: float  # ramped base starting at rest
     base_heading_lag_ramped_max_rad: float
+    base_tool_offset_ramped_max_m: float  # the plan's joints on the ramped vs the exact base
+    base_lag_ramped_plan_commands_max_m: float  # the same three on the plan's rows
+    base_heading_lag_ramped_plan_commands_max_rad: float
+    base_tool_offset_ramped_plan_commands_max_m: float
     singularities: Singularities
     acceleration_sign_flip_run_max: int
     first_point_at_rest: bool
@@ -579,9 +629,11 @@ def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_
     q_ctrl, _, _ = controller_sample(motion, t, "auto")
     q_cubic, _, _ = controller_sample(motion, t, "cubic")
     q_quint, _, _ = controller_sample(motion, t, "quintic")
+    sent = "stream" if motion.stream_t_s is not None else "plan"
     bases = {name: replay_base(motion, t, ctrl) for name, ctrl in
-             (("exact", EXACT_BASE), ("ticked", TICKED_BASE), ("ramped", MIR_RAMPED_BASE))}
-    bases["from_rest"] = replay_base(motion, t, MIR_RAMPED_BASE, from_rest=True)
+             (("exact", EXACT_BASE), ("ticked", TICKED_BASE), ("ramped_plan", MIR_RAMPED_BASE))}
+    bases["ramped"] = replay_base(motion, t, MIR_RAMPED_BASE, source=sent)
+    bases["from_rest"] = replay_base(motion, t, MIR_RAMPED_BASE, from_rest=True, source=sent)
     kin = tool_kinematics(motion.robot)
     p_plan_b, R_plan_b = kin.tool_base(q_plan)
     p_ctrl_b, R_ctrl_b = kin.tool_base(q_ctrl)
@@ -593,9 +645,18 @@ def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_
         return tracking_errors(ref, t, *to_world(p_b, R_b, bases[base].pose_world))
 
     lag = {n: np.linalg.norm(bases[n].pose_world[:, :2] - exact[:, :2], axis=1)
-           for n in ("ticked", "ramped", "from_rest")}
+           for n in ("ticked", "ramped", "from_rest", "ramped_plan")}
+    heading = {n: float(np.abs(bases[n].pose_world[:, 2] - exact[:, 2]).max())
+               for n in ("ramped", "ramped_plan")}
+    p_exact_w = to_world(p_plan_b, R_plan_b, exact)[0]
+    offset = {n: float(np.linalg.norm(to_world(p_plan_b, R_plan_b, bases[n].pose_world)[0]
+                                      - p_exact_w, axis=1).max())
+              for n in ("ramped", "ramped_plan")}
     steps = np.abs(np.diff(motion.base_cmd_world[:-1], axis=0)) if motion.t_s.size > 2 else (
         np.zeros((1, 2)))
+    sent_cmd = base_commands(motion, sent)[1]
+    sent_steps = (np.abs(np.diff(sent_cmd, axis=0)).max(axis=0) if sent_cmd.shape[0] > 1
+                  else np.zeros(2))
     last_speed = (float(np.abs(motion.ros_qd_rad_s[-1]).max())
                   if motion.ros_qd_rad_s is not None else 0.0)
     first_speed = (float(np.abs(motion.ros_qd_rad_s[0]).max())
@@ -610,14 +671,21 @@ def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_
         tracking_plan_own=track(p_plan_b, R_plan_b, "exact"),
         tracking_controller_exact_base=track(p_ctrl_b, R_ctrl_b, "exact"),
         tracking_controller=track(p_ctrl_b, R_ctrl_b, "ticked"),
+        base_commands_source=sent,
         tracking_controller_ramped_base=track(p_ctrl_b, R_ctrl_b, "ramped"),
+        tracking_controller_ramped_plan_commands=track(p_ctrl_b, R_ctrl_b, "ramped_plan"),
         base_command_step_max_m_s=float(steps[:, 0].max()),
         base_command_step_max_rad_s=float(steps[:, 1].max()),
+        base_command_accel_max_m_s2=float(sent_steps[0] * BASE_RATE_HZ),
+        base_command_accel_max_rad_s2=float(sent_steps[1] * BASE_RATE_HZ),
         base_lag_ticked_max_m=float(lag["ticked"].max()),
         base_lag_ramped_max_m=float(lag["ramped"].max()),
         base_lag_ramped_from_rest_max_m=float(lag["from_rest"].max()),
-        base_heading_lag_ramped_max_rad=float(
-            np.abs(bases["ramped"].pose_world[:, 2] - exact[:, 2]).max()),
+        base_heading_lag_ramped_max_rad=heading["ramped"],
+        base_tool_offset_ramped_max_m=offset["ramped"],
+        base_lag_ramped_plan_commands_max_m=float(lag["ramped_plan"].max()),
+        base_heading_lag_ramped_plan_commands_max_rad=heading["ramped_plan"],
+        base_tool_offset_ramped_plan_commands_max_m=offset["ramped_plan"],
         singularities=singularity_margins(motion.robot, t, q_plan, motion.q_rad),
         acceleration_sign_flip_run_max=acceleration_sign_flip_run(motion.qdd_rad_s2),
         first_point_at_rest=first_speed <= JTC_REST_SPEED_RAD_S,
