@@ -19,7 +19,8 @@ from app.errors import error_body, invalid_field
 from app.errors import field_loc as field_loc  # re-exported: app/cli.py imports it from here
 from app.schemas import BoxIn, CylinderIn, PlanRequest
 from robots.model import load_robot
-from robots.spec import RobotSpec, get_robot
+from robots.spec import Limits, RobotSpec, get_robot
+from solver.base_commands import BASE_COMMAND_RATE_HZ, BaseCommandStream, command_stream
 from solver.problem import (
     Boundary,
     Collision,
@@ -195,9 +196,9 @@ UR_PATH_TOLERANCE_RAD = 0.2
 UR_GOAL_TOLERANCE_RAD = 0.1
 UR_GOAL_TIME_TOLERANCE_S = 0.6
 # diff_drive_controller brakes when the newest command is older than cmd_vel_timeout (0.5 s by
-# default, ROS 1 and ROS 2): the command in force is re-published at this rate, 25 per timeout.
+# default, ROS 1 and ROS 2): the command in force is re-published at BASE_COMMAND_RATE_HZ (the
+# stream's tick rate, solver.base_commands), 25 per timeout.
 BASE_COMMAND_TIMEOUT_S = 0.5
-BASE_COMMAND_RATE_HZ = 50.0
 # ur_description's base_link is REP-103 aligned (x forward); its 'base' (the UR controller's
 # Base, DH frame 0, our URDF's arm base_link) is base_link turned by pi about z.
 _UR_BASE_FROM_BASE_LINK_YAW_RAD = math.pi
@@ -324,26 +325,57 @@ def _paths(result: PlanResult, t_rel_s: np.ndarray, world: str) -> dict[str, Any
                                     np.asarray(result.ee_orientation_xyzw, dtype=float), world)}
 
 
+def base_command_stream(result: PlanResult, spec: RobotSpec | None = None,
+                        limits: Limits | None = None) -> BaseCommandStream:
+    """The plan's base commands as the stream a driver ramping at the base acceleration limits
+    follows (``limits``, else the robot's, else the defaults; solver/base_commands.py), at
+    BASE_COMMAND_RATE_HZ."""
+    lim = limits or (spec.limits if spec is not None else None)
+    accel = ((lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2) if lim is not None
+             else (Limits.v_accel_max_m_s2, Limits.omega_accel_max_rad_s2))
+    return command_stream(np.asarray(result.t_s, dtype=float),
+                          np.asarray(result.base_cmd, dtype=float), *accel, BASE_COMMAND_RATE_HZ)
+
+
+def _base_commands(stream: BaseCommandStream, t0_s: float, frame_id: str) -> dict[str, Any]:
+    """The stream as timed Twists and TwistStamped, and the limits it was shaped for."""
+    t_rel = stream.t_s - t0_s
+    twists = [_twist(v, w) for v, w in zip(stream.v_m_s, stream.omega_rad_s, strict=True)]
+    return {
+        "base_commands": [{"time_from_start": duration(t_rel[k]), "twist": twists[k]}
+                          for k in range(t_rel.size)],
+        "base_commands_stamped": [
+            {"header": {"stamp": ros_time(t_rel[k]), "frame_id": frame_id}, "twist": twists[k]}
+            for k in range(t_rel.size)],
+        "base_command_rate_hz": stream.rate_hz,
+        "base_command_ramp": {"v_accel_m_s2": stream.v_accel_m_s2,
+                              "omega_accel_rad_s2": stream.omega_accel_rad_s2},
+    }
+
+
 def ros_messages(result: PlanResult, joint_names: list[str], frame_id: str,
-                 options: RosOptions | None = None, spec: RobotSpec | None = None
-                 ) -> dict[str, Any]:
+                 options: RosOptions | None = None, spec: RobotSpec | None = None,
+                 limits: Limits | None = None) -> dict[str, Any]:
     """The plan as the ROS messages its drivers take (JSON layouts of the ROS 2 messages).
 
     ``frame_id`` is the base frame (cmd_vel's), ``options`` the request's naming, ``spec`` the
-    robot (for the arm's mount). Every time is measured from the request's first time stamp:
-    ``time_from_start`` (Duration) and the stamps (Time) of the stamped commands and the
-    paths; a publisher adds its start instant T0. The base commands (Twist and TwistStamped)
-    are one per sample, each held until the next; the command in force is to be re-published
-    every 1 / ``base_command_rate_hz`` s (a TwistStamped stamped with the instant it is sent),
-    which keeps diff_drive_controller's ``cmd_vel_timeout`` from firing mid-plan.
+    robot (for the arm's mount), ``limits`` the plan's (the base ramps; default the robot's).
+    Every time is measured from the request's first time stamp: ``time_from_start``
+    (Duration) and the stamps (Time) of the stamped commands and the paths; a publisher adds
+    its start instant T0. The base commands (Twist and TwistStamped) are the plan's commands
+    as a stream on the 50 Hz grid from T0 (:func:`base_command_stream`): an entry where the
+    command changes, each held until the next. A driver that ramps at ``base_command_ramp``
+    and ticks on that grid covers the plan's base path (the steps of the plan's own commands,
+    reached by such ramps, would lag by dv^2 / (2 a) each, adding up). The command in force is
+    to be re-published every 1 / ``base_command_rate_hz`` s (a TwistStamped stamped with the
+    instant it is sent), which keeps diff_drive_controller's ``cmd_vel_timeout`` from firing.
     """
     options = options or RosOptions()
     names = [options.joint_prefix + n for n in joint_names]
     t = np.asarray(result.t_s, dtype=float)
     t_rel = t - t[0]
     trajectory = _joint_trajectory(result, names, t_rel)
-    cmd = np.asarray(result.base_cmd, dtype=float)
-    twists = [_twist(cmd[k, 0], cmd[k, 1]) for k in range(t.size)]
+    stream = base_command_stream(result, spec, limits)
     return {
         "joint_trajectory": trajectory,
         "follow_joint_trajectory_goal": {
@@ -352,12 +384,7 @@ def ros_messages(result: PlanResult, joint_names: list[str], frame_id: str,
             "goal_tolerance": _joint_tolerances(names, UR_GOAL_TOLERANCE_RAD),
             "goal_time_tolerance": duration(UR_GOAL_TIME_TOLERANCE_S)},
         "arm_action": {"ros1": ROS1_ARM_ACTION, "ros2": ROS2_ARM_ACTION},
-        "base_commands": [{"time_from_start": duration(t_rel[k]), "twist": twists[k]}
-                          for k in range(t.size)],
-        "base_commands_stamped": [
-            {"header": {"stamp": ros_time(t_rel[k]), "frame_id": frame_id}, "twist": twists[k]}
-            for k in range(t.size)],
-        "base_command_rate_hz": BASE_COMMAND_RATE_HZ,
+        **_base_commands(stream, float(t[0]), frame_id),
         "base_command_timeout_s": BASE_COMMAND_TIMEOUT_S,
         "base_frame_id": frame_id,
         "world_frame_id": options.world_frame_id,
@@ -410,7 +437,7 @@ def result_to_body(result: PlanResult, problem: PlanningProblem,
         "metrics": metrics,
         "diagnostics": diagnostics(result),
         "solver": solver_info(result),
-        "ros": ros_messages(result, names, base_frame(spec), ros, spec),
+        "ros": ros_messages(result, names, base_frame(spec), ros, spec, problem.limits),
     }
     return 200, _finite_or_none(body)
 

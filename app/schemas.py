@@ -316,6 +316,14 @@ class TimedTwist(BaseModel):
     twist: Twist
 
 
+class BaseCommandRamp(BaseModel):
+    """The base driver's acceleration limits the command stream is shaped for (the plan's
+    limits.v_accel_max_m_s2 and limits.omega_accel_max_rad_s2; the MiR driver's 2.0 and 2.5)."""
+
+    v_accel_m_s2: float = Field(description="linear.x ramp limit (m/s^2)")
+    omega_accel_rad_s2: float = Field(description="angular.z ramp limit (rad/s^2)")
+
+
 class TwistStamped(BaseModel):
     """geometry_msgs/TwistStamped (Jazzy's diff_drive_controller): header.stamp is the time from
     the plan start the command begins at, frame_id the base frame; when re-publishing the held
@@ -389,13 +397,24 @@ class RosPlan(BaseModel):
     follow_joint_trajectory_goal: FollowJointTrajectoryGoal
     arm_action: ArmActions
     base_commands: list[TimedTwist] = Field(
-        description="geometry_msgs/Twist per time stamp, zero-order hold")
+        description="the base command stream: geometry_msgs/Twist on the base_command_rate_hz "
+        "tick grid from the plan start (0, 0.02, ... s), an entry where the command changes, "
+        "each held until the next (the first at 0). Each step of the plan's own commands "
+        "(base.velocities) is a ramp within base_command_ramp, shifted so that a driver which "
+        "latches the newest command at those ticks and ramps to it at those limits covers the "
+        "plan's base path (measured on the seed paths: within 0.4 mm of the planned arcs, where "
+        "the plan's own commands would lag by up to 8.7 mm); it extends past the last sample "
+        "until the ramp to the command after it is complete")
     base_commands_stamped: list[TwistStamped] = Field(
         description="the same commands as geometry_msgs/TwistStamped, stamped with their time "
         "from the plan start (Time), in the base frame")
     base_command_rate_hz: float = Field(
-        description="re-publish the command in force at this rate (any rate >= 2 Hz keeps a "
-        "0.5 s cmd_vel_timeout from firing mid-plan; 50 Hz as the executor does)")
+        description="the stream's tick rate (Hz): publish each entry at T0 + time_from_start and "
+        "re-publish the command in force at this rate, on the same grid (a 0.5 s cmd_vel_timeout "
+        "then never fires mid-plan; a driver ticking between the grid's instants runs the base "
+        "late by that phase)")
+    base_command_ramp: BaseCommandRamp = Field(
+        description="the driver's acceleration limits the stream is shaped for")
     base_command_timeout_s: float = Field(
         description="diff_drive_controller's default cmd_vel_timeout the rate is chosen for")
     base_frame_id: str = Field(description="the frame cmd_vel is expressed in")

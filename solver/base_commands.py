@@ -45,7 +45,10 @@ Encoding
     sender re-publishes the command in force at the rate, which it must anyway for the
     driver's command timeout). The stream ends when the last step's ramp (to the plan's command
     after its last sample) is complete, at most a ramp and two ticks after the last sample.
-    Ramp shares that would fall before t_0 are given to the first tick.
+    A ramp share that would fall before t_0 goes to the first tick: a step within about a
+    tick and half its ramp of the first sample cannot be anticipated, and keeps up to
+    |du| (dt + |du| / (2 a)) of its lag (1.3 mm at most for a 0.063 m/s step; steps that close
+    to t_0 arise only on dense grids, and are small there: |du| <= a h).
 """
 
 from __future__ import annotations

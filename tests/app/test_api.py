@@ -160,10 +160,11 @@ def test_plan_ellipse_200_layout_and_cache(client):
     assert stamps[-1] == pytest.approx(20.0)
     assert all(0 <= p["time_from_start"]["nanosec"] < 10**9 for p in jt["points"])
     assert jt["points"][5]["positions"] == pytest.approx(body["joints"]["positions"][5])
-    tw = ros["base_commands"]
-    assert len(tw) == n
-    assert tw[3]["twist"]["linear"]["x"] == pytest.approx(body["base"]["velocities"][3][0])
-    assert tw[3]["twist"]["angular"]["z"] == pytest.approx(body["base"]["velocities"][3][1])
+    tw = ros["base_commands"]  # the stream on the 50 Hz grid, from the plan's first command
+    assert len(tw) > 1 and tw[0]["time_from_start"] == {"sec": 0, "nanosec": 0}
+    assert all(c["time_from_start"]["nanosec"] % 20_000_000 == 0 for c in tw)
+    assert tw[0]["twist"]["linear"]["x"] == pytest.approx(body["base"]["velocities"][0][0])
+    assert tw[0]["twist"]["angular"]["z"] == pytest.approx(body["base"]["velocities"][0][1])
     assert tw[3]["twist"]["linear"]["y"] == 0 and tw[3]["twist"]["angular"]["x"] == 0
     s = body["solver"]
     assert s["iterations"] > 0 and s["ipopt_status"]

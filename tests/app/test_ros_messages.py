@@ -183,15 +183,48 @@ def test_the_goal_is_the_trajectory_with_the_ur_drivers_tolerances(ros):
         "ros2": "/scaled_joint_trajectory_controller/follow_joint_trajectory"}
 
 
-def test_stamped_commands_are_the_twists_at_their_times_in_the_base_frame(result, ros):
-    cmd = np.asarray(result.base_cmd)
+def test_stamped_commands_are_the_twists_at_their_times_in_the_base_frame(ros):
     plain, stamped = ros["base_commands"], ros["base_commands_stamped"]
-    assert len(plain) == len(stamped) == cmd.shape[0]
-    for k, (tw, ts) in enumerate(zip(plain, stamped, strict=True)):
+    assert len(plain) == len(stamped) > 1
+    for tw, ts in zip(plain, stamped, strict=True):
         assert ts["twist"] == tw["twist"]
-        assert (tw["twist"]["linear"]["x"], tw["twist"]["angular"]["z"]) == tuple(cmd[k])
         assert ts["header"]["stamp"] == tw["time_from_start"]
         assert ts["header"]["frame_id"] == "base_footprint"
+        assert (tw["twist"]["linear"]["y"], tw["twist"]["angular"]["x"]) == (0.0, 0.0)
+
+
+def test_base_commands_are_the_plans_stream_on_the_50_hz_grid(result, ros):
+    cmd = np.asarray(result.base_cmd)
+    t = np.asarray(result.t_s)
+    plain = ros["base_commands"]
+    t_cmd = np.array([_secs(c["time_from_start"]) for c in plain])
+    sent = np.array([[c["twist"]["linear"]["x"], c["twist"]["angular"]["z"]] for c in plain])
+    assert ros["base_command_rate_hz"] == 50.0
+    assert ros["base_command_ramp"] == {"v_accel_m_s2": SPEC.limits.v_accel_max_m_s2,
+                                        "omega_accel_rad_s2": SPEC.limits.omega_accel_max_rad_s2}
+    ticks = t_cmd * ros["base_command_rate_hz"]
+    assert t_cmd[0] == 0.0 and np.abs(ticks - np.round(ticks)).max() < 1e-6
+    assert np.all(np.diff(t_cmd) > 0)
+    assert sent[0] == pytest.approx(cmd[0], abs=1e-12)  # the plan starts on its first command
+    assert sent[-1] == pytest.approx(cmd[-1], abs=1e-9)  # and ends on the one after it
+    assert t_cmd[-1] <= t[-1] - t[0] + 0.1
+    # within the ramp limits per tick; the plan's own steps would ask for more
+    per_tick = np.abs(np.diff(sent, axis=0)).max(axis=0) * ros["base_command_rate_hz"]
+    assert per_tick[0] <= SPEC.limits.v_accel_max_m_s2 * (1 + 1e-9)
+    assert per_tick[1] <= SPEC.limits.omega_accel_max_rad_s2 * (1 + 1e-9)
+
+
+def test_a_ramped_base_driven_by_the_stream_stays_on_the_planned_arcs(result, ros):
+    from evaluation.controller import EXACT_BASE, MIR_RAMPED_BASE, replay_base
+
+    motion = motion_from_answer(_answer(result, ros))
+    t_s = dense_times(motion.t_s[0], motion.t_s[-1])
+    arcs = replay_base(motion, t_s, EXACT_BASE).pose_world
+    lag_m = {src: np.linalg.norm(replay_base(motion, t_s, MIR_RAMPED_BASE, source=src)
+                                 .pose_world[:, :2] - arcs[:, :2], axis=1).max()
+             for src in ("plan", "stream")}
+    assert lag_m["stream"] < 0.2e-3   # measured 0.07 mm on the ellipse
+    assert lag_m["plan"] > 1e-3       # its own commands: 2.4 mm
 
 
 def _braking_ticks(send_s: np.ndarray, stamp_s: np.ndarray, end_s: float, timeout_s: float
