@@ -10,7 +10,9 @@ import pytest
 
 from evaluation.controller import (
     EXACT_BASE,
+    MIR_OMEGA_ACCEL_MAX_RAD_S2,
     MIR_RAMPED_BASE,
+    MIR_V_ACCEL_MAX_M_S2,
     TICKED_BASE,
     BaseController,
     Reference,
@@ -255,3 +257,78 @@ def test_ramped_base_from_rest_lags_a_plan_that_starts_moving() -> None:
     moving = replay_base(motion, end, MIR_RAMPED_BASE).pose_world[0]
     rest = replay_base(motion, end, MIR_RAMPED_BASE, from_rest=True).pose_world[0]
     assert moving[0] - rest[0] == pytest.approx(0.3**2 / (2 * 2.0), rel=1e-9)
+
+
+# ---- the base command stream ------------------------------------------------------------------
+def _with_stream(answer: dict, t_rel_s: list[float], cmd: list[tuple[float, float]]) -> dict:
+    answer["ros"]["base_commands"] = [
+        {"time_from_start": _duration(t), "twist": {"linear": {"x": v, "y": 0.0, "z": 0.0},
+                                                   "angular": {"x": 0.0, "y": 0.0, "z": w}}}
+        for t, (v, w) in zip(t_rel_s, cmd, strict=True)]
+    return answer
+
+
+def test_the_stream_source_latches_ros_base_commands_at_the_ticks() -> None:
+    t = np.round(np.arange(11) * 0.2, 9)
+    answer = synthetic_answer(t, np.zeros((t.size, 6)), np.zeros((t.size, 2)))
+    motion = motion_from_answer(_with_stream(answer, [0.0, 0.5], [(0.0, 0.0), (0.2, 0.1)]))
+    end = np.array([t[-1]])
+    pose = replay_base(motion, end, TICKED_BASE, source="stream").pose_world[0]
+    want = integrate_unicycle(np.zeros(3), np.array([[0.2, 0.1]]), np.array([0.5, t[-1]]))[-1]
+    assert pose == pytest.approx(want, abs=1e-12)
+    assert replay_base(motion, end, TICKED_BASE).pose_world[0] == pytest.approx(np.zeros(3))
+    with pytest.raises(ValueError, match="no base command stream"):
+        replay_base(motion_from_answer(synthetic_answer(t, np.zeros((t.size, 6)),
+                                                        np.zeros((t.size, 2)))),
+                    end, TICKED_BASE, source="stream")
+
+
+def test_a_driver_ticking_off_the_streams_clock_runs_the_base_late_by_its_phase() -> None:
+    t = np.round(np.arange(11) * 0.2, 9)
+    cmd = np.zeros((t.size, 2))
+    cmd[1:, 0] = 0.3  # from 0.2 s on
+    motion = motion_from_answer(synthetic_answer(t, np.zeros((t.size, 6)), cmd))
+    end = np.array([t[-1]])
+    on = replay_base(motion, end, TICKED_BASE).pose_world[0, 0]
+    late = replay_base(motion, end, BaseController(tick_offset_s=0.007)).pose_world[0, 0]
+    assert on - late == pytest.approx(0.3 * 0.007, rel=1e-9)
+
+
+@pytest.fixture(scope="module", params=["triangle", "ellipse"])
+def seed_replay(request: pytest.FixtureRequest) -> tuple[str, object]:
+    """The service's answer for a seed path (100 samples, 20 s, cyclic) and its replay."""
+    from app.convert import request_to_problem, result_to_body
+    from app.examples import example
+    from app.schemas import PlanRequest
+    from evaluation.controller import reference_from_request
+    from solver import plan
+
+    req = example(request.param)
+    problem = request_to_problem(PlanRequest.model_validate(req), max_samples=20000,
+                                 max_solve_time_s=120)
+    result = plan(problem)
+    assert result.success, result.message
+    code, answer = result_to_body(result, problem)
+    assert code == 200
+    return request.param, replay_controllers(motion_from_answer(answer),
+                                             reference_from_request(req))
+
+
+def test_a_mir_ramped_base_follows_the_answers_stream_within_a_millimetre(seed_replay) -> None:
+    # issue 12: ramps at 2.0 m/s^2 and 2.5 rad/s^2, 50 Hz ticks on the stream's clock, against
+    # the plan's own arcs; measured 0.37 / 0.07 mm at the base, 0.47 / 0.08 mm at the tool
+    name, rep = seed_replay
+    assert rep.base_commands_source == "stream"
+    assert rep.base_lag_ramped_max_m < 1e-3, name
+    assert rep.base_tool_offset_ramped_max_m < 1e-3, name  # heading times the arm's lever too
+    # the plan's own commands, ramped the same way: 8.1 / 2.4 mm (the lags add up)
+    assert rep.base_tool_offset_ramped_plan_commands_max_m > 2e-3, name
+
+
+def test_the_answers_stream_asks_no_more_than_the_mir_drivers_accelerations(seed_replay) -> None:
+    name, rep = seed_replay
+    assert rep.base_command_accel_max_m_s2 <= MIR_V_ACCEL_MAX_M_S2 * (1 + 1e-9), name
+    assert rep.base_command_accel_max_rad_s2 <= MIR_OMEGA_ACCEL_MAX_RAD_S2 * (1 + 1e-9), name
+    # the tool's error with the ramped base is the exact base's, to a millimetre
+    assert (rep.tracking_controller_ramped_base.position_error_between_max_m
+            < rep.tracking_controller_exact_base.position_error_between_max_m + 1e-3), name
