@@ -1,15 +1,18 @@
 """Warm re-plans over HTTP: printing layer after layer, each from the previous layer's plan.
 
     python -m bench.warm_http --out bench/results/warm_http.json [--layers 8] [--workers 2]
+                              [--sizes 100,1600] [--collision on,off]
 
 It starts its own ``mmplan serve`` on a free loopback port and plans the seed's ellipse (cyclic,
-full orientation) at 100 and at 1600 samples, ``--layers`` times, each layer the same path
-1 cm higher than the one before: once cold (no ``warm_start_plan_id``) and once warm (each
-layer naming the previous layer's ``plan_id``). The first layer of each size is planned before
-timing so both workers have built its NLP. Per layer it records the request's wall time, the
-planner's ``solve_time_s`` and the Ipopt iterations; the JSON has every row and the medians.
-Run on an otherwise idle machine: cold and warm alternate layer by layer, so their ratio
-compares like with like.
+full orientation) at each of ``--sizes`` samples, with collision avoidance on (the default)
+and off, ``--layers`` times, each layer the same path nudged 1 cm up from the one before: once
+cold (no ``warm_start_plan_id``) and once warm (each layer naming the previous layer's
+``plan_id``). The first layer of each case is planned before timing so both workers have
+built its NLPs. Requests go over one kept-alive connection, as a robot PC's client would.
+Per layer it records the request's wall time, the planner's ``solve_time_s``, its initial
+guess, the Ipopt iterations and what the request spent outside the planner (HTTP, JSON both
+ways, the pipe to the worker: wall time less build and plan time); the JSON has every row and
+the medians. Cold and warm alternate layer by layer, so their ratio compares like with like.
 """
 
 from __future__ import annotations
@@ -32,18 +35,22 @@ from solver.trajectories import ellipse
 LAYER_M = 0.01
 
 
-def _request(n_samples: int, layer: int) -> dict[str, Any]:
+def _request(n_samples: int, layer: int, collision: bool = True) -> dict[str, Any]:
     t, p, o = ellipse(n_samples=n_samples)
     p = p.copy()
     p[:, 2] += LAYER_M * layer
-    return {"trajectory": {"times": t.tolist(), "positions": p.tolist(),
-                           "orientations": o.tolist()},
-            "cyclic": True}
+    body: dict[str, Any] = {"trajectory": {"times": t.tolist(), "positions": p.tolist(),
+                                           "orientations": o.tolist()},
+                            "cyclic": True}
+    if not collision:
+        body["collision"] = {"enabled": False}
+    return body
 
 
-def _post(url: str, body: dict[str, Any]) -> tuple[dict[str, Any], float]:
+def _post(client: httpx.Client, url: str, body: dict[str, Any]
+          ) -> tuple[dict[str, Any], float]:
     t0 = time.perf_counter()
-    r = httpx.post(url + "/plan", json=body, timeout=600)
+    r = client.post(url + "/plan", json=body, timeout=600)
     wall = time.perf_counter() - t0
     out = r.json()
     if r.status_code != 200:
@@ -51,32 +58,44 @@ def _post(url: str, body: dict[str, Any]) -> tuple[dict[str, Any], float]:
     return out, wall
 
 
-def run_layers(url: str, n_samples: int, layers: int) -> dict[str, Any]:
+def _row(answer: dict[str, Any], wall_s: float) -> dict[str, Any]:
+    solver = answer["solver"]
+    return {"wall_s": wall_s, "solve_time_s": solver["solve_time_s"],
+            "build_time_s": solver["build_time_s"], "guess_time_s": solver["guess_time_s"],
+            "iterations": solver["iterations"],
+            "outside_planner_s": wall_s - solver["solve_time_s"] - solver["build_time_s"],
+            "warm_started": "warm-started" in answer["message"],
+            "max_position_error_m": answer["metrics"]["position_error_norm_max_m"]}
+
+
+def run_layers(url: str, n_samples: int, layers: int, collision: bool = True
+               ) -> dict[str, Any]:
     # Two at once, so that each worker builds this shape's NLPs before the timed layers.
-    with ThreadPoolExecutor(2) as pool:
-        first, _ = list(pool.map(lambda _: _post(url, _request(n_samples, 0)), range(2)))[0]
+    with ThreadPoolExecutor(2) as pool, httpx.Client() as c0, httpx.Client() as c1:
+        first, _ = list(pool.map(lambda c: _post(c, url, _request(n_samples, 0, collision)),
+                                 (c0, c1)))[0]
     previous = first["plan_id"]
     rows = []
-    for layer in range(1, layers + 1):
-        body = _request(n_samples, layer)
-        cold, cold_wall = _post(url, body)
-        warm, warm_wall = _post(url, {**body, "warm_start_plan_id": previous})
-        previous = warm["plan_id"]
-        rows.append({"layer": layer,
-                     "cold": {"wall_s": cold_wall, "solve_time_s": cold["solver"]["solve_time_s"],
-                              "iterations": cold["solver"]["iterations"]},
-                     "warm": {"wall_s": warm_wall, "solve_time_s": warm["solver"]["solve_time_s"],
-                              "iterations": warm["solver"]["iterations"],
-                              "warm_started": "warm-started" in warm["message"],
-                              "max_position_error_m":
-                                  warm["metrics"]["position_error_norm_max_m"]}})
-    summary = {}
+    with httpx.Client() as client:
+        # the warm start NLP of each worker: built before the timed layers
+        for _ in range(2):
+            warm, _ = _post(client, url, {**_request(n_samples, 0, collision),
+                                          "warm_start_plan_id": previous})
+        for layer in range(1, layers + 1):
+            body = _request(n_samples, layer, collision)
+            cold, cold_wall = _post(client, url, body)
+            warm, warm_wall = _post(client, url, {**body, "warm_start_plan_id": previous})
+            previous = warm["plan_id"]
+            rows.append({"layer": layer, "cold": _row(cold, cold_wall),
+                         "warm": _row(warm, warm_wall)})
+    summary: dict[str, Any] = {}
     for mode in ("cold", "warm"):
         summary[mode] = {k: statistics.median(r[mode][k] for r in rows)
-                         for k in ("wall_s", "solve_time_s", "iterations")}
+                         for k in ("wall_s", "solve_time_s", "build_time_s", "guess_time_s",
+                                   "iterations", "outside_planner_s")}
     summary["warm_started_layers"] = sum(r["warm"]["warm_started"] for r in rows)
     summary["wall_ratio_cold_over_warm"] = summary["cold"]["wall_s"] / summary["warm"]["wall_s"]
-    return {"samples": n_samples, "layers": rows, "median": summary}
+    return {"samples": n_samples, "collision": collision, "layers": rows, "median": summary}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -85,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--layers", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--sizes", default="100,1600")
+    ap.add_argument("--collision", default="on,off")
     args = ap.parse_args(argv)
     log = Path(args.out).with_suffix(".server.log")
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -92,14 +112,18 @@ def main(argv: list[str] | None = None) -> int:
     url = service.url
     try:
         results = []
-        for n in (int(s) for s in args.sizes.split(",")):
-            res = run_layers(url, n, args.layers)
-            m = res["median"]
-            print(f"N={n}: cold {m['cold']['wall_s'] * 1e3:.0f} ms ({m['cold']['iterations']} "
-                  f"it), warm {m['warm']['wall_s'] * 1e3:.0f} ms ({m['warm']['iterations']} it), "
-                  f"{m['warm_started_layers']}/{args.layers} layers warm-started",
-                  file=sys.stderr)
-            results.append(res)
+        for collision in (c == "on" for c in args.collision.split(",")):
+            for n in (int(s) for s in args.sizes.split(",")):
+                res = run_layers(url, n, args.layers, collision)
+                m = res["median"]
+                print(f"N={n} collision={'on' if collision else 'off'}: cold "
+                      f"{m['cold']['wall_s'] * 1e3:.0f} ms ({m['cold']['iterations']} it, "
+                      f"outside the planner {m['cold']['outside_planner_s'] * 1e3:.0f} ms), "
+                      f"warm {m['warm']['wall_s'] * 1e3:.0f} ms ({m['warm']['iterations']} it, "
+                      f"outside {m['warm']['outside_planner_s'] * 1e3:.0f} ms), "
+                      f"{m['warm_started_layers']}/{args.layers} layers warm-started",
+                      file=sys.stderr)
+                results.append(res)
     finally:
         stop_service(service)
     args.out.write_text(json.dumps({"machine": {"platform": platform.platform(),

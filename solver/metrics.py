@@ -6,6 +6,9 @@ baselines'. Frames: world; units: SI (errors in metres and degrees).
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 import numpy as np
 
 from robots.frames import integrate_unicycle, wrap_angle
@@ -242,3 +245,59 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
         np.clip(t_dense, t[0], t[-1])).as_matrix()
     ori = orientation_errors_deg(R_ref, R_ee, problem.orientation)[inside]
     return pos, float(np.max(ori, initial=0.0))
+
+
+# Intervals per window of the dense evaluation: its arrays (8 instants an interval, every
+# clearance row) then take ~20 MB whatever the sample count (205 MB at once at 12000 samples).
+DENSE_WINDOW_INTERVALS = 1000
+
+
+@dataclass(frozen=True)
+class DenseMetrics:
+    """A plan's figures between its samples (see :func:`dense_metrics`)."""
+
+    clearance_min_m: float | None  # None: no clearance rows
+    clearance_pair: str | None
+    clearance_t_s: float | None
+    position_error_between_max_m: float
+    orientation_error_between_max_deg: float
+
+
+def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, bool]:
+    """``problem``'s samples ``a`` .. ``b`` (inclusive) as a problem of their own, open and
+    without a fixed start (only the dense evaluation uses it), and whether it tracks any
+    sample (a window of a run-up may not: its problem then says all, to be valid)."""
+    sl = slice(a, b + 1)
+    o = problem.orientations_xyzw
+    tracked = None if problem.tracked is None else problem.tracked[sl]
+    tracks = tracked is None or bool(tracked.any())
+    sub = dataclasses.replace(problem, t_s=problem.t_s[sl],
+                              positions_world_m=problem.positions_world_m[sl],
+                              orientations_xyzw=None if o is None else o[sl],
+                              tracked=tracked if tracks else None, cyclic=False, start=None)
+    return sub, tracks
+
+
+def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarray,
+                  qddot_rad_s2: np.ndarray, base_pose_world: np.ndarray, base_cmd: np.ndarray,
+                  window: int = DENSE_WINDOW_INTERVALS) -> DenseMetrics:
+    """The smallest clearance (m, with its pair and time) and the largest tracking errors
+    between samples (m, deg) of a plan's exact motion at ``DENSE_STEPS`` instants per
+    interval, evaluated ``window`` intervals at a time so that memory stays bounded."""
+    from solver.clearance import DENSE_STEPS, clearance_report, dense_motion
+
+    rows = (q_rad, qdot_rad_s, qddot_rad_s2, base_pose_world, base_cmd)
+    best = None
+    pos = ori = 0.0
+    for a in range(0, problem.n_intervals, window):
+        b = min(a + window, problem.n_intervals)
+        sub, tracks = _window(problem, a, b)
+        part = tuple(x[a : b + 1] for x in rows)
+        report = clearance_report(sub, *part)
+        if report.min_m is not None and (best is None or report.min_m < best.min_m):
+            best = report
+        if tracks:
+            p, o = between_sample_errors(sub, *dense_motion(sub.t_s, *part, DENSE_STEPS))
+            pos, ori = max(pos, p), max(ori, o)
+    return DenseMetrics(None if best is None else best.min_m, None if best is None else best.pair,
+                        None if best is None else best.t_s, pos, ori)

@@ -31,17 +31,15 @@ from robots.frames import laps, matrix_to_quat_xyzw
 from robots.model import RobotModel
 from solver.budget import Budget, Progress, StopCallback
 from solver.clearance import (
-    DENSE_STEPS,
     binding_clearance,
     clearance_report,
-    dense_motion,
     targets_in_obstacles,
     worst_shortfall_m,
 )
 from solver.compiled import StageCompiler, default_compiler
 from solver.explain import binding_limits, failure_hints, unreachable_targets
 from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
-from solver.metrics import between_sample_errors, check_plan, compute_metrics, ee_poses_world
+from solver.metrics import check_plan, compute_metrics, dense_metrics, ee_poses_world
 from solver.problem import Boundary, PlanningProblem
 from solver.result import (
     Attempt,
@@ -426,13 +424,14 @@ def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
 def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory) -> Trajectory:
     """The returned plan's metrics from a dense evaluation of its exact motion (once a plan:
     at 2400 samples it costs ~0.4 s): clearance and tracking between the samples."""
-    args = (traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2, traj.base_pose_world, traj.base_cmd)
-    clearance = clearance_report(problem, *args)
-    pos, ori = between_sample_errors(problem, *dense_motion(problem.t_s, *args, DENSE_STEPS))
-    metrics = dataclasses.replace(traj.metrics, position_error_between_max_m=pos,
-                                  orientation_error_between_max_deg=ori,
-                                  clearance_min_m=clearance.min_m,
-                                  clearance_pair=clearance.pair, clearance_t_s=clearance.t_s)
+    d = dense_metrics(problem, traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2,
+                      traj.base_pose_world, traj.base_cmd)
+    metrics = dataclasses.replace(traj.metrics,
+                                  position_error_between_max_m=d.position_error_between_max_m,
+                                  orientation_error_between_max_deg=(
+                                      d.orientation_error_between_max_deg),
+                                  clearance_min_m=d.clearance_min_m,
+                                  clearance_pair=d.clearance_pair, clearance_t_s=d.clearance_t_s)
     return dataclasses.replace(traj, metrics=metrics)
 
 
