@@ -5,15 +5,18 @@ Topics (ROS 2 Jazzy message types; one bag time line from ``start_ns``):
 - ``/scaled_joint_trajectory_controller/joint_trajectory``: the plan's
   trajectory_msgs/JointTrajectory, once at the start, header stamp zero (the UR driver's
   controller then starts it on receipt);
-- ``/cmd_vel``: geometry_msgs/Twist, each base command at its own stamp and held at the control
-  rate in between (so a 0.5 s command timeout never fires), then one zero Twist;
+- ``/cmd_vel``: geometry_msgs/Twist, the answer's base command stream (``ros.base_commands``:
+  entries on the 50 Hz grid from the start, shaped for the base driver's acceleration ramps),
+  each entry at its own stamp and held at the control rate in between (so a 0.5 s command
+  timeout never fires), then one zero Twist;
 - ``/diff_drive_controller/cmd_vel``: the same as geometry_msgs/TwistStamped (Jazzy's
   diff_drive_controller), header stamp zero so that the controller stamps it on receipt (an old
   recorded stamp would count as a timed-out command), frame ``base_footprint``;
 - ``/joint_states``: sensor_msgs/JointState at the control rate, positions and velocities by
   cubic Hermite interpolation of the plan's (exact for its piecewise-constant accelerations);
 - ``/tf``: tf2_msgs/TFMessage at the control rate: world (``odom``) -> base footprint, the base
-  pose integrated along the exact unicycle arc of each held command, and each moving joint of
+  pose integrated along the exact unicycle arc of each of the plan's own held commands
+  (``base.velocities``: the planned motion), and each moving joint of
   the URDF (parent link -> child link); ``/tf_static``: the URDF's fixed joints, once;
 - ``/mmplan/base_path`` and ``/mmplan/tool_path``: nav_msgs/Path of the planned base poses
   and the achieved tool poses (world frame), once, latched;

@@ -621,6 +621,32 @@ def _tool_world(robot: str, q_rad: np.ndarray, base_pose_world: np.ndarray
     return to_world(p, R, base_pose_world)
 
 
+def _replay_bases(motion: PlanMotion, t_s: np.ndarray, sent: str) -> dict[str, BaseReplay]:
+    """The base replays the measures compare: the plan's arcs, its rows ticked and ramped, and
+    the sent commands (``sent``: plan or stream) ramped from the first command and from rest."""
+    bases = {name: replay_base(motion, t_s, ctrl) for name, ctrl in
+             (("exact", EXACT_BASE), ("ticked", TICKED_BASE), ("ramped_plan", MIR_RAMPED_BASE))}
+    bases["ramped"] = replay_base(motion, t_s, MIR_RAMPED_BASE, source=sent)
+    bases["from_rest"] = replay_base(motion, t_s, MIR_RAMPED_BASE, from_rest=True, source=sent)
+    return bases
+
+
+def _base_errors(bases: dict[str, BaseReplay], p_plan_b: np.ndarray, R_plan_b: np.ndarray
+                 ) -> tuple[dict[str, np.ndarray], dict[str, float], dict[str, float]]:
+    """Against the plan's arcs: base position errors (m, per instant), heading error maxima
+    (rad) and the tool's displacement maxima (m; the plan's joints carried by each base)."""
+    exact = bases["exact"].pose_world
+    lag = {n: np.linalg.norm(bases[n].pose_world[:, :2] - exact[:, :2], axis=1)
+           for n in ("ticked", "ramped", "from_rest", "ramped_plan")}
+    heading = {n: float(np.abs(bases[n].pose_world[:, 2] - exact[:, 2]).max())
+               for n in ("ramped", "ramped_plan")}
+    p_exact_w = to_world(p_plan_b, R_plan_b, exact)[0]
+    offset = {n: float(np.linalg.norm(to_world(p_plan_b, R_plan_b, bases[n].pose_world)[0]
+                                      - p_exact_w, axis=1).max())
+              for n in ("ramped", "ramped_plan")}
+    return lag, heading, offset
+
+
 def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_RATE_HZ
                        ) -> ControllerReplay:
     """Replay ``motion`` through the arm's and the base's controllers and measure it."""
@@ -630,28 +656,17 @@ def replay_controllers(motion: PlanMotion, ref: Reference, rate_hz: float = ARM_
     q_cubic, _, _ = controller_sample(motion, t, "cubic")
     q_quint, _, _ = controller_sample(motion, t, "quintic")
     sent = "stream" if motion.stream_t_s is not None else "plan"
-    bases = {name: replay_base(motion, t, ctrl) for name, ctrl in
-             (("exact", EXACT_BASE), ("ticked", TICKED_BASE), ("ramped_plan", MIR_RAMPED_BASE))}
-    bases["ramped"] = replay_base(motion, t, MIR_RAMPED_BASE, source=sent)
-    bases["from_rest"] = replay_base(motion, t, MIR_RAMPED_BASE, from_rest=True, source=sent)
+    bases = _replay_bases(motion, t, sent)
     kin = tool_kinematics(motion.robot)
     p_plan_b, R_plan_b = kin.tool_base(q_plan)
     p_ctrl_b, R_ctrl_b = kin.tool_base(q_ctrl)
     p_quint_b, _ = kin.tool_base(q_quint)
-    exact = bases["exact"].pose_world
     d_tool = np.linalg.norm(p_quint_b - p_plan_b, axis=1)  # a rigid base moves both alike
 
     def track(p_b: np.ndarray, R_b: np.ndarray, base: str) -> TrackingErrors:
         return tracking_errors(ref, t, *to_world(p_b, R_b, bases[base].pose_world))
 
-    lag = {n: np.linalg.norm(bases[n].pose_world[:, :2] - exact[:, :2], axis=1)
-           for n in ("ticked", "ramped", "from_rest", "ramped_plan")}
-    heading = {n: float(np.abs(bases[n].pose_world[:, 2] - exact[:, 2]).max())
-               for n in ("ramped", "ramped_plan")}
-    p_exact_w = to_world(p_plan_b, R_plan_b, exact)[0]
-    offset = {n: float(np.linalg.norm(to_world(p_plan_b, R_plan_b, bases[n].pose_world)[0]
-                                      - p_exact_w, axis=1).max())
-              for n in ("ramped", "ramped_plan")}
+    lag, heading, offset = _base_errors(bases, p_plan_b, R_plan_b)
     steps = np.abs(np.diff(motion.base_cmd_world[:-1], axis=0)) if motion.t_s.size > 2 else (
         np.zeros((1, 2)))
     sent_cmd = base_commands(motion, sent)[1]

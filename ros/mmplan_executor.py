@@ -11,7 +11,8 @@
    stamped T0 (with the UR driver's tolerances unless the answer has its own) and from T0
    publishes geometry_msgs/Twist on ``~cmd_vel`` at ``~rate`` Hz, each time the latest base
    command whose time_from_start <= now - T0 (and at each command's own time), then a zero
-   Twist; the planned base path goes
+   Twist (the answer's ``ros.base_commands`` is a stream on the 50 Hz grid from T0, shaped
+   for the base driver's acceleration ramps: keep ``~rate`` at 50); the planned base path goes
    out once, latched, as nav_msgs/Path on ``~planned_path``;
 4. stops the base (zero Twist) at once when the goal is rejected, aborted or preempted.
 
@@ -162,7 +163,12 @@ class BaseSchedule:
         and each command's own time, so that a command goes out when it is due, not up to a
         period later (and the last one, off the grid, at all)."""
         count = int(math.floor(self.end_s * rate_hz + 1e-9)) + 1
-        return sorted({k / rate_hz for k in range(count)} | set(self.t_s))
+        own = set(self.t_s)
+        # the answer's stream lies on this grid: a grid instant within a nanosecond of a
+        # command's own time is that time (one publication, not two)
+        taken = {round(t, 9) for t in own}
+        return sorted(own | {g for g in (k / rate_hz for k in range(count))
+                             if round(g, 9) not in taken})
 
 
 def planned_base_path(plan: dict[str, Any]) -> list[tuple[float, float, float, float]]:

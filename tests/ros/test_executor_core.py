@@ -49,6 +49,14 @@ def test_every_command_gets_a_tick_at_its_own_time_off_the_rate_grid():
     assert schedule.command_at(ticks[-1]) == (0.3, 0.0)
 
 
+def test_a_stream_on_the_rate_grid_gets_one_tick_per_instant():
+    # the answer's base commands are entries on the 50 Hz grid (time_from_start in ns)
+    entries = [_cmd(k * 0.02, 0.01 * k, 0.0) for k in (0, 3, 4, 5, 7, 10, 33)]
+    ticks = ex.BaseSchedule(entries).tick_times(50.0)
+    assert len(ticks) == 34 and ticks[0] == 0.0
+    assert all(0.02 - 1e-9 < b - a < 0.02 + 1e-9 for a, b in zip(ticks, ticks[1:], strict=False))
+
+
 def test_an_empty_plan_has_no_schedule():
     with pytest.raises(ex.ExecutorError) as err:
         ex.BaseSchedule([])
