@@ -49,6 +49,7 @@ class Weights:
     """Cost weights. Each term is a time integral, so a weight means the same at any N.
 
     cost = smoothness * int ||qddot||^2 dt + base_motion * int (v^2 + base_turn_m2 omega^2) dt
+           + jerk * int ||d qddot / dt||^2 dt (successive intervals' change)
            (+ tracking * int (||e_p||^2 + orientation error) dt in weighted mode)
     """
 
@@ -64,10 +65,18 @@ class Weights:
     # took 69 / 121 / 58 iterations instead of 40 / 54 / 48 and their wrists stayed within
     # |sin q5| < 0.008 (the paths allow no other posture; the elbow got 0.15 / 0.32 clear).
     singularity: float = 0.0
+    # The change of the arm's accelerations between successive intervals, per (rad/s^3)^2 s:
+    # int ||dqddot/dt||^2 dt with dqddot/dt = (qddot_k+1 - qddot_k) / h. Without it an arm
+    # that cannot move more smoothly flips its accelerations every interval (chattering). Off
+    # by default: the seed paths no longer chatter (the triangle's longest run of flips is 4
+    # intervals, ellipse and infinity none); at 0.01 the triangle's 37 flips fall to 23 for
+    # 48 -> 56 iterations, at 1 to 13 for 116 iterations and twice the smoothness cost, and
+    # the hard saved case 088 no longer solved within its budget at 0.01.
+    jerk: float = 0.0
 
     def check(self) -> None:
         for name in ("smoothness", "base_motion", "tracking", "base_turn_m2", "posture",
-                     "singularity"):
+                     "singularity", "jerk"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
                 raise ProblemError(f"weights.{name}", f"must be finite and >= 0, got {value}")

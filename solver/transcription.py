@@ -175,6 +175,7 @@ class _NLPSymbols:
     obs: ca.MX
     P_mid: ca.MX  # 3 x N: the reference at each interval's midpoint (linear interpolant)
     R_mid: ca.MX  # 9 x N: the reference rotation there (slerp), column-major
+    jerk_wt: ca.MX  # Weights.jerk
     p: ca.MX
 
 
@@ -342,9 +343,10 @@ class Transcription:
         mid_n = N if self.between else 0
         P_mid = ca.MX.sym("P_mid", 3, mid_n)
         R_mid = ca.MX.sym("R_mid", 9, mid_n if self.has_ori else 0)
+        jerk_wt = ca.MX.sym("jerk_wt")
         p = ca.vertcat(ca.vec(h), ca.vec(P_ref),
                        ca.vec(R_refs) if self.has_ori else ca.MX(0, 1), wts, ca.vec(node_wt),
-                       ori_scale, ca.vec(Q_ref), obs, ca.vec(P_mid), ca.vec(R_mid))
+                       ori_scale, ca.vec(Q_ref), obs, ca.vec(P_mid), ca.vec(R_mid), jerk_wt)
         eye = ca.vec(ca.DM.eye(3))
         if not self.has_ori:
             R_refs = ca.repmat(eye, 1, N + 1)
@@ -352,16 +354,38 @@ class Transcription:
         if not self.between:  # unused by any row: placeholders of the mapped shapes
             P_mid, R_mid = ca.MX.zeros(3, N), ca.repmat(eye, 1, N)
         return _NLPSymbols(w, Xs, Us, h, P_ref, R_refs, wts, Q_ref, node_wt, ori_scale, obs,
-                           P_mid, R_mid, p)
+                           P_mid, R_mid, jerk_wt, p)
 
     def _cost(self, st: _StageSymbols, sym: _NLPSymbols) -> ca.MX:
         N = self.N
         node_fn = ca.Function("node_cost", [st.xs, st.p_ref, st.R9, st.qref, st.node_wt,
                                             st.wts, st.ori_scale], [st.node_cost]).map(N + 1)
         ctrl_fn = ca.Function("ctrl_cost", [st.us, st.hs, st.wts], [st.ctrl_cost]).map(N)
-        return (ca.sum2(node_fn(sym.Xs, sym.P_ref, sym.R_refs, sym.Q_ref, sym.node_wt, sym.wts,
+        cost = (ca.sum2(node_fn(sym.Xs, sym.P_ref, sym.R_refs, sym.Q_ref, sym.node_wt, sym.wts,
                                 sym.ori_scale))
                 + ca.sum2(ctrl_fn(sym.Us, sym.h, sym.wts)))
+        pairs = self._jerk_pairs()
+        if pairs.size:
+            a = sym.Us[:self.n, :]
+            diff = a[:, pairs[:, 1].tolist()] - a[:, pairs[:, 0].tolist()]
+            cost += sym.jerk_wt * ca.sum2(ca.sum1(diff * diff) * self._jerk_scale(sym.h, pairs))
+        return cost
+
+    def _jerk_pairs(self) -> np.ndarray:
+        """(M, 2) the successive intervals (k, k+1) whose acceleration change is penalised;
+        a cyclic plan's last and first too (the motion goes on)."""
+        N = self.N
+        if N < 2:
+            return np.zeros((0, 2), dtype=int)
+        pairs = [(k, k + 1) for k in range(N - 1)]
+        if self.key.cyclic and N > 2:
+            pairs.append((N - 1, 0))
+        return np.array(pairs, dtype=int)
+
+    @staticmethod
+    def _jerk_scale(h: ca.MX, pairs: np.ndarray) -> ca.MX:
+        """1 / h_mid per pair: (delta qdd / h_mid)^2 h_mid is the jerk integral over h_mid."""
+        return 2.0 / (h[:, pairs[:, 0].tolist()] + h[:, pairs[:, 1].tolist()])
 
     def _constraints(self, st: _StageSymbols, sym: _NLPSymbols) -> ca.MX:
         """All constraints in blocks, with the index maps ``g_*`` that bounds() fills."""
@@ -505,8 +529,35 @@ class Transcription:
                                   Lt[:, :N], Ld, Lm)),
             f_last(X_N, *last, *shared, lam_f, Lt[:, N]))
         sp_H = ca.diagcat(*([H_stage.sparsity()] * N), H_last.sparsity())
-        return ca.Function("nlp_hess_l", [sym.w, sym.p, lam_f, lam_g], [ca.MX(sp_H, H_nz)],
+        H = ca.MX(sp_H, H_nz) + self._jerk_hessian(sym, lam_f)
+        return ca.Function("nlp_hess_l", [sym.w, sym.p, lam_f, lam_g], [H],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+    def _jerk_hessian(self, sym: _NLPSymbols, lam_f: ca.MX) -> ca.MX:
+        """Upper triangle of the jerk term's Hessian: it couples successive intervals, so it
+        lies off the stage blocks; it depends on the parameters only (the term is quadratic)."""
+        pairs = self._jerk_pairs()
+        if not pairs.size:
+            return ca.MX(self.n_w, self.n_w)
+        c = 2.0 * lam_f * sym.jerk_wt * self._jerk_scale(sym.h, pairs)  # 1 x M
+        j = np.arange(self.n)
+        rows, cols, vals = [], [], []
+        for m, (k0, k1) in enumerate(pairs):
+            a0, a1 = self._u_start[k0] + j, self._u_start[k1] + j
+            lo, hi = np.minimum(a0, a1), np.maximum(a0, a1)
+            rows += [a0, a1, lo]
+            cols += [a0, a1, hi]
+            vals += [ca.repmat(c[m], self.n, 1), ca.repmat(c[m], self.n, 1),
+                     ca.repmat(-c[m], self.n, 1)]
+        r, col = np.concatenate(rows), np.concatenate(cols)
+        v = ca.vertcat(*vals)
+        key = col.astype(np.int64) * self.n_w + r
+        uniq, inverse = np.unique(key, return_inverse=True)
+        S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
+                                      list(range(key.size))), 1.0)
+        sp = ca.Sparsity.triplet(self.n_w, self.n_w, (uniq % self.n_w).tolist(),
+                                 (uniq // self.n_w).tolist())
+        return ca.MX(sp, ca.mtimes(S, v))
 
     def _jacobian(self, s: _StageSymbols, sym: _NLPSymbols, g_all: ca.MX) -> ca.Function:
         """(row, column, value) per entry, values in one vector, then in column-major order."""
@@ -634,6 +685,7 @@ class Transcription:
             parts.append(p_mid.ravel())  # node by node: column-major of 3 x N
             if self.has_ori:
                 parts.append(np.stack([Rk.ravel(order="F") for Rk in R_mid]).ravel())
+        parts.append(np.array([wt.jerk]))
         return np.concatenate(parts)
 
     def bounds(self, problem: PlanningProblem, winding: int

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from evaluation.controller import acceleration_sign_flip_run
 from evaluation.generate import Case
 from evaluation.recheck import plan_violations
 from robots.model import load_robot
@@ -383,3 +384,25 @@ def test_a_progress_hook_hears_every_iteration_with_its_violation_and_time_left(
     assert len(seen) >= r.iterations
     assert seen[-1][1] <= 1e-6 < seen[0][1]  # feasible at the end, not at the start
     assert 0.0 < seen[-1][2] < seen[0][2] <= 30.0
+
+
+def _flips(qdd: np.ndarray, floor_rad_s2: float = 0.1) -> int:
+    """Sign flips of the held accelerations between successive intervals, over the joints."""
+    a = qdd[:-1]
+    big = np.abs(a) > floor_rad_s2
+    return int(np.sum((a[1:] * a[:-1] < 0) & big[1:] & big[:-1]))
+
+
+def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> None:
+    # The triangle's corners stop the tool; with the default weights (jerk off) its joints
+    # flip their accelerations 37 times in runs of up to 4 intervals (measured at this
+    # commit), at jerk = 0.01 23 times.
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    plain = plan(problem)
+    calm = plan(dataclasses.replace(problem, weights=dataclasses.replace(problem.weights,
+                                                                         jerk=0.01)))
+    assert calm.success and plain.success
+    assert acceleration_sign_flip_run(plain.trajectory.qddot_rad_s2) <= 4
+    assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 4
+    assert _flips(calm.trajectory.qddot_rad_s2) <= 0.75 * _flips(plain.trajectory.qddot_rad_s2)

@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 
 from solver import PlanningProblem
-from solver.problem import Environment, Obstacle, ObstacleShape, Tracking, TrackingMode
+from solver.problem import (
+    Environment,
+    Obstacle,
+    ObstacleShape,
+    Tracking,
+    TrackingMode,
+    Weights,
+)
 from solver.solve import plan
 from solver.trajectories import ellipse
 from solver.transcription import StructureKey, Transcription
@@ -36,9 +43,11 @@ def _clearance_rows(tr: Transcription) -> np.ndarray:
 @pytest.mark.parametrize("tracking", ["exact", "weighted"])
 def test_block_hessian_and_jacobian_equal_casadis_own_derivatives(
         n_intervals: int, cyclic: bool, orientation: str, tracking: str) -> None:
-    # Collision rows on and between-sample tracking on: every kind of row is in the NLP.
+    # Collision rows, between-sample tracking and the jerk term (its Hessian couples
+    # successive intervals) on: every kind of row and term is in the NLP.
     problem = _problem(n_intervals, cyclic, orientation, tracking, seed=n_intervals,
-                       between_samples=True, environment=Environment(obstacles=(
+                       between_samples=True, weights=Weights(jerk=0.7),
+                       environment=Environment(obstacles=(
                            Obstacle(ObstacleShape.BOX, (1.0, 0.5, 0.4), size_m=(0.4, 0.4, 0.8),
                                     yaw_rad=0.3),)))
     key = StructureKey.of(problem)
