@@ -35,6 +35,13 @@ The stream (which and why)
     density is at most a and every |D_j| <= a dt: the stream asks for no more than the driver's
     acceleration. :func:`command_stream` reports the largest ratio it asks for.
 
+    The shifts are the one part of the stream that depends on how the driver moves between
+    ticks. A driver that steps to each command its per-update limiter lets through and holds it
+    (no continuous ramp) takes every increment at its tick: ``continuous_ramp=False`` leaves
+    the shifts out for it. Each stream suits its own driver only (on the seed triangle: 0.36 mm
+    on its own driver, 2.6 mm on the other one); a driver whose ticks run a phase p behind the
+    stream's clock runs the base p late (4.7 mm on the triangle for 10 ms).
+
     Rejected: (1) the NLP's bound on each step alone (the lags still add up); (2) sampling a
     ramped profile at the ticks (the driver's half-ramp delay per tick adds up again);
     (3) matching the driver's distance to a ramped profile in every single tick (exact at the
@@ -46,9 +53,9 @@ Encoding
     driver's command timeout). The stream ends when the last step's ramp (to the plan's command
     after its last sample) is complete, at most a ramp and two ticks after the last sample.
     A ramp share that would fall before t_0 goes to the first tick: a step within about a
-    tick and half its ramp of the first sample cannot be anticipated, and keeps up to
-    |du| (dt + |du| / (2 a)) of its lag (1.3 mm at most for a 0.063 m/s step; steps that close
-    to t_0 arise only on dense grids, and are small there: |du| <= a h).
+    tick and half its ramp of the first sample cannot be anticipated, and keeps part of its
+    lag (at most about |du| (dt + |du| / (2 a))); steps that close to t_0 arise only on dense
+    grids, and are small there (|du| <= a h).
 """
 
 from __future__ import annotations
@@ -95,20 +102,24 @@ class BaseCommandStream:
 
 
 def command_stream(t_s: np.ndarray, base_cmd: np.ndarray, v_accel_m_s2: float,
-                   omega_accel_rad_s2: float, rate_hz: float = BASE_COMMAND_RATE_HZ
-                   ) -> BaseCommandStream:
+                   omega_accel_rad_s2: float, rate_hz: float = BASE_COMMAND_RATE_HZ,
+                   continuous_ramp: bool = True) -> BaseCommandStream:
     """The stream of a plan's held base commands for a driver ramping at the given limits.
 
     ``t_s`` (N+1,) the plan's time stamps (s), ``base_cmd`` (N+1, 2) its (v, omega) rows, row k
     held from t_k to t_k+1 and the last row the command after the last sample. Module docstring
-    for the construction.
+    for the construction. ``continuous_ramp``: the driver's speed moves at its limit from each
+    latched command (the model above); False for a driver that steps to each command its
+    limiter lets through at the tick and holds it (a per-update speed limiter, no continuous
+    ramp): its increments act at the ticks themselves, so no shift is needed.
     """
     t = np.asarray(t_s, dtype=float)
     cmd = np.asarray(base_cmd, dtype=float)
     dt = 1.0 / float(rate_hz)
     t_rel = t - t[0]
-    ticks_v = _ramped_ticks(t_rel, cmd[:, 0], float(v_accel_m_s2), dt)
-    ticks_w = _ramped_ticks(t_rel, cmd[:, 1], float(omega_accel_rad_s2), dt)
+    delay = 1.0 if continuous_ramp else 0.0
+    ticks_v = _ramped_ticks(t_rel, cmd[:, 0], float(v_accel_m_s2), dt, delay)
+    ticks_w = _ramped_ticks(t_rel, cmd[:, 1], float(omega_accel_rad_s2), dt, delay)
     n = max(ticks_v.size, ticks_w.size, int(math.floor(t_rel[-1] / dt + 1e-9)) + 1)
     inc_v, inc_w = _padded(ticks_v, n), _padded(ticks_w, n)
     keep = np.flatnonzero((np.abs(inc_v) > _CHANGE_EPS) | (np.abs(inc_w) > _CHANGE_EPS))
@@ -126,9 +137,11 @@ def _padded(increments: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float) -> np.ndarray:
+def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float,
+                  delay: float = 1.0) -> np.ndarray:
     """Increments D_j per tick (j = 0, 1, ...) of one channel: the plan's steps at t_1..t_N
-    as shifted limit ramps spread onto the ticks (module docstring)."""
+    as shifted limit ramps spread onto the ticks (module docstring); ``delay`` scales the
+    driver's half-ramp delays the shifts cancel (0: none)."""
     du = np.diff(u)
     steps = np.flatnonzero(du != 0.0)
     if steps.size == 0:
@@ -144,8 +157,8 @@ def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float) -
     for _ in range(_MAX_SWEEPS):
         share = _shares(du, t_k, half_s, shift, tick_s, accel, dt)
         total = _totals(share, cols, n_ticks)
-        target = np.sum(share * np.abs(total[np.clip(cols, 0, None)]), axis=1) / (2.0 * accel
-                                                                                    * du)
+        lag_s = np.sum(share * np.abs(total[np.clip(cols, 0, None)]), axis=1) / (2.0 * accel)
+        target = delay * lag_s / du
         new_change = float(np.abs(target - shift).max())
         if new_change < _SHIFT_TOL_S:
             break

@@ -134,3 +134,21 @@ def test_a_single_step_is_a_limit_ramp_centred_before_its_sample() -> None:
     delays = stream.t_s[1:] + np.abs(inc) / (2 * A_V)  # each increment's effective step time
     assert np.sum(inc * delays) / inc.sum() == pytest.approx(1.0, abs=1e-12)
     assert stream.t_s[1] >= 1.0 - 0.025 - 2 * DT_S and stream.t_s[-1] <= 1.0 + 0.025 + DT_S
+
+
+def test_a_driver_that_steps_at_its_ticks_is_covered_by_the_unshifted_stream() -> None:
+    # a per-update limiter that holds each latched command (no continuous ramp): the stream
+    # for it leaves out the half-ramp shifts, and the continuous-ramp stream would lead it
+    t = np.round(np.arange(0.0, 20.0 + 1e-9, 20.0 / 99.0), 9)
+    cmd = _random_commands(t, seed=5, monotone=True)
+    mid = t[:-1] + 0.5 * np.diff(t)
+    lead_m = {}
+    for continuous in (False, True):
+        stream = command_stream(t, cmd, A_V, A_W, continuous_ramp=continuous)
+        ticks = stream.t_s[0] + np.arange(int(np.floor(t[-1] / DT_S + 1e-9)) + 1) * DT_S
+        held = stream.v_m_s[np.searchsorted(stream.t_s, ticks + 1e-9, side="right") - 1]
+        covered = np.concatenate([[0.0], np.cumsum(held[:-1] * DT_S)])
+        error = covered - _plan_distance(t, cmd[:, 0], ticks)
+        lead_m[continuous] = np.abs(np.interp(mid, ticks, error)).max()
+    assert lead_m[False] < 1e-9
+    assert lead_m[True] > 1e-3
