@@ -402,9 +402,9 @@ class RosPlan(BaseModel):
         "each held until the next (the first at 0). Each step of the plan's own commands "
         "(base.velocities) is a ramp within base_command_ramp, shifted so that a driver which "
         "latches the newest command at those ticks and ramps to it at those limits covers the "
-        "plan's base path (measured on the seed paths: within 0.4 mm of the planned arcs, where "
-        "the plan's own commands would lag by up to 8.7 mm); it extends past the last sample "
-        "until the ramp to the command after it is complete")
+        "plan's base path (measured on the seed triangle: 0.37 mm from the planned arcs at "
+        "most, where the plan's own commands would lag by 8.1 mm); it extends past the last "
+        "sample until the ramp to the command after it is complete")
     base_commands_stamped: list[TwistStamped] = Field(
         description="the same commands as geometry_msgs/TwistStamped, stamped with their time "
         "from the plan start (Time), in the base frame")
