@@ -18,11 +18,12 @@ conservative, and by at most ``log(m) / beta`` when m rows are equally tight (a 
 its size without clearance (ellipse, 100 samples: 86 pair rows per stage made each
 iteration 12x slower).
 
-Every obstacle is one parametric shape, so a built NLP serves any obstacles of a given count:
-a box with half extents ``e`` turned by ``yaw`` and rounded by ``rho`` (a box: rho = 0; a
-sphere: e = 0, rho = its radius), or an upright cylinder (radius ``e_x``, half height
-``e_z``). Box and cylinder distances use ``max(d, 0)`` smoothed as ``(d + sqrt(d^2 + eps^2)) /
-2`` (and a cylinder's radial distance ``sqrt(x^2 + y^2 + eps^2)``): smooth everywhere, never
+A built NLP serves any obstacles of the same shapes in the same order (their sizes and places
+are parameters): a box with half extents ``e`` turned by ``yaw``, a sphere (its centre; the
+radius is in the required distance), an upright cylinder (radius ``e_x``, half height
+``e_z``). Each row evaluates its own shape's distance only. Box and cylinder distances use
+``max(d, 0)`` smoothed as ``(d + sqrt(d^2 + eps^2)) / 2`` (and a cylinder's radial distance
+``sqrt(x^2 + y^2 + eps^2)``): smooth everywhere, never
 below the exact distance, and above it by at most :data:`SMOOTHING_EXCESS_M`, which every
 required distance adds, so the smooth rows are conservative.
 
@@ -74,7 +75,13 @@ class ClearanceKey:
     enabled: bool = False
     self_collision: bool = False
     floor: bool = False
-    n_obstacles: int = 0
+    # Each obstacle's shape, in the request's order: a row evaluates only its own shape's
+    # distance (a parametric box-or-cylinder row cost both, and twice the operations).
+    obstacle_shapes: tuple[ObstacleShape, ...] = ()
+
+    @property
+    def n_obstacles(self) -> int:
+        return len(self.obstacle_shapes)
 
     @staticmethod
     def of(problem: PlanningProblem) -> ClearanceKey:
@@ -82,7 +89,7 @@ class ClearanceKey:
         if not c.enabled:
             return ClearanceKey()
         return ClearanceKey(True, bool(c.self_collision), bool(problem.environment.floor),
-                            len(problem.environment.obstacles))
+                            _shapes(problem))
 
 
 @dataclass(frozen=True)
@@ -156,12 +163,17 @@ def _cylinder_sq(p_local: ca.SX, half: ca.SX, eps: float) -> ca.SX:
             + _smax(-p_local[2] - half[2], eps) ** 2)
 
 
-def _obstacle_sq(p_world: ca.SX, par: ca.SX, eps: float) -> ca.SX:
+def _obstacle_sq(shape: ObstacleShape, p_world: ca.SX, par: ca.SX, eps: float) -> ca.SX:
+    """Squared distance (smoothed) from a world point to the obstacle's core: its centre (a
+    sphere, whose radius the required distance holds), its box or its cylinder."""
     d = p_world - par[0:3]
+    if shape is ObstacleShape.SPHERE:
+        return ca.sumsqr(d)
+    if shape is ObstacleShape.CYLINDER:  # upright: no yaw
+        return _cylinder_sq(d, par[3:6], eps)
     c, s = par[6], par[7]
     local = ca.vertcat(c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
-    return (1 - par[9]) * _box_sq(local, par[3:6], eps) + par[9] * _cylinder_sq(local, par[3:6],
-                                                                                eps)
+    return _box_sq(local, par[3:6], eps)
 
 
 class ClearanceModel:
@@ -256,8 +268,9 @@ class ClearanceModel:
                 out.append(pa[2])
             else:
                 p_world = origin + Rz @ pa
-                out.append(_obstacle_sq(p_world, par[OBSTACLE_PARAMS * row.b:
-                                                     OBSTACLE_PARAMS * (row.b + 1)], eps))
+                out.append(_obstacle_sq(self.key.obstacle_shapes[row.b], p_world,
+                                        par[OBSTACLE_PARAMS * row.b:
+                                            OBSTACLE_PARAMS * (row.b + 1)], eps))
         return ca.vertcat(*out)
 
     # ---- per request ------------------------------------------------------------------------
@@ -404,7 +417,11 @@ def measured_key(problem: PlanningProblem) -> ClearanceKey:
     env = problem.environment
     if problem.collision.enabled:
         return ClearanceKey.of(problem)
-    return ClearanceKey(True, True, bool(env.floor), len(env.obstacles))
+    return ClearanceKey(True, True, bool(env.floor), _shapes(problem))
+
+
+def _shapes(problem: PlanningProblem) -> tuple[ObstacleShape, ...]:
+    return tuple(ObstacleShape(o.shape) for o in problem.environment.obstacles)
 
 
 def dense_motion(t_s: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
