@@ -10,8 +10,8 @@ Families (all biased towards realistic printing and painting passes):
 
 * ``wall_*``: a path in a vertical plane (a wall), tool horizontal and pointing into the wall
   (tilted by at most a few degrees); ellipse, closed Fourier curve, polygon, vertical raster
-  strokes, open spline. Heights 0.3 .. 1.8 m.
-* ``floor_*``: a path in a horizontal plane at 0.3 .. 1.2 m (a floor or a table), with a gentle
+  strokes, open spline. Heights 0.35 .. 1.8 m.
+* ``floor_*``: a path in a horizontal plane at 0.35 .. 1.2 m (a floor or a table), with a gentle
   height undulation, tool pointing down (tilted by at most 15 deg); ellipse, Fourier blob,
   polygon, raster infill, open spline.
 * ``helix``: round a pillar, tool horizontal and pointing at its axis, climbing 0.4 .. 1.7 m.
@@ -27,9 +27,11 @@ How reachability is ensured (the planner is not consulted; everything below is g
 1. Heights. The reachable tool heights depend only on the tool axis' elevation, since the base
    can stand anywhere and face any way. Sampling the UR5e's forward kinematics on the MiR100
    (shoulder at 1.0045 m) gives, for tool0: tool pointing down 0.10 .. 1.72 m, tool horizontal
-   0.12 .. 1.93 m, nothing above 1.963 m. The generator keeps the tool-down families within
-   0.3 .. 1.2 m and the horizontal ones within 0.3 .. 1.8 m (1.7 m if tilted downwards), so
-   every target sits at least 0.13 m inside the envelope.
+   0.12 .. 1.93 m, nothing above 1.963 m. That is the envelope without collisions; kept 2 cm
+   from its own body and top module the arm gets no lower than 0.331 m (tool down) and
+   0.314 m (tool horizontal), so the generator keeps the tool-down families within
+   0.35 .. 1.2 m and the horizontal ones within 0.35 .. 1.8 m (1.7 m if tilted downwards):
+   every target at least 19 mm above the collision-aware floor and 0.13 m below the top.
 2. Orientations that the joints can follow. Where the base has to turn round a closed loop, a
    world-fixed tool orientation would need a wrist turn of a whole lap, beyond the joints'
    +-pi. So on turning floor paths the full orientation's yaw follows the path tangent (a knife or
@@ -48,7 +50,11 @@ How reachability is ensured (the planner is not consulted; everything below is g
 4. Fixed starts. A fixed start base pose is drawn near the first target (at most 0.8 m away
    horizontally) and kept only if an independent damped least-squares IK (Pinocchio, seeded
    with the robot's nominal postures) reaches the first target from it, away from the joint
-   limits; the IK's joint angles are given as the fixed start joints for half of those.
+   limits and with those joints clear of the robot's own body and links by the exact URDF
+   shapes (coal: ``FIXED_START_CLEARANCE_M`` from the body and the floor,
+   ``FIXED_START_SELF_CLEARANCE_M`` between links; more than the request's 2 cm, since the
+   planner's spheres enclose the shapes); the IK's joint angles are given as the fixed start
+   joints for half of those.
 
 Truly unreachable samples are put at least 0.35 m above the highest reachable tool height
 (above 2.3 m) or below the floor (the planner's own reach bound, shoulder height + 1.15 m =
@@ -62,6 +68,7 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -69,8 +76,10 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
+from evaluation.clearance import ClearanceChecker
 from evaluation.ik import arm_ik, pin_model
 from robots.frames import matrix_to_quat_xyzw, rot_z
+from robots.geometry import NEVER_IN_CONTACT
 from robots.model import load_robot
 from solver.problem import (
     Boundary,
@@ -86,9 +95,14 @@ ROBOT = "ur5e_mir100"
 SAMPLES_RANGE = (50, 3000)
 DURATION_RANGE_S = (5.0, 60.0)
 ACROSS_RANGE_M = (0.3, 6.0)
-WALL_HEIGHTS_M = (0.3, 1.8)  # tool horizontal
-WALL_HEIGHTS_TILTED_DOWN_M = (0.3, 1.7)
-FLOOR_HEIGHTS_M = (0.3, 1.2)  # tool down
+# The lowest heights sit inside the collision-aware envelope: with the planner's spheres kept
+# 2 cm from the MiR and the top module, tool0 gets no lower than 0.331 m pointing down (within
+# 1 deg; 0.310 m at 15 deg) and 0.314 m horizontal (+-12 deg), see ROBUSTNESS.md. From 0.35 m
+# every plain target keeps >= 19 mm (tool down) and >= 36 mm (horizontal) above that floor.
+COLLISION_AWARE_LOWEST_M = 0.35
+WALL_HEIGHTS_M = (COLLISION_AWARE_LOWEST_M, 1.8)  # tool horizontal
+WALL_HEIGHTS_TILTED_DOWN_M = (COLLISION_AWARE_LOWEST_M, 1.7)
+FLOOR_HEIGHTS_M = (COLLISION_AWARE_LOWEST_M, 1.2)  # tool down
 HELIX_HEIGHTS_M = (0.4, 1.7)
 TRUE_REACH_TOP_M = 1.963  # highest tool0 height of any configuration (FK sampling, see above)
 UNREACHABLE_ABOVE_M = 2.3
@@ -478,7 +492,8 @@ def _wall(kind: str, rng: np.random.Generator, across: float, n: int, closed: bo
     a = (a - 0.5 * (a.min() + a.max())) * (across / max(float(np.ptp(a)), 1e-9))
     z = ab[:, 1]
     z = (z - z.min()) * (height / max(float(np.ptp(z)), 1e-9))
-    z = _fit_interval(z + rng.uniform(lo, hi - height), lo, hi)
+    # max: hi - height can round below lo
+    z = _fit_interval(z + rng.uniform(lo, max(lo, hi - height)), lo, hi)
     P = origin[None] + a[:, None] * e_h[None] + z[:, None] * np.array([0.0, 0.0, 1.0])
     R = np.repeat(R0[None], len(P), axis=0)
     return P, R, {"wall_direction_rad": round(psi, 4), "tool_elevation_deg": round(elevation, 2),
@@ -580,14 +595,21 @@ SCENE_WEIGHTS = (0.8, 0.6, 0.8, 1.0, 0.8, 1.0, 1.0)
 # kept 2 cm from the MiR and the top module, tool0 reaches no lower than 0.331 m (tool within
 # 1 deg of down), 0.317 m (10 deg), 0.310 m (15 deg): the top module stops the upper arm from
 # pointing further down (SLSQP from 40 random starts over the sphere model, see ROBUSTNESS.md).
-LOW_HEIGHTS_M = (0.35, 0.6)
-LANE_HEIGHTS_M = (0.35, 1.2)
+LOW_HEIGHTS_M = (COLLISION_AWARE_LOWEST_M, 0.6)
+LANE_HEIGHTS_M = (COLLISION_AWARE_LOWEST_M, 1.2)
 LOW_ACROSS_M = (0.8, 3.0)
 LANE_LOOP_ACROSS_M = (3.0, 6.0)  # large enough for obstacles inside the loop
 TABLE_LENGTH_M = (0.8, 2.0)
-TABLE_DEPTH_M = (0.5, 0.8)  # every point of the top within 0.4 m of a long edge
+TABLE_DEPTH_M = (0.5, 0.8)
 TABLE_HEIGHT_M = (0.4, 0.9)
 TABLE_BORDER_M = 0.06  # a path on the top stays this far inside its edges
+# A table_top path keeps within this distance of one long edge, the side the base works from:
+# the MiR's side stays 2 cm (+ slack) off the edge, which puts the shoulder 0.32 m from it, and
+# a tool-down wrist at the lowest table (0.4 m) reaches at most 0.68 m from the shoulder
+# (UR5e a2 + a3 = 0.817 m, wrist 0.1 m above tool0, d4 = 0.133 m sideways): 0.32 + 0.30 m keeps
+# 6 cm of that. A path across the whole top would need the base on both sides of the table.
+TABLE_REACH_M = 0.30
+TABLE_ASPECT_MAX = 3.0  # a table_top curve is stretched at most this much to fill its band
 # tool0 above the top: wrist_1's sphere hangs ~14 mm below a level wrist (the NLP keeps 2 cm
 # between it and the table), and a tilted flange dips by its radius (45 mm) x sin(tilt)
 TABLE_GAP_M = (0.02, 0.05)
@@ -714,20 +736,24 @@ def _low_or_lane(kind: str, shape: str, rng: np.random.Generator, across: float,
 
 def _table(kind: str, shape: str, rng: np.random.Generator, scale: float, n: int,
            closed: bool, yaw_follows: bool) -> tuple[np.ndarray, np.ndarray, dict, dict]:
-    """A box table and a tool-down path just above its top: inside the top (``table_top``) or
-    along one of its long edges, up to 6 cm inside or 3 cm outside it (``table_edge``)."""
+    """A box table and a tool-down path just above its top: inside the top within
+    ``TABLE_REACH_M`` of one long edge (``table_top``) or along a long edge, up to 6 cm inside
+    or 3 cm outside it (``table_edge``); ``working_edge`` (+-1, the table's local y) names it."""
     length, depth = rng.uniform(*TABLE_LENGTH_M), rng.uniform(*TABLE_DEPTH_M)
     height = rng.uniform(*TABLE_HEIGHT_M)
     yaw = rng.uniform(-np.pi, np.pi)
     centre = np.array([rng.uniform(-2, 2), rng.uniform(-2, 2)])
     inner = np.array([length, depth]) - 2 * TABLE_BORDER_M
+    side = 1.0 if rng.random() < 0.5 else -1.0  # the long edge the base works from
     if kind == "table_top":
         xy = _planar_curve(shape, rng, n)
         xy = xy - 0.5 * (xy.min(axis=0) + xy.max(axis=0))
-        xy = xy * (scale * float(np.min(inner / np.maximum(np.ptp(xy, axis=0), 1e-9))))
+        band = np.array([inner[0], TABLE_REACH_M - TABLE_BORDER_M])
+        k = scale * band / np.maximum(np.ptp(xy, axis=0), 1e-9)
+        k = np.minimum(k, TABLE_ASPECT_MAX * k[::-1])
+        xy = xy * k + np.array([0.0, side * (depth / 2 - TABLE_BORDER_M - band[1] / 2)])
     else:
         sp = _spline(rng, n)
-        side = 1.0 if rng.random() < 0.5 else -1.0
         edge = depth / 2 + rng.uniform(-0.06, 0.03)
         xy = np.column_stack([(sp[:, 0] - 0.5) * inner[0] * scale,
                               side * (edge + 0.1 * sp[:, 1])])
@@ -743,6 +769,7 @@ def _table(kind: str, shape: str, rng: np.random.Generator, scale: float, n: int
              "yaw": round(yaw, 4)}
     P[:, 2] = np.round(height, 4) + gap  # on the table as rounded in the request
     extra = {"shape": shape, "table_gap_m": round(gap, 4), "yaw_follows_path": bool(follows),
+             "working_edge": int(side),
              "height_range_m": [round(float(P[:, 2].min()), 3), round(float(P[:, 2].max()), 3)]}
     return P, R, extra, {"floor": True, "obstacles": [table]}
 
@@ -782,8 +809,11 @@ def _scene_case(seed: int, kind: str, rng: np.random.Generator, n_samples: int |
         build = _table if kind.startswith("table") else _low_or_lane
         # a table's size is drawn; its path shrinks by size / across when too long
         arg = size / across if kind.startswith("table") else size
-        P, R, extra, built["env"] = build(kind, shape, grng, arg, DENSE_POINTS, closed,
-                                          mode is OrientationMode.FULL)
+        # A base working from one side of a table cannot wind round a closed path, and a
+        # full-orientation yaw that follows the loop would need a whole lap of the wrist: on a
+        # table only an open path's yaw follows it.
+        follows = mode is OrientationMode.FULL and not (kind.startswith("table") and closed)
+        P, R, extra, built["env"] = build(kind, shape, grng, arg, DENSE_POINTS, closed, follows)
         return P, R, extra
 
     t, pos, rot, extra = _timed_samples(make, across, v_max, a_max, v_max / TOOL_ROTATION_RATE_MAX,
@@ -802,12 +832,42 @@ def _scene_case(seed: int, kind: str, rng: np.random.Generator, n_samples: int |
 
 # ---- fixed starts: an independent IK ------------------------------------------------------
 
+# A fixed start's joints keep this far from the base's body and the floor (m) and between arm
+# links (m), by the URDF's exact shapes: the request's 2 cm plus 3 cm, because the planner's
+# spheres enclose those shapes (one with 1 cm from the shapes can already overlap its spheres).
+FIXED_START_CLEARANCE_M = 0.05
+FIXED_START_SELF_CLEARANCE_M = 0.03
 
 
+@cache
+def _start_checker(robot: str) -> ClearanceChecker:
+    """One exact checker (coal on the URDF's collision shapes, no obstacles) per robot."""
+    return ClearanceChecker(robot)
+
+
+def start_clear(robot: str, base_pose_world: np.ndarray, q_rad: np.ndarray) -> bool:
+    """Whether the robot at one base pose (x, y, phi in the world; m, rad) and joints (rad)
+    keeps ``FIXED_START_CLEARANCE_M`` from its body and the floor and
+    ``FIXED_START_SELF_CLEARANCE_M`` between its links (exact shapes, see above); link pairs
+    that sit millimetres apart by construction (``robots.geometry.NEVER_IN_CONTACT``: wrist_1
+    and wrist_3, the arm's base and upper arm) need only not touch."""
+    checker = _start_checker(robot)
+    res = checker.check_states(
+        np.zeros(1), np.asarray(q_rad, float)[None], np.asarray(base_pose_world, float)[None],
+        clearance_m=FIXED_START_CLEARANCE_M, self_clearance_m=FIXED_START_SELF_CLEARANCE_M)
+    link = {p.name: p.link for p in checker.robot_parts}
+    close_by_design = NEVER_IN_CONTACT.get(robot.split("_")[0], frozenset())
+    return not any(
+        v.min_distance_m < 0.0 or v.kind != "self"
+        or frozenset((link.get(v.a, v.a), link.get(v.b, v.b))) not in close_by_design
+        for v in res.violations)
 
 
 def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.ndarray,
                  mode: OrientationMode, tries: int = 40) -> tuple[FixedStart | None, dict]:
+    """A start base pose near the first target (and joints reaching it for half of them) whose
+    IK posture is inside the joint limits and clear of the robot itself; None if none is found
+    in ``tries`` draws, with the reason in the returned params."""
     model, data, fid, spec = pin_model(robot)
     seeds = [np.array(spec.q_nominal_rad)] + [np.array(s) for s in spec.ik_seeds_rad]
     q_nom = np.array(spec.q_nominal_rad)
@@ -816,6 +876,7 @@ def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.nd
     margin = 0.3
     lo = np.array(spec.limits.q_min_rad) + margin
     hi = np.array(spec.limits.q_max_rad) - margin
+    in_collision = 0
     for _ in range(tries):
         phi = rng.uniform(-np.pi, np.pi)
         if mode is not OrientationMode.FREE and abs(R0[2, 2]) < 0.9:
@@ -828,13 +889,20 @@ def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.nd
         base = np.array([xy[0], xy[1], phi])
         for seed in seeds:
             q, pe, ang = arm_ik(robot, base, p0, R0, mode, seed)
-            if pe < 1e-5 and ang < 0.01 and np.all(q > lo) and np.all(q < hi):
-                with_q = bool(rng.random() < 0.5)
-                start = FixedStart(base_pose_world=tuple(float(v) for v in base),
-                                   q_rad=tuple(float(v) for v in q) if with_q else None)
-                return start, {"fixed_start_distance_m": round(
-                    float(np.linalg.norm(xy - p0[:2])), 3)}
-    return None, {"fixed_start": "no IK solution found; planned without a fixed start"}
+            if not (pe < 1e-5 and ang < 0.01 and np.all(q > lo) and np.all(q < hi)):
+                continue
+            if not start_clear(robot, base, q):
+                in_collision += 1  # a posture folded into itself or into the base
+                continue
+            with_q = bool(rng.random() < 0.5)
+            start = FixedStart(base_pose_world=tuple(float(v) for v in base),
+                               q_rad=tuple(float(v) for v in q) if with_q else None)
+            return start, {"fixed_start_distance_m": round(
+                float(np.linalg.norm(xy - p0[:2])), 3)}
+    why = "no IK solution found"
+    if in_collision:
+        why = f"no IK solution clear of the robot itself ({in_collision} in collision)"
+    return None, {"fixed_start": f"{why}; planned without a fixed start"}
 
 
 # ---- the generator ----------------------------------------------------------------------

@@ -56,6 +56,12 @@ _PARK_RADIUS_M = 0.25
 _ORIENTATION_RAMP_ITERS = 8
 _BASE_PUSH_SLACK_M = 0.03  # a pushed-out base keeps this much beyond the clearance
 _ROT_WEIGHT_M = 0.3  # a unit of rotation residual weighs like 0.3 m of position
+# A tool axis whose floor-plane part averages more than this (17 deg off vertical) points away
+# from the side the arm works on; a nearly vertical one leaves the side to the obstacles.
+_TOOL_SIDE_MIN = 0.3
+# One base path is clearer than its mirror if its body reaches this much less (m per sample,
+# on average) into the obstacles.
+_SIDE_PENETRATION_M = 1e-3
 
 
 @dataclass
@@ -110,8 +116,10 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     """Heading per sample (rad, continuous), following the floor-plane tangent modulo pi.
 
     Of the two headings on that line, the one that puts the arm (on the base's left) on the
-    side the tool points to; for a vertical or free tool, the one with the shorter base path
-    (the base inside a loop rather than round it), and on a tie the one driving forwards.
+    side the tool points to, unless the tool is nearly vertical and only one side keeps the
+    base out of the obstacles (a table under the path); for a vertical or free tool, the one
+    with the shorter base path (the base inside a loop rather than round it), and on a tie the
+    one driving forwards.
     """
     p, t = problem.positions_world_m, problem.t_s
     xy = p[:, :2]
@@ -121,7 +129,12 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     left = np.column_stack([-np.sin(theta), np.cos(theta)])
     fwd = np.column_stack([np.cos(theta), np.sin(theta)])
     side_vote = float(np.sum(left * forward_side)) if forward_side is not None else 0.0
-    if abs(side_vote) > 1e-3 * len(t):
+    clear_vote = 0.0 if _tool_decides(forward_side) else (
+        _penetration_m(problem, theta + np.pi, xy - rotate_xy(theta + np.pi, offset_base))
+        - _penetration_m(problem, theta, xy - rotate_xy(theta, offset_base)))
+    if abs(clear_vote) > _SIDE_PENETRATION_M * len(t):
+        vote = clear_vote  # the side where the base stays out of the obstacles
+    elif abs(side_vote) > 1e-3 * len(t):
         vote = side_vote
     else:
         lengths = [float(np.sum(np.linalg.norm(np.diff(xy - rotate_xy(th, offset_base), axis=0),
@@ -278,6 +291,7 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
     m = 3 + n
     reg = np.concatenate([lam_base, lam_q]) ** 2
     pos_err = np.full(N + 1, np.inf)
+    project = problem.collision.enabled and bool(problem.environment.obstacles)
     for it in range(iterations):
         if time.perf_counter() > deadline:
             break  # out of time: the solve will report the budget
@@ -316,6 +330,11 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
         dz[fixed] = 0.0
         Z += dz
         Z[:, 3:] = np.clip(Z[:, 3:], q_lo, q_hi)
+        if project:
+            # Keep the base out of the obstacles as it drifts towards a target above one (a
+            # table): pushed out at every step, the arm makes up the difference; pushed only
+            # once at the end, the arm could no longer reach (002-table_top: 27 mm short).
+            Z[:, :2] += np.where(fixed[:, :2], 0.0, _base_pushes(problem, Z[:, :3]))
         # Let the prior follow, so that the base can drift where the arm alone cannot reach.
         prior[:, :3] = 0.8 * prior[:, :3] + 0.2 * Z[:, :3]
     return Z, pos_err
@@ -334,7 +353,8 @@ def guess_strategies(problem: PlanningProblem) -> list[Strategy]:
     ``follow``: heading along the path tangent (modulo pi); ``line``: constant heading along
     the path's principal direction, driving back and forth; ``park``: base standing still;
     ``follow_tool_yaw`` (tool_axis only): ``follow`` with the IK held to the full quaternions.
-    A small path parks first. With a fixed tool orientation (``full``), a heading that winds
+    A small path parks first, a path above an obstacle (a table) drives along it first. With
+    a fixed tool orientation (``full``), a heading that winds
     round a loop while the tool's yaw does not would have to unwind the wrist by 2 pi, beyond
     the joint limits: such paths try the non-winding strategies first.
     """
@@ -347,6 +367,10 @@ def guess_strategies(problem: PlanningProblem) -> list[Strategy]:
     last = [S.FOLLOW_TOOL_YAW] if problem.orientation is OrientationMode.TOOL_AXIS else []
     if radius <= _PARK_RADIUS_M:
         return [S.PARK, S.FOLLOW, S.LINE, *last]
+    if _over_obstacle(problem):
+        # A path above a table: a base that follows the path would drive round (or into) the
+        # table; one that drives along it beside the table reaches over it.
+        return [S.LINE, S.PARK, S.FOLLOW, *last]
     if problem.cyclic and problem.orientation is OrientationMode.FULL:
         R = problem.target_rotations()
         axis = int(np.argmin(np.abs(R[0, 2, :])))  # the tool axis closest to horizontal
@@ -356,6 +380,18 @@ def guess_strategies(problem: PlanningProblem) -> list[Strategy]:
         if laps(heading) != laps(yaw):
             return [S.LINE, S.PARK, S.FOLLOW]
     return [S.FOLLOW, S.LINE, S.PARK, *last]
+
+
+def _over_obstacle(problem: PlanningProblem) -> bool:
+    """Whether some target lies straight above (or below) an obstacle's footprint, with
+    collision avoidance on: a table under the path."""
+    if not (problem.collision.enabled and problem.environment.obstacles):
+        return False
+    xy = problem.positions_world_m[:, :2]
+    zero = np.zeros(len(xy))
+    return any(bool(np.any(np.linalg.norm(_footprint_push(
+        o, xy, np.full(len(xy), o.center_m[2]), zero), axis=1) > 0.0))
+        for o in problem.environment.obstacles)
 
 
 def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
@@ -440,23 +476,58 @@ def _base_path(problem: PlanningProblem, strategy: Strategy) -> tuple[np.ndarray
             phi0 = float(np.arctan2(u[1], u[0]) - np.pi / 2)
         else:
             phi0 = _principal_angle(xy)
-        phi = np.full(N + 1, phi0)
-        centre_offset = rotate_xy(phi[:1], offset.mean(axis=0, keepdims=True))[0]
-        return phi, np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
+
+        def parked(heading: float) -> tuple[np.ndarray, np.ndarray]:
+            phi = np.full(N + 1, heading)
+            centre_offset = rotate_xy(phi[:1], offset.mean(axis=0, keepdims=True))[0]
+            return phi, np.tile(xy.mean(axis=0) - centre_offset, (N + 1, 1))
+        return _on_free_side(problem, tool_dir, parked(phi0), parked(phi0 + np.pi))
     if strategy is Strategy.LINE:
         theta = _principal_angle(xy)
         left = np.array([-np.sin(theta), np.cos(theta)])
         if tool_dir is not None and float(np.sum(tool_dir @ left)) < 0:
             theta += np.pi
-        phi = np.full(N + 1, theta)
-        b = xy - rotate_xy(phi, offset)
-        direction = np.array([np.cos(theta), np.sin(theta)])
-        centre = b.mean(axis=0)
-        return phi, centre + np.outer((b - centre) @ direction, direction)
+
+        def line(heading: float) -> tuple[np.ndarray, np.ndarray]:
+            phi = np.full(N + 1, heading)
+            b = xy - rotate_xy(phi, offset)
+            direction = np.array([np.cos(heading), np.sin(heading)])
+            centre = b.mean(axis=0)
+            return phi, centre + np.outer((b - centre) @ direction, direction)
+        return _on_free_side(problem, tool_dir, line(theta), line(theta + np.pi))
     if strategy is Strategy.FOLLOW:
         phi = _headings(problem, tool_dir, offset)
         return phi, xy - rotate_xy(phi, offset)
     raise ValueError(f"unknown guess strategy {strategy!r}")
+
+
+def _tool_decides(tool_dir: np.ndarray | None) -> bool:
+    """Whether the tool axis' floor-plane parts (N+1, 2) lean far enough from vertical, on
+    average, to decide on which side of the path the arm works (the tool points away from it)."""
+    return tool_dir is not None and float(np.mean(np.linalg.norm(tool_dir, axis=1))) \
+        > _TOOL_SIDE_MIN
+
+
+def _penetration_m(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarray) -> float:
+    """How far (m) a base path's body circles reach into the obstacles, summed over samples
+    (0 without obstacles or with collision avoidance off)."""
+    if not (problem.collision.enabled and problem.environment.obstacles):
+        return 0.0
+    pushes = _base_pushes(problem, np.column_stack([base_xy, phi]))
+    return float(np.sum(np.linalg.norm(pushes, axis=1)))
+
+
+def _on_free_side(problem: PlanningProblem, tool_dir: np.ndarray | None,
+                  preferred: tuple[np.ndarray, np.ndarray], mirrored: tuple[np.ndarray, np.ndarray]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Of a base path (headings, positions) and its mirror across the reference (heading
+    + pi), the one whose base stays out of the obstacles, unless the tool decides the side
+    (``_tool_decides``) or both are about as clear: then ``preferred``."""
+    if _tool_decides(tool_dir):
+        return preferred
+    n = preferred[0].size
+    gain = _penetration_m(problem, *preferred) - _penetration_m(problem, *mirrored)
+    return mirrored if gain > _SIDE_PENETRATION_M * n else preferred
 
 
 def _blend_fixed_start(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarray
@@ -640,13 +711,21 @@ def _footprint_push(o: Obstacle, xy: np.ndarray, z: np.ndarray, need: np.ndarray
 def _base_pushes(problem: PlanningProblem, base: np.ndarray) -> np.ndarray:
     """(N+1, 2) the largest move of each base pose out of every obstacle's footprint."""
     centres, _, need = _body_circles(problem)
-    out = np.zeros((base.shape[0], 2))
+    n, k = base.shape[0], len(centres)
+    # every body circle of every pose at once, (n * k) rows: pose-major
+    xy = np.repeat(base[:, :2], k, axis=0) + rotate_xy(np.repeat(base[:, 2], k),
+                                                       np.tile(centres[:, :2], (n, 1)))
+    z, rad = np.tile(centres[:, 2], n), np.tile(need, n)
+    out = np.zeros((n, 2))
+    size = np.zeros(n)
+    rows = np.arange(n)
     for o in problem.environment.obstacles:
-        for c_b, rad in zip(centres, need, strict=True):
-            xy = base[:, :2] + rotate_xy(base[:, 2], np.tile(c_b[:2], (base.shape[0], 1)))
-            move = _footprint_push(o, xy, np.full(base.shape[0], c_b[2]), np.full(len(xy), rad))
-            bigger = np.linalg.norm(move, axis=1) > np.linalg.norm(out, axis=1)
-            out[bigger] = move[bigger]
+        move = _footprint_push(o, xy, z, rad).reshape(n, k, 2)
+        norm = np.linalg.norm(move, axis=2)
+        worst = np.argmax(norm, axis=1)
+        bigger = norm[rows, worst] > size
+        out[bigger] = move[rows, worst][bigger]
+        size[bigger] = norm[rows, worst][bigger]
     return out
 
 

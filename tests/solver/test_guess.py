@@ -1,0 +1,97 @@
+"""The initial guess beside obstacles: the base on the free side of the path and out of the
+obstacles while the IK reaches over them (solver/guess.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robots.model import load_robot
+from solver.guess import (
+    _base_pushes,
+    _body_circles,
+    _footprint_push,
+    _on_free_side,
+    _penetration_m,
+    _pushed_clear,
+    guess_strategies,
+    initial_guess,
+)
+from solver.problem import (
+    Environment,
+    Obstacle,
+    ObstacleShape,
+    OrientationMode,
+    PlanningProblem,
+)
+from solver.result import Strategy
+
+TABLE = Obstacle(ObstacleShape.BOX, (0.0, 0.0, 0.35), size_m=(1.6, 0.7, 0.7))
+TOOL_DOWN_XYZW = (1.0, 0.0, 0.0, 0.0)  # tool z pointing at the floor
+
+
+def _table_problem(y_m: float, direction: float = 1.0, n: int = 41) -> PlanningProblem:
+    """A tool-down stroke along the table's length, 3 cm above its top at world y = y_m
+    (the table's long edges at y = +-0.35 m), drawn in ``direction`` (+-1) along x."""
+    s = np.linspace(-0.5, 0.5, n) * direction
+    p = np.column_stack([s, np.full(n, y_m), np.full(n, 0.73)])
+    return PlanningProblem(t_s=np.linspace(0.0, 10.0, n), positions_world_m=p,
+                           orientations_xyzw=np.tile(TOOL_DOWN_XYZW, (n, 1)),
+                           robot=load_robot("ur5e_mir100"), orientation=OrientationMode.TOOL_AXIS,
+                           environment=Environment(obstacles=(TABLE,)))
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+@pytest.mark.parametrize(("strategy", "miss_m"), [(Strategy.LINE, 5e-3), (Strategy.PARK, 0.02)])
+def test_a_guess_over_a_table_stands_beside_it_and_reaches_the_path(
+        direction: float, strategy: Strategy, miss_m: float) -> None:
+    # Either way round, the base must stand beyond the near long edge (y > 0.35 m), not under
+    # the top, and the arm reach the targets from there (a parked base the ends of a 1 m
+    # stroke only nearly).
+    problem = _table_problem(0.15, direction)
+    g = initial_guess(problem, strategy)
+    base = g.X[:, -3:]
+    assert np.max(np.linalg.norm(_base_pushes(problem, base), axis=1)) < 1e-3
+    assert np.all(base[:, 1] > 0.35)
+    assert np.max(g.ik_error_m) < miss_m
+
+
+def test_a_path_above_a_table_drives_along_it_first() -> None:
+    assert guess_strategies(_table_problem(0.15))[0] is Strategy.LINE
+    free = _table_problem(0.15)
+    free.environment = Environment()
+    assert guess_strategies(free)[0] is Strategy.FOLLOW
+
+
+def test_of_a_base_path_and_its_mirror_the_one_out_of_the_obstacle_is_kept() -> None:
+    problem = _table_problem(0.15)
+    n = problem.n_intervals + 1
+    inside = (np.zeros(n), np.tile([0.0, -0.2], (n, 1)))  # under the top
+    beside = (np.full(n, np.pi), np.tile([0.0, 0.8], (n, 1)))
+    assert _penetration_m(problem, *inside) > 0.1 and _penetration_m(problem, *beside) == 0.0
+    assert _on_free_side(problem, None, inside, beside) is beside
+    assert _on_free_side(problem, None, beside, inside) is beside
+    # a tool leaning 30 deg decides the side itself
+    leaning = np.tile([0.5, 0.0], (n, 1))
+    assert _on_free_side(problem, leaning, inside, beside) is inside
+
+
+def test_base_pushes_are_each_poses_deepest_body_circle_out_of_every_obstacle() -> None:
+    pillar = Obstacle(ObstacleShape.CYLINDER, (1.0, 0.0, 1.0), radius_m=0.1, height_m=2.0)
+    ball = Obstacle(ObstacleShape.SPHERE, (0.0, 0.9, 0.2), radius_m=0.3)
+    problem = _table_problem(0.15)
+    problem.environment = Environment(obstacles=(TABLE, pillar, ball))
+    base = np.array([[0.8, 0.0, 0.3], [-3.0, 0.0, 0.0], [0.2, 1.0, -1.2], [0.0, -0.5, 2.0]])
+    push = _base_pushes(problem, base)
+    centres, _, need = _body_circles(problem)
+    for k, pose in enumerate(base):  # one circle and one obstacle at a time
+        xy = pose[:2] + np.array([[np.cos(pose[2]) * c[0] - np.sin(pose[2]) * c[1],
+                                   np.sin(pose[2]) * c[0] + np.cos(pose[2]) * c[1]]
+                                  for c in centres])
+        moves = [_footprint_push(o, xy, centres[:, 2], need)
+                 for o in problem.environment.obstacles]
+        deepest = max((m for ms in moves for m in ms), key=np.linalg.norm)
+        assert push[k] == pytest.approx(deepest, abs=1e-12)
+    assert np.allclose(push[1], 0.0) and np.linalg.norm(push[0]) > 0.1
+    clear = _pushed_clear(problem, base)
+    assert np.max(np.linalg.norm(_base_pushes(problem, clear), axis=1)) <= 1e-3
