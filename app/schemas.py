@@ -73,6 +73,10 @@ class WeightsIn(_Strict):
     posture: NonNegative | None = Field(
         None, description="pull towards the initial guess' arm posture (per rad^2 s; default "
         "0.01): keeps the arm on one elbow/wrist branch")
+    jerk: NonNegative | None = Field(
+        None, description="on the integral of |d qddot / dt|^2, the arm's acceleration change "
+        "between successive samples (per (rad/s^3)^2 s; default 0: off). Calms accelerations "
+        "that flip sign from interval to interval (seed triangle at 0.01: 37 -> 23 flips)")
 
 
 class TrackingIn(_Strict):

@@ -51,6 +51,7 @@ from evaluation.controller import (
 )
 from evaluation.execution import Execution, replay_result
 from robots.spec import get_robot
+from solver.base_commands import command_stream
 from solver.problem import OrientationMode, PlanningProblem, Tracking, TrackingMode, Weights
 from solver.result import PlanResult
 from solver.trajectories import TOOL_DOWN_ROTATION, ellipse, horizontal_circle, infinity, triangle
@@ -352,16 +353,23 @@ def cyclicity(n_paths: int, with_slsqp: bool) -> list[dict[str, object]]:
 def plan_motion(problem: PlanningProblem, result: PlanResult) -> PlanMotion:
     """mmplan's plan as the service's answer carries it, for the controller and physics replays.
 
-    The answer's JointTrajectory points are the plan's samples with positions, velocities and
-    the held accelerations (``app/convert.ros_messages``), so the JointTrajectoryController
-    interpolates quintics; the base commands are the held (v, omega) rows. World frame, SI.
+    The answer's JointTrajectory points are the plan's samples with positions and velocities
+    only (``app/convert.ros_messages``), so the JointTrajectoryController interpolates cubics;
+    the base commands are the answer's stream (``solver.base_commands``: 50 Hz ramps shaped
+    for the plan's base acceleration limits). World frame, SI.
     """
+    lim = problem.limits
+    assert lim is not None
+    stream = command_stream(np.asarray(result.t_s, dtype=float),
+                            np.asarray(result.base_cmd, dtype=float), lim.v_accel_max_m_s2,
+                            lim.omega_accel_max_rad_s2)
     return PlanMotion(
         robot=problem.robot.spec.name, t_s=result.t_s, q_rad=result.q_rad,
         qd_rad_s=result.qdot_rad_s, qdd_rad_s2=result.qddot_rad_s2,
         base_pose_world=result.base_pose_world, base_cmd_world=result.base_cmd,
         ros_t_s=result.t_s, ros_q_rad=result.q_rad, ros_qd_rad_s=result.qdot_rad_s,
-        ros_qdd_rad_s2=result.qddot_rad_s2)
+        ros_qdd_rad_s2=None, stream_t_s=stream.t_s,
+        stream_cmd=np.column_stack([stream.v_m_s, stream.omega_rad_s]))
 
 
 def sampled_reference(problem: PlanningProblem) -> Reference:

@@ -304,3 +304,11 @@ def test_the_requests_ros_field_names_the_answers_joints_and_frames(client):
     assert ros["world_frame_id"] == "map" and ros["tool_path"]["header"]["frame_id"] == "map"
     assert ros["frames"]["arm_mount"]["child"] == "ur_base_link"
     PlanResponse.model_validate(body)
+
+
+def test_request_weights_reach_the_problem_including_jerk() -> None:
+    req = PlanRequest.model_validate({**example("ellipse"),
+                                      "weights": {"jerk": 0.05, "singularity": 0.2}})
+    problem = request_to_problem(req, max_samples=20000, max_solve_time_s=120)
+    assert problem.weights.jerk == 0.05 and problem.weights.singularity == 0.2
+    assert problem.weights.smoothness == 1.0  # the others keep their defaults
