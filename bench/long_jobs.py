@@ -35,6 +35,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DURATION_S = 600.0
 RADIUS_M = 1.5
 HEIGHT_M = 0.8
+WARM_UP_SAMPLES = 200  # the same NLP modes over 60 s: compiles the stage functions quickly
+WARM_UP_DURATION_S = 60.0
 _EVAL_STATS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 
 
@@ -49,14 +51,15 @@ def _status_kib() -> dict[str, int]:
     return out
 
 
-def circle_request(n_samples: int, collision: bool) -> dict[str, Any]:
+def circle_request(n_samples: int, collision: bool, duration_s: float = DURATION_S
+                   ) -> dict[str, Any]:
     """The long job as a /plan request body (world frame, SI units)."""
     import numpy as np
 
     from solver.trajectories import horizontal_circle
 
     t, p, o = horizontal_circle(center_m=(0.0, 0.0, HEIGHT_M), radius_m=RADIUS_M,
-                                duration_s=DURATION_S, n_samples=n_samples)
+                                duration_s=duration_s, n_samples=n_samples)
     body: dict[str, Any] = {"robot": "ur5e_mir100",
                             "trajectory": {"times": np.round(t, 9).tolist(),
                                            "positions": np.round(p, 9).tolist(),
@@ -132,14 +135,13 @@ def _install(phases: _Phases) -> None:
     phases.wrap(solve, "compute_metrics", "compute_metrics")
     phases.wrap(solve, "ee_poses_world", "ee_poses_world")
     phases.wrap(solve, "_with_dense_metrics", "dense_metrics")
-    phases.wrap(solve, "between_sample_errors", "dense_between_sample_errors")
     phases.wrap(solve, "worst_shortfall_m", "guess_clearance_check")
     phases.wrap(solve.Planner, "_solve", "solve_incl_result", after=phases.ipopt_stats)
     phases.wrap(convert, "result_to_body", "answer_body")
     phases.wrap(convert, "dumps", "answer_json")
 
 
-def child(n_samples: int, collision: bool) -> dict[str, Any]:
+def child(n_samples: int, collision: bool, duration_s: float = DURATION_S) -> dict[str, Any]:
     """Plan one case in this process; everything measured, as a dict."""
     t_start = time.perf_counter()
     from app.convert import plan_job, request_to_problem, ros_options
@@ -149,7 +151,7 @@ def child(n_samples: int, collision: bool) -> dict[str, Any]:
     t_imported = time.perf_counter()
     phases = _Phases()
     _install(phases)
-    raw = circle_request(n_samples, collision)
+    raw = circle_request(n_samples, collision, duration_s)
     settings = Settings()
     t0 = time.perf_counter()
     req = PlanRequest.model_validate(raw)
@@ -187,11 +189,13 @@ def child(n_samples: int, collision: bool) -> dict[str, Any]:
     }
 
 
-def _run_child(n_samples: int, collision: bool) -> dict[str, Any]:
+def _run_child(n_samples: int, collision: bool, duration_s: float = DURATION_S,
+               **env: str) -> dict[str, Any]:
     cmd = [sys.executable, "-m", "bench.long_jobs", "--child", str(n_samples),
-           "--collision", "on" if collision else "off"]
+           "--collision", "on" if collision else "off", "--duration", str(duration_s)]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False)
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False,
+                          env={**os.environ, **env})
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         return {"samples": n_samples, "collision": collision, "status": "crashed",
@@ -225,28 +229,42 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1200, 12000, 20000])
     ap.add_argument("--collision", nargs="+", choices=["on", "off"], default=["on", "off"])
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--warm-compile", action="store_true",
+                    help=f"first plan {WARM_UP_SAMPLES} samples per collision setting with "
+                    "MMPLAN_COMPILE=sync, so that the timed runs find compiled stage functions")
     ap.add_argument("--commit", default=None,
                     help="what tree this is, when not a git work tree (e.g. a git archive)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--duration", type=float, default=DURATION_S, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child is not None:
-        print(json.dumps(child(args.child, args.collision[0] == "on")))
+        print(json.dumps(child(args.child, args.collision[0] == "on", args.duration)))
         return 0
-    rows = []
+    out: dict[str, Any] = {
+        "commit": args.commit or _git_head(), "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "compile": os.environ.get("MMPLAN_COMPILE", "background (default)"),
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "load_avg_at_start": os.getloadavg()},
+        "job": {"path": "horizontal circle", "radius_m": RADIUS_M, "height_m": HEIGHT_M,
+                "duration_s": DURATION_S, "cyclic": True, "orientation": "full"},
+        "warm_up": [], "rows": []}
+    if args.warm_compile:
+        # Each mode's stage functions compiled (and cached on disk) before the timed runs.
+        for collision in args.collision:
+            row = _run_child(WARM_UP_SAMPLES, collision == "on", WARM_UP_DURATION_S,
+                             MMPLAN_COMPILE="sync")
+            out["warm_up"].append({k: row.get(k) for k in ("samples", "collision", "status",
+                                                             "wall_s", "build_time_s",
+                                                             "stderr")})
     for collision in args.collision:
         for n in args.sizes:
             row = _run_child(n, collision == "on")
             print(_summary(row), flush=True)
-            rows.append(row)
-    out = {"commit": args.commit or _git_head(), "date": time.strftime("%Y-%m-%d %H:%M:%S"),
-           "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                       "load_avg_at_end": os.getloadavg()},
-           "job": {"path": "horizontal circle", "radius_m": RADIUS_M, "height_m": HEIGHT_M,
-                   "duration_s": DURATION_S, "cyclic": True, "orientation": "full"},
-           "rows": rows}
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(out, indent=1) + "\n")
+            out["rows"].append(row)
+            out["machine"]["load_avg_at_end"] = os.getloadavg()
+            if args.out is not None:  # after every case: a long run leaves what it measured
+                args.out.parent.mkdir(parents=True, exist_ok=True)
+                args.out.write_text(json.dumps(out, indent=1) + "\n")
     return 0
 
 

@@ -95,12 +95,13 @@ class StopCallback(ca.Callback):
         return "ret"
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        # Only the constraint values are read (the progress hook's violation): each input
+        # declared is copied into a new DM at every iteration (with x, lam_x and lam_g too,
+        # the callback took 1.1 instead of 0.7 ms an iteration at 3000 samples).
         name = ca.nlpsol_out(i)
         if name == "f":
             return ca.Sparsity.scalar()
-        if name in ("x", "lam_x"):
-            return ca.Sparsity.dense(self._nx)
-        if name in ("g", "lam_g"):
+        if name == "g":
             return ca.Sparsity.dense(self._ng)
         return ca.Sparsity(0, 0)
 
