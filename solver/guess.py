@@ -44,10 +44,11 @@ import numpy as np
 from robots.frames import laps, rotate_xy, unicycle_step
 from robots.geometry import robot_geometry
 from robots.model import RobotModel
+from solver.clearance import clearance_model, measured_key, worst_shortfall_m
 from solver.metrics import ee_poses_world
 from solver.problem import Obstacle, ObstacleShape, OrientationMode, PlanningProblem
 from solver.result import Strategy
-from solver.tuning import CoarseGrid
+from solver.tuning import TUNING, CoarseGrid
 
 _HEADING_SMOOTHING_S = 0.5
 _JOINT_JUMP_RAD = 0.5  # a joint moving this much between neighbouring IK samples: a flip
@@ -62,6 +63,16 @@ _TOOL_SIDE_MIN = 0.3
 # One base path is clearer than its mirror if its body reaches this much less (m per sample,
 # on average) into the obstacles.
 _SIDE_PENETRATION_M = 1e-3
+# Tool-down postures of a UR arm (every robot in robots/spec.py carries one), the wrist over
+# the tool and the upper arm raised: low targets beside the MiR from these keep the arm out of
+# the top module where the nominal posture's upper arm points into it (lane cases 015, 023:
+# 0.9-3.3 mm short of the margin against 47-106 mm). Tried, with collision avoidance on, when
+# the robot's own seeds miss or collide.
+_TOOL_DOWN_SEEDS_RAD = ((np.pi / 2, -1.0, 2.0, -2.5, -np.pi / 2, 0.0),
+                        (np.pi / 2, -0.6, 1.6, -2.6, -np.pi / 2, 0.0))
+_SEED_TIE_M = 1e-4  # a later seed must beat the best one by this much (m) to replace it
+_LATERAL_MIN_M = 0.15  # the nominal tool position's least distance out from the shoulder (m)
+_WRIST_REACH_M = 0.1  # wrist and flange round tool0 (UR5e d5, d6 ~ 0.1 m)
 
 
 @dataclass
@@ -259,13 +270,31 @@ class _IKEvaluator:
         return self._r.copy(), self._J.transpose(0, 2, 1).copy()
 
 
-def _nominal_offset_base(kin: RobotModel, z_world: np.ndarray) -> np.ndarray:
-    """Where the end effector sits in the base frame (x, y) for targets at heights z."""
+def _nominal_offset_base(kin: RobotModel, z_world: np.ndarray,
+                         lateral_min_m: float = _LATERAL_MIN_M) -> np.ndarray:
+    """Where the end effector sits in the base frame (x, y) for targets at heights z: beside
+    the shoulder, out on the base's left by at least ``lateral_min_m`` (m)."""
     shoulder = kin.shoulder_base()
     comfortable = 0.5 * kin.reach_bound_m()
     dz = z_world - shoulder[2]
-    lateral = np.sqrt(np.maximum(comfortable ** 2 - dz ** 2, 0.15 ** 2))
+    lateral = np.sqrt(np.maximum(comfortable ** 2 - dz ** 2, lateral_min_m ** 2))
     return np.column_stack([np.full_like(z_world, shoulder[0]), shoulder[1] + lateral])
+
+
+def _offset_base(problem: PlanningProblem) -> np.ndarray:
+    """``_nominal_offset_base`` of the problem's targets; with collision avoidance the tool
+    stays out beyond the base's body spheres on the arm's side, by the clearance and the
+    wrist's reach (``_WRIST_REACH_M``): a low target is then reached from beside the body,
+    not by an arm folded down along the top module (lane cases 015, 023: the upper arm 18-39 mm
+    inside the top module's margin at a lateral 0.15 m)."""
+    kin = problem.robot
+    lateral_min = _LATERAL_MIN_M
+    if problem.collision.enabled:
+        centres, radii, _ = _body_circles(problem)
+        side_m = float(np.max(centres[:, 1] + radii))
+        lateral_min = max(lateral_min, side_m - float(kin.shoulder_base()[1])
+                          + problem.collision.clearance_m + _WRIST_REACH_M)
+    return _nominal_offset_base(kin, problem.positions_world_m[:, 2], lateral_min)
 
 
 def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iterations: int,
@@ -375,8 +404,7 @@ def guess_strategies(problem: PlanningProblem) -> list[Strategy]:
         R = problem.target_rotations()
         axis = int(np.argmin(np.abs(R[0, 2, :])))  # the tool axis closest to horizontal
         yaw = np.unwrap(np.arctan2(R[:, 1, axis], R[:, 0, axis]))
-        offset = _nominal_offset_base(problem.robot, problem.positions_world_m[:, 2])
-        heading = _headings(problem, R[:, :2, 2], offset)
+        heading = _headings(problem, R[:, :2, 2], _offset_base(problem))
         if laps(heading) != laps(yaw):
             return [S.LINE, S.PARK, S.FOLLOW]
     return [S.FOLLOW, S.LINE, S.PARK, *last]
@@ -469,7 +497,7 @@ def _base_path(problem: PlanningProblem, strategy: Strategy) -> tuple[np.ndarray
     if problem.orientation is not OrientationMode.FREE:
         tool_dir = problem.target_rotations()[:, :2, 2]  # floor-plane part of the tool z axis
     xy = p[:, :2]
-    offset = _nominal_offset_base(problem.robot, p[:, 2])
+    offset = _offset_base(problem)
     if strategy is Strategy.PARK:
         if tool_dir is not None and np.linalg.norm(tool_dir.mean(axis=0)) > 1e-3:
             u = tool_dir.mean(axis=0)
@@ -556,6 +584,8 @@ def _ik_seeds(problem: PlanningProblem) -> list[tuple[float, ...]]:
     """Arm postures to start the IK from, most promising first."""
     spec = problem.robot.spec
     seeds: list[tuple[float, ...]] = [spec.q_nominal_rad, *spec.ik_seeds_rad]
+    if problem.collision.enabled:
+        seeds += _TOOL_DOWN_SEEDS_RAD
     # The same postures turned about the first joint, for targets behind or beside the base
     # (a fixed start facing away from the path): tried only when the others miss.
     for turn in (np.pi / 2, -np.pi / 2, np.pi):
@@ -583,7 +613,7 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
     if start is not None and start.base_pose_world is not None:
         Z0[0, :3] = start.base_pose_world
         fixed[0, :3] = True
-    best: tuple[float, np.ndarray, np.ndarray] | None = None
+    best: tuple[tuple[bool, float], np.ndarray, np.ndarray] | None = None
     for seed in _ik_seeds(problem):
         Zs = Z0.copy()
         Zs[:, 3:] = seed
@@ -592,9 +622,15 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
             fixed[0, 3:] = True
         Zs, err = _batched_ik(problem, Zs, fixed, iterations, deadline)
         score = float(np.max(err))
-        if best is None or score < best[0] - 1e-4:
-            best = (score, Zs, err)
-        if score < _IK_GOOD_M or time.perf_counter() > deadline:
+        # A seed that reaches every target is ranked by how far it falls short of clearance
+        # (its arm in the top module, folded into itself), one that misses by its miss.
+        key = (score >= _IK_GOOD_M, _arm_shortfall_m(problem, Zs) if score < _IK_GOOD_M
+               else score)
+        if best is None or key[0] < best[0][0] or (
+                key[0] == best[0][0] and key[1] < best[0][1] - _SEED_TIE_M):
+            best = (key, Zs, err)
+        if (not best[0][0] and best[0][1] <= TUNING.guess_collision_m) \
+                or time.perf_counter() > deadline:
             break
     assert best is not None
     _, Z, pos_err = best
@@ -615,6 +651,17 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
         held[:, :3] = True
         Z, pos_err = _batched_ik(problem, Zr, held, iterations, deadline)
     return Z, pos_err
+
+
+def _arm_shortfall_m(problem: PlanningProblem, Z: np.ndarray) -> float:
+    """How far (m) the poses Z (N+1, 3 + n) = (x, y, phi, q) fall short of the required
+    clearance at worst (the planner's spheres, at the samples); 0 with collision off."""
+    if not problem.collision.enabled:
+        return 0.0
+    model = clearance_model(problem.robot, measured_key(problem))
+    n = Z.shape[1] - 3
+    states = np.column_stack([Z[:, 3:], np.zeros((Z.shape[0], n)), Z[:, :3]])
+    return worst_shortfall_m(model, problem, states)
 
 
 def _with_rates(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray) -> Guess:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from robots.model import load_robot
+from solver.clearance import clearance_model, measured_key, worst_shortfall_m
 from solver.guess import (
     _base_pushes,
     _body_circles,
@@ -25,6 +26,7 @@ from solver.problem import (
     PlanningProblem,
 )
 from solver.result import Strategy
+from solver.tuning import TUNING
 
 TABLE = Obstacle(ObstacleShape.BOX, (0.0, 0.0, 0.35), size_m=(1.6, 0.7, 0.7))
 TOOL_DOWN_XYZW = (1.0, 0.0, 0.0, 0.0)  # tool z pointing at the floor
@@ -95,3 +97,26 @@ def test_base_pushes_are_each_poses_deepest_body_circle_out_of_every_obstacle() 
     assert np.allclose(push[1], 0.0) and np.linalg.norm(push[0]) > 0.1
     clear = _pushed_clear(problem, base)
     assert np.max(np.linalg.norm(_base_pushes(problem, clear), axis=1)) <= 1e-3
+
+
+def _shortfall_m(problem: PlanningProblem, X: np.ndarray) -> float:
+    return worst_shortfall_m(clearance_model(problem.robot, measured_key(problem)), problem, X)
+
+
+@pytest.mark.parametrize(("z_m", "mode"), [(0.42, OrientationMode.FULL),
+                                           (0.5, OrientationMode.FULL),
+                                           (0.36, OrientationMode.TOOL_AXIS),
+                                           (0.6, OrientationMode.TOOL_AXIS)])
+def test_a_low_tool_down_path_is_guessed_with_the_arm_clear_of_the_top_module(
+        z_m: float, mode: OrientationMode) -> None:
+    # From the nominal posture alone these guesses put the arm 43-106 mm inside the top
+    # module's margin (as in lane cases 015, 023): the guess must be within the 5 mm the
+    # planner accepts for a first guess.
+    n = 41
+    p = np.column_stack([np.linspace(0.0, 2.0, n), np.full(n, 1.0), np.full(n, z_m)])
+    problem = PlanningProblem(t_s=np.linspace(0.0, 20.0, n), positions_world_m=p,
+                              orientations_xyzw=np.tile(TOOL_DOWN_XYZW, (n, 1)),
+                              robot=load_robot("ur5e_mir100"), orientation=mode)
+    g = initial_guess(problem, Strategy.FOLLOW)
+    assert np.max(g.ik_error_m) < 2e-3
+    assert _shortfall_m(problem, g.X) <= TUNING.guess_collision_m
