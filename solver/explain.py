@@ -112,6 +112,9 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
                 f"{t[k + 1]:.3f} s (a burst or jump between samples), more than the joint "
                 "and base acceleration limits allow",
                 [float(x) for x in t[1:-1][bad][:50]], float(acc[k]), float(a_cap)))
+    corner = _corner_hint(problem)
+    if corner is not None:
+        out.append(corner)
     if ik_err is not None and not np.all(np.isfinite(ik_err)):
         out.append(Diagnostic(
             "time_limit", "the time budget ran out while the initial guess was built",
@@ -134,3 +137,44 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
     return out
 
 
+
+
+def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
+    """With tracking between samples: corners of the reference (its chords' velocity jumps at
+    a sample; a closed path's first sample too) that the tool cannot round within the
+    position tolerance.
+
+    A velocity change dv made at acceleration a strays from the chords' corner by about
+    dv^2 / (8 a), so staying within the tolerance e takes a >= dv^2 / (8 e). Compared with a
+    rough bound on the tool's acceleration (the base's plus the fastest joint's at the arm's
+    reach): a hint at why a solve failed, not a proof.
+    """
+    t, p = problem.t_s, problem.positions_world_m
+    if not problem.tracking.between_samples or t.size < 3:
+        return None
+    lim = problem.limits
+    assert lim is not None
+    vel = np.diff(p, axis=0) / np.diff(t)[:, None]
+    if problem.cyclic:  # the corner at the first (= last) sample
+        vel = np.vstack([vel[-1:], vel])
+        t_c, tracked = t[:-1], problem.tracked_mask[:-1]
+    else:
+        t_c, tracked = t[1:-1], problem.tracked_mask[1:-1]
+    dv = np.linalg.norm(np.diff(vel, axis=0), axis=1)
+    need = np.where(tracked, dv ** 2 / (8.0 * problem.tracking.position_tolerance_m), 0.0)
+    a_cap = (lim.v_accel_max_m_s2
+             + problem.robot.reach_bound_m() * float(np.max(lim.qddot_max_rad_s2)))
+    bad = need > a_cap
+    if not np.any(bad):
+        return None
+    k = int(np.argmax(need))
+    ts = t_c[bad]
+    return Diagnostic(
+        "reference_corner",
+        f"between samples the reference turns too sharply at t = "
+        f"{', '.join(f'{x:.3f}' for x in ts[:5])}{' ...' if ts.size > 5 else ''} s: rounding "
+        f"such a corner within {problem.tracking.position_tolerance_m * 1e3:.1f} mm takes up "
+        f"to {need[k]:.1f} m/s^2 at the tool (t = {t_c[k]:.3f} s), about {a_cap:.1f} m/s^2 "
+        "is what the joint and base acceleration limits give; track the samples only "
+        "(tracking.between_samples false), sample the corners more finely or slow down there",
+        [float(x) for x in ts[:50]], float(need[k]), float(a_cap))
