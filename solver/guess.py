@@ -13,18 +13,25 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    ``follow`` with its IK held to the full quaternions (``follow_tool_yaw``).
 2. Side. The nominal arm configuration reaches out to the base's left with the tool pointing
    away from the base, so of the two headings (theta, theta + pi) we keep the one that puts the
-   arm on the side the tool points to; for a vertical or free tool the one with the shorter
-   base path (inside a loop rather than round it), then the one that drives forwards.
+   arm on the side the tool points to; for a nearly vertical or free tool the one whose base
+   stays out of the obstacles (the free side of a lane, beside a table rather than under it),
+   then the one with the shorter base path (inside a loop rather than round it), then the one
+   that drives forwards. A path above a table tries ``line`` first: along the table's edge.
 3. Base position: the target minus the nominal end-effector offset in the base frame, the
-   lateral reach shrinking with the target's height above or below the shoulder.
+   lateral reach shrinking with the target's height above or below the shoulder, but with
+   collision avoidance never so short that the tool would hang beside the base's body.
 4. A fixed start pose is blended into that path over the time the turn and the drive need;
    fixed start joints seed the IK first (their elbow and wrist branch is the one to keep).
 5. Whole-body IK for all samples at once (damped Gauss-Newton over base x, y, phi and the
    joints, vectorised across samples with one mapped CasADi call per iteration, evaluated
    in place on numpy buffers): positions
    first, orientation ramped in, priors fading, each sample pulled towards its neighbours so
-   one arm branch holds along the path. Seeds: the spec's nominal posture, then its other IK
-   seeds if targets are missed (UR: wrist_2 near 0 for the top of the reach).
+   one arm branch holds along the path; with obstacles every step pushes the base poses out of
+   them (the arm makes up the rest). Seeds: the spec's nominal posture, then its other IK
+   seeds and two tool-down postures while targets are missed (UR: wrist_2 near 0 for the top
+   of the reach) or, with collision avoidance, while the arm falls more than
+   ``tuning.guess_collision_m`` short of the clearance (into the top module, into itself):
+   the clearest seed that reaches every target is kept.
 6. Velocities and commands by finite differences, clipped to the limits.
 Long trajectories (300 intervals and more) are not guessed this way but planned on a coarser
 grid first; ``from_coarse_plan`` resamples that plan onto the full grid (see the end of this
