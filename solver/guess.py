@@ -154,6 +154,8 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
         vote = clear_vote  # the side where the base stays out of the obstacles
     elif abs(side_vote) > 1e-3 * len(t):
         vote = side_vote
+    elif abs(start_vote := _start_side_vote(problem, theta[0])) > 0.05:
+        vote = start_vote  # the side a fixed start stands on: the base need not cross over
     else:
         lengths = [float(np.sum(np.linalg.norm(np.diff(xy - rotate_xy(th, offset_base), axis=0),
                                                axis=1))) for th in (theta, theta + np.pi)]
@@ -162,6 +164,17 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     if vote < 0:
         theta = theta + np.pi
     return theta
+
+
+def _start_side_vote(problem: PlanningProblem, heading_rad: float) -> float:
+    """How far (m) a fixed start base stands to the right of the path's first point, looking
+    along ``heading_rad``: > 0 votes for that heading (the arm on the base's left puts the
+    base on the path's right), < 0 for the opposite one; 0 without a fixed start pose."""
+    start = problem.start
+    if start is None or start.base_pose_world is None:
+        return 0.0
+    d = np.asarray(start.base_pose_world[:2], dtype=float) - problem.positions_world_m[0, :2]
+    return float(d[0] * np.sin(heading_rad) - d[1] * np.cos(heading_rad))
 
 
 def _tool_yaw(problem: PlanningProblem) -> np.ndarray | None:

@@ -6,26 +6,31 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from robots.frames import rotate_xy
 from robots.model import load_robot
 from solver.clearance import clearance_model, measured_key, worst_shortfall_m
 from solver.guess import (
     _base_pushes,
     _body_circles,
     _footprint_push,
+    _nominal_offset_base,
     _on_free_side,
     _penetration_m,
     _pushed_clear,
+    _start_side_vote,
     guess_strategies,
     initial_guess,
 )
 from solver.problem import (
     Environment,
+    FixedStart,
     Obstacle,
     ObstacleShape,
     OrientationMode,
     PlanningProblem,
 )
 from solver.result import Strategy
+from solver.solve import plan
 from solver.tuning import TUNING
 
 TABLE = Obstacle(ObstacleShape.BOX, (0.0, 0.0, 0.35), size_m=(1.6, 0.7, 0.7))
@@ -120,3 +125,35 @@ def test_a_low_tool_down_path_is_guessed_with_the_arm_clear_of_the_top_module(
     g = initial_guess(problem, Strategy.FOLLOW)
     assert np.max(g.ik_error_m) < 2e-3
     assert _shortfall_m(problem, g.X) <= TUNING.guess_collision_m
+
+
+def _line_with_start(heading_deg: float) -> PlanningProblem:
+    """A tool-down 2 m stroke along +x at 0.7 m, from a fixed base pose at ``heading_deg``
+    to the stroke, placed where the arm's nominal posture holds the first target."""
+    n = 101
+    p = np.column_stack([np.linspace(0.0, 2.0, n), np.zeros(n), np.full(n, 0.7)])
+    robot = load_robot("ur5e_mir100")
+    phi = np.radians(heading_deg)
+    base = p[0, :2] - rotate_xy(np.array([phi]), _nominal_offset_base(robot, p[:1, 2]))[0]
+    return PlanningProblem(np.linspace(0.0, 20.0, n), p, np.tile(TOOL_DOWN_XYZW, (n, 1)),
+                           robot=robot, max_solve_time_s=30.0,
+                           start=FixedStart(base_pose_world=(*base, float(phi))))
+
+
+@pytest.mark.parametrize("heading_deg", [-135.0, 180.0, 90.0])
+def test_a_fixed_start_across_the_path_is_guessed_on_its_own_side_and_plans(
+        heading_deg: float) -> None:
+    # Before the start's side decided the follow heading, the guess put the base on the
+    # path's other side: -135 ended at the iteration budget, 180 took 78 iterations and 90
+    # 93 after two failed guesses (now 28-36 iterations, the first guess).
+    problem = _line_with_start(heading_deg)
+    start_y = problem.start.base_pose_world[1]
+    guess = initial_guess(problem, Strategy.FOLLOW)
+    assert np.all(np.sign(guess.X[:, -2]) == np.sign(start_y))  # never crosses under the tool
+    assert plan(problem).success
+
+
+def test_the_start_side_vote_is_positive_for_a_base_right_of_the_heading() -> None:
+    problem = _line_with_start(0.0)  # the nominal posture reaches left: the base is at y < 0
+    assert _start_side_vote(problem, 0.0) > 0.3
+    assert _start_side_vote(problem, np.pi) < -0.3
