@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ctypes
 import logging
 import multiprocessing as mp
 import os
@@ -105,6 +106,22 @@ def report_progress(payload: dict[str, Any]) -> None:
         _job_conn.send(("progress", payload))
 
 
+def _release_free_memory() -> Callable[[], None]:
+    """glibc's ``malloc_trim(0)`` (a no-op elsewhere): between jobs a worker hands the heap's
+    free pages back to the OS. Without it a worker's RSS kept what its largest jobs and the
+    NLPs its cache had evicted once took (bench/SERVICE.md, "Memory")."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        trim = libc.malloc_trim
+    except (OSError, AttributeError):
+        return lambda: None
+
+    def release() -> None:
+        trim(0)
+
+    return release
+
+
 def _worker_main(conn: Any, warm: bool) -> None:
     global _job_conn
     # The server handles Ctrl-C and stops the pool; a worker must not die of the terminal's
@@ -117,6 +134,7 @@ def _worker_main(conn: Any, warm: bool) -> None:
     if warm:
         _warm_up()
     _job_conn = conn
+    release = _release_free_memory()
     while True:
         try:
             msg = conn.recv()
@@ -134,6 +152,8 @@ def _worker_main(conn: Any, warm: bool) -> None:
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
             conn.send(("error", f"could not send the result back: {exc!r}",
                        traceback.format_exc()))
+        del reply, msg, fn, args  # the job's data, before the heap is trimmed
+        release()
 
 
 class _Worker:

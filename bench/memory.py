@@ -5,12 +5,13 @@
 
 It starts its own ``mmplan serve`` (:mod:`bench.service`, default settings but for the
 workers) and posts ``--requests`` plan requests from ``--concurrency`` clients, few enough that
-nothing waits for a 503. The requests (seeded) are straight tool lines of 21 to 253 samples
-(30 sample counts, so the workers build and evict many NLPs: each caches 16), about one in
-five a warm re-plan naming a recent plan of its size in ``warm_start_plan_id``, and one in a
-hundred the seed's ellipse at 2400 samples (a long plan: coarse-to-fine, the largest arrays).
-The resident memory (VmRSS, /proc) of the server and of each worker is read before the first
-request and after every ``--checkpoint`` answers; each worker's peak (VmHWM) at the end.
+nothing waits for a 503. The requests (seeded) are straight tool lines of 11 to 59 samples
+(25 sample counts), half of them with collision avoidance off, so the workers build and evict
+many NLPs (50 structures; each worker caches 16); about one in five a warm re-plan naming a
+recent plan of its shape in ``warm_start_plan_id``; and one in 200 the seed's ellipse at 1600
+samples (coarse-to-fine: the largest arrays of the run). The resident memory (VmRSS, /proc)
+of the server and of each worker is read before the first request and after every
+``--checkpoint`` answers; each worker's peak (VmHWM) at the end.
 """
 
 from __future__ import annotations
@@ -32,13 +33,13 @@ import numpy as np
 from bench.load import memory, percentiles, worker_pids
 from bench.service import start_service, stop_service
 
-SIZES = tuple(21 + 8 * k for k in range(30))  # samples per request: 21 .. 253
-LONG_SAMPLES = 2400
+SIZES = tuple(11 + 2 * k for k in range(25))  # samples per request: 11 .. 59
+LONG_SAMPLES = 1600
 WARM_SHARE = 0.2
-LONG_EVERY = 100
+LONG_EVERY = 200
 
 
-def line_request(index: int, n_samples: int) -> dict[str, Any]:
+def line_request(index: int, n_samples: int, collision: bool) -> dict[str, Any]:
     """A reachable straight line (world frame, tool z along +y), 0.15 s between samples,
     a little different for every index."""
     rng = np.random.default_rng(index)
@@ -47,30 +48,34 @@ def line_request(index: int, n_samples: int) -> dict[str, Any]:
     t = np.linspace(0.0, 0.15 * (n_samples - 1), n_samples)
     p = start + (t / t[-1])[:, None] * (end - start)
     q = np.tile([0.0, 0.7071067811865476, 0.7071067811865476, 0.0], (n_samples, 1))
-    return {"trajectory": {"times": t.tolist(), "positions": p.tolist(),
-                           "orientations": q.tolist()}, "max_solve_time_s": 60}
+    body: dict[str, Any] = {"trajectory": {"times": t.tolist(), "positions": p.tolist(),
+                                           "orientations": q.tolist()}, "max_solve_time_s": 60}
+    if not collision:
+        body["collision"] = {"enabled": False}
+    return body
 
 
 def long_request() -> dict[str, Any]:
-    """The seed's ellipse at 2400 samples, cyclic (the largest request of the run)."""
+    """The seed's ellipse at 1600 samples, cyclic, collision avoidance off (the largest
+    request of the run)."""
     from solver.trajectories import ellipse
 
     t, p, o = ellipse(n_samples=LONG_SAMPLES)
     return {"trajectory": {"times": t.tolist(), "positions": p.tolist(),
                            "orientations": o.tolist()}, "cyclic": True,
-            "max_solve_time_s": 60}
+            "collision": {"enabled": False}, "max_solve_time_s": 60}
 
 
-def schedule(n_requests: int, seed: int = 0) -> list[tuple[str, int]]:
-    """(kind, samples) per request: kind "cold", "warm" or "long"."""
+def schedule(n_requests: int, seed: int = 0) -> list[tuple[str, int, bool]]:
+    """(kind, samples, collision) per request: kind "cold", "warm" or "long"."""
     rng = np.random.default_rng(seed)
     out = []
     for i in range(n_requests):
         if i % LONG_EVERY == LONG_EVERY - 1:
-            out.append(("long", LONG_SAMPLES))
+            out.append(("long", LONG_SAMPLES, False))
         else:
             kind = "warm" if rng.random() < WARM_SHARE else "cold"
-            out.append((kind, int(rng.choice(SIZES))))
+            out.append((kind, int(rng.choice(SIZES)), bool(rng.random() < 0.5)))
     return out
 
 
@@ -84,11 +89,11 @@ def _peak_mib(pid: int) -> float | None:
     return None
 
 
-async def _run(url: str, server_pid: int, plan: list[tuple[str, int]], concurrency: int,
+async def _run(url: str, server_pid: int, plan: list[tuple[str, int, bool]], concurrency: int,
                checkpoint: int, deadline: float) -> dict[str, Any]:
     answers: list[dict[str, Any]] = []
     rss: list[dict[str, Any]] = [{"answers": 0, **memory(server_pid)}]
-    last_plan_id: dict[int, str] = {}  # samples -> the most recent plan_id of that size
+    last_plan_id: dict[tuple[int, bool], str] = {}  # shape -> its most recent plan_id
     issued = 0
     headers = {"content-type": "application/json"}
     limits = httpx.Limits(max_connections=concurrency, keepalive_expiry=2.0)
@@ -98,9 +103,9 @@ async def _run(url: str, server_pid: int, plan: list[tuple[str, int]], concurren
         while issued < len(plan) and time.monotonic() < deadline:
             index = issued
             issued += 1
-            kind, n = plan[index]
-            body = long_request() if kind == "long" else line_request(index, n)
-            warm_id = last_plan_id.get(n) if kind == "warm" else None
+            kind, n, collision = plan[index]
+            body = long_request() if kind == "long" else line_request(index, n, collision)
+            warm_id = last_plan_id.get((n, collision)) if kind == "warm" else None
             if warm_id is not None:
                 body["warm_start_plan_id"] = warm_id
             t0 = time.perf_counter()
@@ -110,8 +115,9 @@ async def _run(url: str, server_pid: int, plan: list[tuple[str, int]], concurren
             except httpx.HTTPError as exc:
                 status, data = 0, {"status": repr(exc)}
             if status == 200 and data.get("plan_id"):
-                last_plan_id[n] = data["plan_id"]
-            answers.append({"i": index, "kind": kind, "samples": n, "http": status,
+                last_plan_id[(n, collision)] = data["plan_id"]
+            answers.append({"i": index, "kind": kind, "samples": n, "collision": collision,
+                            "http": status,
                             "status": data.get("status"),
                             "warm_started": bool(warm_id) and "warm-started" in str(
                                 data.get("message", "")),
