@@ -540,17 +540,13 @@ class Transcription:
         if not pairs.size:
             return ca.MX(self.n_w, self.n_w)
         c = 2.0 * lam_f * sym.jerk_wt * self._jerk_scale(sym.h, pairs)  # 1 x M
-        j = np.arange(self.n)
-        rows, cols, vals = [], [], []
-        for m, (k0, k1) in enumerate(pairs):
-            a0, a1 = self._u_start[k0] + j, self._u_start[k1] + j
-            lo, hi = np.minimum(a0, a1), np.maximum(a0, a1)
-            rows += [a0, a1, lo]
-            cols += [a0, a1, hi]
-            vals += [ca.repmat(c[m], self.n, 1), ca.repmat(c[m], self.n, 1),
-                     ca.repmat(-c[m], self.n, 1)]
-        r, col = np.concatenate(rows), np.concatenate(cols)
-        v = ca.vertcat(*vals)
+        C = ca.vec(ca.repmat(c, self.n, 1))  # pair by pair, joint by joint
+        j = np.arange(self.n)[None, :]
+        a0 = (self._u_start[pairs[:, 0]][:, None] + j).ravel()
+        a1 = (self._u_start[pairs[:, 1]][:, None] + j).ravel()
+        r = np.concatenate([a0, a1, np.minimum(a0, a1)])
+        col = np.concatenate([a0, a1, np.maximum(a0, a1)])
+        v = ca.vertcat(C, C, -C)
         key = col.astype(np.int64) * self.n_w + r
         uniq, inverse = np.unique(key, return_inverse=True)
         S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
