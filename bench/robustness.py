@@ -154,6 +154,13 @@ def has_reason(row: dict) -> bool:
     return bool(msg.strip() and (row.get("diagnostics") or "budget" in msg))
 
 
+def _start_class(row: dict) -> str:
+    """none, facing (a fixed start heading any way) or across (45-180 deg off the path)."""
+    if not row.get("fixed_start"):
+        return "none"
+    return "across" if (row.get("params") or {}).get("fixed_start_across") else "facing"
+
+
 def summarise(rows: list[dict]) -> dict:
     reach = [r for r in rows if r["expect"] == "reachable"]
     bad = [r for r in rows if r["expect"] == "unreachable"]
@@ -191,6 +198,11 @@ def summarise(rows: list[dict]) -> dict:
         k = by_mode.setdefault(r["orientation"], {"cases": 0, "solved": 0})
         k["cases"] += 1
         k["solved"] += int(r["solved"])
+    by_start: dict[str, dict] = {}
+    for r in reach:
+        k = by_start.setdefault(_start_class(r), {"cases": 0, "solved": 0})
+        k["cases"] += 1
+        k["solved"] += int(r["solved"])
     return {
         "cases": len(rows),
         "reachable_cases": len(reach),
@@ -223,6 +235,7 @@ def summarise(rows: list[dict]) -> dict:
         "by_sample_bucket": by_bucket,
         "by_kind": by_kind,
         "by_orientation_mode": by_mode,
+        "by_fixed_start": by_start,
         "total_solve_time_s": round(sum(r["solve_time_s"] for r in rows), 1),
     }
 

@@ -54,7 +54,10 @@ How reachability is ensured (the planner is not consulted; everything below is g
    shapes (coal: ``FIXED_START_CLEARANCE_M`` from the body and the floor,
    ``FIXED_START_SELF_CLEARANCE_M`` between links; more than the request's 2 cm, since the
    planner's spheres enclose the shapes); the IK's joint angles are given as the fixed start
-   joints for half of those.
+   joints for half of those. Half of the fixed starts face across the path: their heading is
+   45-180 degrees either way from the path's start tangent, so the base must turn or
+   manoeuvre while the arm holds the tool; the others face any way (a horizontal tool: the
+   way the nominal posture points it).
 
 Truly unreachable samples are put at least 0.35 m above the highest reachable tool height
 (above 2.3 m) or below the floor (the planner's own reach bound, shoulder height + 1.15 m =
@@ -837,6 +840,8 @@ def _scene_case(seed: int, kind: str, rng: np.random.Generator, n_samples: int |
 # spheres enclose those shapes (one with 1 cm from the shapes can already overlap its spheres).
 FIXED_START_CLEARANCE_M = 0.05
 FIXED_START_SELF_CLEARANCE_M = 0.03
+# Of the fixed starts, the share whose heading is across the path (see ``_fixed_start``).
+FIXED_START_ACROSS = 0.5
 
 
 @cache
@@ -864,10 +869,14 @@ def start_clear(robot: str, base_pose_world: np.ndarray, q_rad: np.ndarray) -> b
 
 
 def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.ndarray,
-                 mode: OrientationMode, tries: int = 40) -> tuple[FixedStart | None, dict]:
+                 mode: OrientationMode, tangent_rad: float, tries: int = 40
+                 ) -> tuple[FixedStart | None, dict]:
     """A start base pose near the first target (and joints reaching it for half of them) whose
     IK posture is inside the joint limits and clear of the robot itself; None if none is found
-    in ``tries`` draws, with the reason in the returned params."""
+    in ``tries`` draws, with the reason in the returned params. For FIXED_START_ACROSS of them
+    the heading is across the path: 45-180 degrees either way from its start tangent
+    (``tangent_rad``), so the base must turn or manoeuvre while the arm holds the tool."""
+    across = bool(rng.random() < FIXED_START_ACROSS)
     model, data, fid, spec = pin_model(robot)
     seeds = [np.array(spec.q_nominal_rad)] + [np.array(s) for s in spec.ik_seeds_rad]
     q_nom = np.array(spec.q_nominal_rad)
@@ -879,7 +888,9 @@ def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.nd
     in_collision = 0
     for _ in range(tries):
         phi = rng.uniform(-np.pi, np.pi)
-        if mode is not OrientationMode.FREE and abs(R0[2, 2]) < 0.9:
+        if across:
+            phi = tangent_rad + rng.choice([-1.0, 1.0]) * rng.uniform(np.pi / 4, np.pi)
+        elif mode is not OrientationMode.FREE and abs(R0[2, 2]) < 0.9:
             # A horizontal tool: face the base so the nominal posture points the tool its way.
             tool_yaw = math.atan2(R0[1, 2], R0[0, 2])
             phi = tool_yaw - math.pi / 2 + rng.normal(0.0, 0.3)
@@ -897,12 +908,23 @@ def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.nd
             with_q = bool(rng.random() < 0.5)
             start = FixedStart(base_pose_world=tuple(float(v) for v in base),
                                q_rad=tuple(float(v) for v in q) if with_q else None)
+            rel = math.remainder(phi - tangent_rad, 2 * math.pi)
             return start, {"fixed_start_distance_m": round(
-                float(np.linalg.norm(xy - p0[:2])), 3)}
+                float(np.linalg.norm(xy - p0[:2])), 3), "fixed_start_across": across,
+                "fixed_start_heading_to_path_deg": round(math.degrees(rel), 1)}
     why = "no IK solution found"
     if in_collision:
         why = f"no IK solution clear of the robot itself ({in_collision} in collision)"
     return None, {"fixed_start": f"{why}; planned without a fixed start"}
+
+
+def _start_tangent(pos: np.ndarray) -> float:
+    """Heading (rad) of the path's floor-plane direction at its start: towards the first
+    point 5 cm or more away (a path may start at rest, or straight up)."""
+    d = np.linalg.norm(pos[:, :2] - pos[0, :2], axis=1)
+    k = int(np.argmax(d >= 0.05)) if np.any(d >= 0.05) else len(pos) - 1
+    v = pos[k, :2] - pos[0, :2]
+    return float(math.atan2(v[1], v[0]))
 
 
 # ---- the generator ----------------------------------------------------------------------
@@ -996,7 +1018,7 @@ def generate_case(seed: int, *, kind: str | None = None, n_samples: int | None =
     quats = matrix_to_quat_xyzw(rot)
     start = None
     if want_start:
-        start, info = _fixed_start(rng, ROBOT, pos[0], rot[0], mode)
+        start, info = _fixed_start(rng, ROBOT, pos[0], rot[0], mode, _start_tangent(pos))
         params.update(info)
     oris = quats
     if mode is OrientationMode.FREE and rng.random() < 0.5:

@@ -80,3 +80,14 @@ def test_a_closed_table_path_in_full_mode_keeps_one_tool_yaw(seed: int) -> None:
     q = case.orientations_xyzw
     assert q is not None and case.orientation is OrientationMode.FULL
     assert np.allclose(np.abs(q @ q[0]), 1.0, atol=1e-9)
+
+
+def test_half_the_fixed_starts_face_across_the_path_and_still_reach_its_first_target() -> None:
+    cases = [generate_case(seed, fixed_start=True, n_samples=60) for seed in range(16)]
+    started = [c for c in cases if c.start is not None]
+    across = [c for c in started if c.params["fixed_start_across"]]
+    assert 0.25 * len(started) <= len(across) <= 0.75 * len(started)
+    for c in across:
+        assert 45.0 <= abs(c.params["fixed_start_heading_to_path_deg"]) <= 180.0
+        pose = np.array(c.start.base_pose_world)
+        assert np.hypot(*(pose[:2] - c.positions_world_m[0, :2])) <= 0.8
