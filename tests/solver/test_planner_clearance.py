@@ -102,16 +102,19 @@ def test_a_path_inside_an_obstacle_fails_at_once_naming_the_obstacle_and_times()
 
 
 def test_a_plan_in_collision_names_the_pair_and_when() -> None:
-    # A pillar the base cannot get past within its speed limits: every guess runs into it.
-    pillar = Obstacle(ObstacleShape.CYLINDER, (1.2, -0.9, 1.0), radius_m=0.3, height_m=2.0)
+    # A ball (r 8 cm) hung 25 cm above the stroke's middle (x = 1.2 m, t = 10 s): with the
+    # 150 mm nozzle held vertical the wrist passes where the ball is, whatever the base does.
+    # (A pillar beside the base's lane used to serve here, until the guesses got past it.)
     table = Obstacle(ObstacleShape.BOX, (1.2, 0.0, 0.35), size_m=(3.0, 0.8, 0.7))
-    problem = dataclasses.replace(_edge_print(Environment(obstacles=(table, pillar))),
+    ball = Obstacle(ObstacleShape.SPHERE, (1.2, -0.22, 0.97), radius_m=0.08)
+    problem = dataclasses.replace(_edge_print(Environment(obstacles=(table, ball))),
                                   max_solve_time_s=6.0)
     r = plan(problem)
     assert not r.success
     named = [d for d in r.diagnostics if d.kind in ("clearance", "binding_clearance")]
-    assert named and "obstacle" in named[0].message, r.message
-    assert named[0].t_s and named[0].value < 1e-2  # short of, or within 1 cm of, its margin
+    assert named and "obstacle 1" in named[0].message, r.message
+    assert named[0].value < 1e-2  # short of, or within 1 cm of, its margin
+    assert named[0].t_s and min(named[0].t_s) < 10.0 < max(named[0].t_s)
 
 
 def test_collision_off_plans_as_before_and_still_reports_its_clearance() -> None:
