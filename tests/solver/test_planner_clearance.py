@@ -114,7 +114,7 @@ def test_a_plan_in_collision_names_the_pair_and_when() -> None:
     named = [d for d in r.diagnostics if d.kind in ("clearance", "binding_clearance")]
     assert named and "obstacle 1" in named[0].message, r.message
     assert named[0].value < 1e-2  # short of, or within 1 cm of, its margin
-    assert named[0].t_s and min(named[0].t_s) < 10.0 < max(named[0].t_s)
+    assert named[0].t_s and 7.0 < min(named[0].t_s) <= 10.0 <= max(named[0].t_s) < 13.0
 
 
 def test_collision_off_plans_as_before_and_still_reports_its_clearance() -> None:
