@@ -26,6 +26,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from bench.robustness import git_state
 from evaluation.generate import generate_case
 from solver import PlanningProblem, plan
 from solver.problem import Collision
@@ -112,7 +113,9 @@ def main(argv: list[str] | None = None) -> int:
                                         + (argv if argv is not None else sys.argv[1:])),
                     "machine": {"platform": platform.platform(),
                                 "python": platform.python_version(), "cpus": os.cpu_count()},
-                    "repeats": args.repeats, "goal_ratio": GOAL_RATIO}
+                    "repeats": args.repeats, "goal_ratio": GOAL_RATIO,
+                    "git": git_state(),
+                    "compile": os.environ.get("MMPLAN_COMPILE", "background")}
     for group, requests in groups.items():
         rows = {}
         for name, problem in requests.items():

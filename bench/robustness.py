@@ -251,7 +251,7 @@ def _min_by_clearance_kind(rows: list[dict]) -> dict[str, dict]:
     return out
 
 
-def _git_state() -> dict:
+def git_state() -> dict:
     """The commit the run used and whether the planner's files differed from it."""
     import subprocess
 
@@ -323,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     progress = out.with_suffix(".jsonl")
     progress.write_text("")
     rows = []
-    git_at_start = _git_state()
+    git_at_start = git_state()
     t_run = time.perf_counter()
     for i, case in enumerate(cases):
         row = run_case(case, args.max_solve_time)
