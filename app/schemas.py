@@ -76,7 +76,7 @@ class WeightsIn(_Strict):
     jerk: NonNegative | None = Field(
         None, description="on the integral of |d qddot / dt|^2, the arm's acceleration change "
         "between successive samples (per (rad/s^3)^2 s; default 0: off). Calms accelerations "
-        "that flip sign from interval to interval (seed triangle at 0.01: 37 -> 23 flips)")
+        "that flip sign from interval to interval (seed triangle at 0.1: 31 -> 16 flips)")
 
 
 class TrackingIn(_Strict):

@@ -68,10 +68,11 @@ class Weights:
     # The change of the arm's accelerations between successive intervals, per (rad/s^3)^2 s:
     # int ||dqddot/dt||^2 dt with dqddot/dt = (qddot_k+1 - qddot_k) / h. Without it an arm
     # that cannot move more smoothly flips its accelerations every interval (chattering). Off
-    # by default: the seed paths no longer chatter (the triangle's longest run of flips is 4
-    # intervals, ellipse and infinity none); at 0.01 the triangle's 37 flips fall to 23 for
-    # 48 -> 56 iterations, at 1 to 13 for 116 iterations and twice the smoothness cost, and
-    # the hard saved case 088 no longer solved within its budget at 0.01.
+    # by default: the seed paths no longer chatter (the triangle's longest run of flips is 5
+    # intervals, at its corners; ellipse and infinity none). On the triangle 0.01 changes
+    # little (31 -> 27 flips), 0.1 halves them (16, 54 -> 65 iterations), 1 gives 15 for 107
+    # iterations and 1.5x the smoothness cost; the hard saved case 088 no longer solved
+    # within its budget at 0.01.
     jerk: float = 0.0
 
     def check(self) -> None:

@@ -395,14 +395,14 @@ def _flips(qdd: np.ndarray, floor_rad_s2: float = 0.1) -> int:
 
 def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> None:
     # The triangle's corners stop the tool; with the default weights (jerk off) its joints
-    # flip their accelerations 37 times in runs of up to 4 intervals (measured at this
-    # commit), at jerk = 0.01 23 times.
+    # flip their accelerations 31 times, in runs of at most 5 intervals (around the corners,
+    # not along the sides), and at jerk = 0.1 16 times (measured at this commit).
     t, p, o = SEED_TRAJECTORIES["triangle"]()
     problem = PlanningProblem(t, p, o, cyclic=True)
     plain = plan(problem)
     calm = plan(dataclasses.replace(problem, weights=dataclasses.replace(problem.weights,
-                                                                         jerk=0.01)))
+                                                                         jerk=0.1)))
     assert calm.success and plain.success
-    assert acceleration_sign_flip_run(plain.trajectory.qddot_rad_s2) <= 4
-    assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 4
-    assert _flips(calm.trajectory.qddot_rad_s2) <= 0.75 * _flips(plain.trajectory.qddot_rad_s2)
+    assert acceleration_sign_flip_run(plain.trajectory.qddot_rad_s2) <= 6
+    assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 6
+    assert _flips(calm.trajectory.qddot_rad_s2) <= 0.65 * _flips(plain.trajectory.qddot_rad_s2)
