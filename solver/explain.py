@@ -178,3 +178,42 @@ def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
         "is what the joint and base acceleration limits give; track the samples only "
         "(tracking.between_samples false), sample the corners more finely or slow down there",
         [float(x) for x in ts[:50]], float(need[k]), float(a_cap))
+
+
+# UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0. A plan that
+# passes closer than this says where (see plan_advisories).
+SINGULARITY_MARGIN = 0.15
+
+
+def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray,
+                    beyond_tolerance_t_s: tuple[float, ...]) -> list[Diagnostic]:
+    """What a returned plan tells its user beyond its success: the samples where it passes
+    near the wrist or elbow singularity (|sin q5|, |sin q3| below SINGULARITY_MARGIN) and the
+    instants between samples where the tool strays beyond the tolerance (``q_rad`` (N+1, n)
+    at the samples; ``beyond_tolerance_t_s`` from the plan's dense evaluation)."""
+    out: list[Diagnostic] = []
+    t = problem.t_s
+    for name, j in (("wrist", 4), ("elbow", 2)):
+        margin = np.abs(np.sin(q_rad[:, j]))
+        near = margin < SINGULARITY_MARGIN
+        if np.any(near):
+            ts = t[near]
+            out.append(Diagnostic(
+                f"near_{name}_singularity",
+                f"the {name} passes near its singularity (|sin q{j + 1}| down to "
+                f"{margin.min():.3f}, under {SINGULARITY_MARGIN}) at t = {ts[0]:.3f} .. "
+                f"{ts[-1]:.3f} s ({ts.size} samples): there a small tool motion takes a fast "
+                "joint motion (weights.singularity keeps away where the path allows)",
+                [float(x) for x in ts[:50]], float(margin.min()), SINGULARITY_MARGIN))
+    if beyond_tolerance_t_s:
+        ts = np.asarray(beyond_tolerance_t_s)
+        tol = problem.tracking
+        out.append(Diagnostic(
+            "between_samples",
+            f"between samples the tool strays beyond {tol.position_tolerance_m * 1e3:.1f} mm / "
+            f"{tol.orientation_tolerance_deg:g} deg of the request's interpolant at t = "
+            f"{ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} instants of the dense evaluation; "
+            "metrics.position_error_between_max_m says how far); tracking.between_samples "
+            "holds it there too where the limits allow", [float(x) for x in ts[:50]], None,
+            tol.position_tolerance_m))
+    return out

@@ -223,9 +223,10 @@ def _ee_world_batch(kin: RobotModel, q_rad: np.ndarray, base_pose_world: np.ndar
 
 
 def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states: np.ndarray
-                          ) -> tuple[float, float]:
+                          ) -> tuple[float, float, np.ndarray]:
     """Largest position (m) and orientation (deg) error of the end effector at dense states
-    (K, nx) at times ``t_dense``, against the request's interpolant (linear, slerp)."""
+    (K, nx) at times ``t_dense``, against the request's interpolant (linear, slerp), and the
+    instants (s) where either is beyond the request's tolerance."""
     from scipy.spatial.transform import Rotation, Slerp
 
     assert problem.orientation is not None
@@ -238,13 +239,17 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     tracked = problem.tracked_mask
     k = np.minimum(np.searchsorted(t, t_dense, side="right") - 1, t.size - 2)
     inside = tracked[k] & tracked[k + 1]
-    pos = float(np.max(np.linalg.norm(p_ee - p_ref, axis=1)[inside], initial=0.0))
-    if problem.orientation is OrientationMode.FREE:
-        return pos, 0.0
-    R_ref = Slerp(t, Rotation.from_matrix(problem.target_rotations()))(
-        np.clip(t_dense, t[0], t[-1])).as_matrix()
-    ori = orientation_errors_deg(R_ref, R_ee, problem.orientation)[inside]
-    return pos, float(np.max(ori, initial=0.0))
+    e_pos = np.where(inside, np.linalg.norm(p_ee - p_ref, axis=1), 0.0)
+    e_ori = np.zeros_like(e_pos)
+    if problem.orientation is not OrientationMode.FREE:
+        R_ref = Slerp(t, Rotation.from_matrix(problem.target_rotations()))(
+            np.clip(t_dense, t[0], t[-1])).as_matrix()
+        e_ori = np.where(inside, orientation_errors_deg(R_ref, R_ee, problem.orientation), 0.0)
+    tol = problem.tracking
+    # 5 % over the tolerance: a sample tracked right at it wobbles a little past between.
+    beyond = (e_pos > 1.05 * tol.position_tolerance_m) | (
+        e_ori > 1.05 * tol.orientation_tolerance_deg)
+    return float(np.max(e_pos, initial=0.0)), float(np.max(e_ori, initial=0.0)), t_dense[beyond]
 
 
 # Intervals per window of the dense evaluation: its arrays (8 instants an interval, every
@@ -261,6 +266,7 @@ class DenseMetrics:
     clearance_t_s: float | None
     position_error_between_max_m: float
     orientation_error_between_max_deg: float
+    beyond_tolerance_t_s: tuple[float, ...] = ()  # dense instants beyond the tolerance
 
 
 def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, bool]:
@@ -289,6 +295,7 @@ def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.nd
     rows = (q_rad, qdot_rad_s, qddot_rad_s2, base_pose_world, base_cmd)
     best = None
     pos = ori = 0.0
+    beyond: list[np.ndarray] = []
     for a in range(0, problem.n_intervals, window):
         b = min(a + window, problem.n_intervals)
         sub, tracks = _window(problem, a, b)
@@ -297,7 +304,11 @@ def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.nd
         if report.min_m is not None and (best is None or report.min_m < best.min_m):
             best = report
         if tracks:
-            p, o = between_sample_errors(sub, *dense_motion(sub.t_s, *part, DENSE_STEPS))
+            p, o, t_out = between_sample_errors(sub, *dense_motion(sub.t_s, *part,
+                                                                   DENSE_STEPS))
             pos, ori = max(pos, p), max(ori, o)
+            beyond.append(t_out)
+    t_beyond = np.unique(np.concatenate(beyond)) if beyond else np.zeros(0)
     return DenseMetrics(None if best is None else best.min_m, None if best is None else best.pair,
-                        None if best is None else best.t_s, pos, ori)
+                        None if best is None else best.t_s, pos, ori,
+                        tuple(float(x) for x in t_beyond))

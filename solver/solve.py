@@ -37,7 +37,12 @@ from solver.clearance import (
     worst_shortfall_m,
 )
 from solver.compiled import StageCompiler, default_compiler
-from solver.explain import binding_limits, failure_hints, unreachable_targets
+from solver.explain import (
+    binding_limits,
+    failure_hints,
+    plan_advisories,
+    unreachable_targets,
+)
 from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
 from solver.metrics import check_plan, compute_metrics, dense_metrics, ee_poses_world
 from solver.problem import Boundary, PlanningProblem
@@ -106,11 +111,12 @@ class _Run:
 
     def finish(self, result: PlanResult, warm_started: bool = False) -> PlanResult:
         notes = "".join(f" [{n}]" for n in self.notes)
-        traj = result.trajectory
+        traj, advised = result.trajectory, ()
         if traj is not None and self.dense and result.success:  # a failure's is not shown
-            traj = _with_dense_metrics(self.problem, traj)
+            traj, advised = _with_dense_metrics(self.problem, traj)
         return dataclasses.replace(
             result, trajectory=traj, message=result.message + notes,
+            diagnostics=result.diagnostics + advised,
             attempts=tuple(self.attempts),
             iterations=sum(a.iterations for a in self.attempts),
             guess_time_s=self.guess_time_s, build_time_s=self.budget.build_s,
@@ -421,9 +427,11 @@ def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
                       metrics), R_ee, clearance.shortfalls
 
 
-def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory) -> Trajectory:
+def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory
+                        ) -> tuple[Trajectory, tuple[Diagnostic, ...]]:
     """The returned plan's metrics from a dense evaluation of its exact motion (once a plan:
-    at 2400 samples it costs ~0.4 s): clearance and tracking between the samples."""
+    at 2400 samples it costs ~0.4 s): clearance and tracking between the samples; and what
+    the plan should tell its user (near singularities, beyond the tolerance between)."""
     d = dense_metrics(problem, traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2,
                       traj.base_pose_world, traj.base_cmd)
     metrics = dataclasses.replace(traj.metrics,
@@ -432,7 +440,8 @@ def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory) -> Trajector
                                       d.orientation_error_between_max_deg),
                                   clearance_min_m=d.clearance_min_m,
                                   clearance_pair=d.clearance_pair, clearance_t_s=d.clearance_t_s)
-    return dataclasses.replace(traj, metrics=metrics)
+    advised = plan_advisories(problem, traj.q_rad, d.beyond_tolerance_t_s)
+    return dataclasses.replace(traj, metrics=metrics), tuple(advised)
 
 
 def _result(problem: PlanningProblem, tr: Transcription, w: np.ndarray, status: Status,

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from solver import PlanningProblem
-from solver.explain import failure_hints
+from solver.explain import SINGULARITY_MARGIN, failure_hints, plan_advisories
 from solver.problem import Tracking, TrackingMode
+from solver.solve import plan
 from solver.trajectories import SEED_TRAJECTORIES
 
 
@@ -32,3 +34,30 @@ def test_the_triangles_sharp_corners_are_named_when_tracked_between_samples() ->
 def test_smooth_paths_or_sample_tracking_get_no_corner_hint(name: str, between: bool) -> None:
     assert not [d for d in failure_hints(_seed(name, between), None)
                 if d.kind == "reference_corner"]
+
+
+def test_a_returned_plan_says_where_it_is_near_a_singularity_and_strays_between_samples() -> None:
+    problem = _seed("triangle", False)
+    r = plan(problem)
+    assert r.success
+    kinds = {d.kind: d for d in r.diagnostics}
+    between = kinds["between_samples"]
+    # the instants named are where the dense evaluation is beyond 1 mm: the corners' spans
+    assert r.metrics.position_error_between_max_m > 2e-3 and between.t_s
+    near = kinds["near_wrist_singularity"]
+    assert near.value < SINGULARITY_MARGIN and near.t_s
+    q5 = np.interp(near.t_s, r.t_s, np.abs(np.sin(r.trajectory.q_rad[:, 4])))
+    assert np.all(q5 < SINGULARITY_MARGIN)
+
+
+def test_advisories_name_only_what_is_there() -> None:
+    problem = _seed("ellipse", False)
+    q = np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (problem.t_s.size, 1))  # |sin| 0.93 / 0.93
+    assert plan_advisories(problem, q, ()) == []
+    q[10:13, 4] = 0.05
+    (wrist,) = plan_advisories(problem, q, ())
+    assert wrist.kind == "near_wrist_singularity"
+    assert wrist.t_s == pytest.approx(problem.t_s[10:13].tolist())
+    (beyond,) = plan_advisories(problem, np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (100, 1)),
+                                (1.5, 1.6))
+    assert beyond.kind == "between_samples" and beyond.t_s == [1.5, 1.6]
