@@ -25,11 +25,11 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import queue
 import shutil
 import subprocess
 import tempfile
 import threading
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -49,7 +49,8 @@ class Compilation(str, Enum):
 
 
 def default_cache_dir() -> Path:
-    """``$MMPLAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/mmplan`` (``~/.cache/mmplan``)."""
+    """``$MMPLAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/mmplan/casadi-<version>``
+    (``~/.cache/mmplan/casadi-<version>``)."""
     if os.environ.get(ENV_CACHE):
         return Path(os.environ[ENV_CACHE])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
@@ -80,23 +81,32 @@ class CompilerSettings:
 
 
 class StageCompiler:
-    """Turns SX functions into compiled ones (see the module doc); one per process is enough."""
+    """Turns SX functions into compiled ones (see the module doc); one per process is enough.
+
+    Background compiles run one at a time on a daemon thread: a process that is done (the
+    CLI after its answer, a worker being stopped) exits without waiting for them; a library
+    it did not finish is compiled again by the next process that needs it.
+    """
 
     def __init__(self, settings: CompilerSettings | None = None) -> None:
         self.settings = settings or CompilerSettings.from_env()
-        self.cache_dir = self.settings.cache_dir or default_cache_dir()
+        self.cache_dir = (self.settings.cache_dir or default_cache_dir()).resolve()
         self._loaded: dict[str, ca.Function] = {}
-        self._pending: dict[str, Future[bool]] = {}
+        self._pending: set[str] = set()  # digests queued or compiling
+        self._queue: queue.Queue[tuple[str, Path, Path]] = queue.Queue()
         self._lock = threading.Lock()
-        self._pool: ThreadPoolExecutor | None = None
+        self._idle = threading.Condition(self._lock)
+        self._thread: threading.Thread | None = None
         self._broken: str | None = None  # why compiling is off for this process
         self.compiled_count = 0  # libraries this process compiled (not found in the cache)
 
     @property
     def enabled(self) -> bool:
+        """Whether functions are compiled at all (the mode, and no failure so far)."""
         return self.settings.mode is not Compilation.OFF and self._broken is None
 
     def digest(self, f: ca.Function) -> str:
+        """The cache key of ``f``: its serialized graph, the compiler, flags, CasADi."""
         h = hashlib.sha256(f.serialize().encode())
         h.update(" ".join((self.settings.cc, *self.settings.flags, ca.__version__)).encode())
         return h.hexdigest()[:24]
@@ -111,32 +121,45 @@ class StageCompiler:
         if loaded is not None:
             return loaded
         with self._lock:
-            if key in self._pending and not self._pending[key].done():
+            if key in self._pending:
                 return f
         source = self._generate(f, key)
+        if source is None:
+            return f
+        library = self._library(f.name(), key)
         if self.settings.mode is Compilation.SYNC:
-            self._compile(source, self._library(f.name(), key))
+            self._compile(source, library)
             return self._load(f.name(), key) or f
         with self._lock:
-            if self._pool is None:
-                self._pool = ThreadPoolExecutor(1, thread_name_prefix="mmplan-cc")
-            self._pending[key] = self._pool.submit(self._compile, source,
-                                                   self._library(f.name(), key))
+            self._pending.add(key)
+            self._queue.put((key, source, library))
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._work, name="mmplan-cc",
+                                                daemon=True)
+                self._thread.start()
         return f
 
     def ready(self, keys: list[tuple[str, str]]) -> bool:
         """Whether every function of ``keys`` (name, digest) would now come back compiled."""
-        return self.enabled and all(k in self._loaded or self._library(name, k).exists()
-                                    for name, k in keys)
+        return self.enabled and bool(keys) and all(
+            k in self._loaded or self._library(name, k).exists() for name, k in keys)
 
     def wait(self) -> None:
         """Block until the background compiler has no work left (tests, benchmarks)."""
-        with self._lock:
-            futures = list(self._pending.values())
-        for fut in futures:
-            fut.result()
+        with self._idle:
+            self._idle.wait_for(lambda: not self._pending)
 
     # ---- internals ----------------------------------------------------------------------
+    def _work(self) -> None:
+        while True:
+            key, source, library = self._queue.get()
+            try:
+                self._compile(source, library)
+            finally:
+                with self._idle:
+                    self._pending.discard(key)
+                    self._idle.notify_all()
+
     def _library(self, name: str, key: str) -> Path:
         return self.cache_dir / f"{name}_{key}.so"
 
@@ -155,34 +178,47 @@ class StageCompiler:
         self._loaded[key] = fn
         return fn
 
-    def _generate(self, f: ca.Function, key: str) -> Path:
-        """Write f's C source (in the caller's thread: CasADi is not thread-safe)."""
-        self.cache_dir.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f"{f.name()}_{key}_", dir=self.cache_dir))
-        cwd = os.getcwd()
-        try:  # generate() writes into the working directory only
-            os.chdir(tmp)
-            f.generate(f"{f.name()}.c")
-        finally:
-            os.chdir(cwd)
-        return tmp / f"{f.name()}.c"
+    def _generate(self, f: ca.Function, key: str) -> Path | None:
+        """Write f's C source into a fresh directory of the cache (in the caller's thread:
+        CasADi is not thread-safe); None, and compiling off, when that cannot be done."""
+        tmp: Path | None = None
+        try:
+            self.cache_dir.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(prefix=f"{f.name()}_{key}_", dir=self.cache_dir))
+            gen = ca.CodeGenerator(f"{f.name()}.c")
+            gen.add(f)
+            gen.generate(f"{tmp}{os.sep}")
+            return tmp / f"{f.name()}.c"
+        except (OSError, RuntimeError) as exc:
+            self._disable(f"cannot write C source into {self.cache_dir}: {exc}")
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
+            return None
 
     def _compile(self, source: Path, library: Path) -> bool:
         """Compile one source into ``library`` (atomically: a reader never sees half a file)."""
-        cmd = [self.settings.cc, *self.settings.flags, "-fPIC", "-shared", str(source), "-o",
-               str(source.with_suffix(".so"))]
         try:
+            if self._broken is not None:  # an earlier compile failed: skip the queue
+                return False
+            cmd = [self.settings.cc, *self.settings.flags, "-fPIC", "-shared", str(source),
+                   "-o", str(source.with_suffix(".so"))]
             subprocess.run(cmd, check=True, capture_output=True, timeout=self.settings.timeout_s)
             os.replace(source.with_suffix(".so"), library)
             self.compiled_count += 1
             return True
         except (OSError, subprocess.SubprocessError) as exc:
             err = getattr(exc, "stderr", b"") or b""
-            self._broken = f"{' '.join(cmd[:2])} failed: {exc} {err.decode(errors='replace')[:200]}"
-            log.warning("stage functions stay uncompiled: %s", self._broken)
+            self._disable(f"{self.settings.cc} failed: {exc} "
+                          f"{err.decode(errors='replace')[:200]}")
             return False
         finally:
             shutil.rmtree(source.parent, ignore_errors=True)
+
+    def _disable(self, why: str) -> None:
+        """Compiling off for this process, with one warning."""
+        if self._broken is None:
+            self._broken = why
+            log.warning("stage functions stay uncompiled: %s", why)
 
 
 _DEFAULT: StageCompiler | None = None

@@ -234,6 +234,7 @@ class Transcription:
     def _stage(self, f: ca.Function) -> ca.Function:
         """A stage function as it will be evaluated: compiled when the compiler has it."""
         if self._compiler is None or not self._compiler.enabled:
+            self.compiled = False
             return f
         key = self._compiler.digest(f)
         self.stage_keys.append((f.name(), key))

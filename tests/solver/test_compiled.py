@@ -95,3 +95,14 @@ def test_the_environment_chooses_the_mode(monkeypatch):
     assert CompilerSettings.from_env().mode is Compilation.SYNC
     monkeypatch.setenv("MMPLAN_COMPILE", "bogus")
     assert CompilerSettings.from_env().mode is Compilation.OFF
+
+
+def test_an_unwritable_cache_leaves_plans_uncompiled_and_warns_once(ellipse, tmp_path, caplog):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    compiler = _compiler(Compilation.BACKGROUND, blocker / "cache")
+    planner = Planner(compiler=compiler)
+    with caplog.at_level(logging.WARNING, logger="solver.compiled"):
+        assert planner.plan(replace(ellipse, collision=Collision(enabled=False))).success
+    assert not compiler.enabled and not _built(planner).tr.compiled
+    assert sum("uncompiled" in r.getMessage() for r in caplog.records) == 1
