@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.problem import PlanningProblem
+from solver.metrics import DenseMetrics
+from solver.problem import PlanningProblem, TrackingMode
 from solver.result import Diagnostic
 
 
@@ -150,7 +151,8 @@ def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
     reach): a hint at why a solve failed, not a proof.
     """
     t, p = problem.t_s, problem.positions_world_m
-    if not problem.tracking.between_samples or t.size < 3:
+    tracking = problem.tracking
+    if not (tracking.between_samples and tracking.mode is TrackingMode.EXACT) or t.size < 3:
         return None
     lim = problem.limits
     assert lim is not None
@@ -185,35 +187,44 @@ def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
 SINGULARITY_MARGIN = 0.15
 
 
-def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray,
-                    beyond_tolerance_t_s: tuple[float, ...]) -> list[Diagnostic]:
+def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMetrics
+                    ) -> list[Diagnostic]:
     """What a returned plan tells its user beyond its success: the samples where it passes
-    near the wrist or elbow singularity (|sin q5|, |sin q3| below SINGULARITY_MARGIN) and the
-    instants between samples where the tool strays beyond the tolerance (``q_rad`` (N+1, n)
-    at the samples; ``beyond_tolerance_t_s`` from the plan's dense evaluation)."""
+    near the wrist or elbow singularity (|sin q5|, |sin q3| below SINGULARITY_MARGIN; ``q_rad``
+    (N+1, n) at the samples) and the instants between samples where the tool strays beyond
+    the tolerance (from the plan's dense evaluation, ``dense``)."""
+    out = _singularity_advisories(problem.t_s, q_rad)
+    if dense.beyond_tolerance_count:
+        tol = problem.tracking
+        advice = ("" if tol.between_samples else "; tracking.between_samples holds the "
+                  "tolerance there too where the limits allow")
+        out.append(Diagnostic(
+            "beyond_tolerance_between_samples",
+            f"between samples the tool strays up to "
+            f"{dense.position_error_between_max_m * 1e3:.1f} mm / "
+            f"{dense.orientation_error_between_max_deg:.2f} deg from the request's interpolant,"
+            f" beyond {tol.position_tolerance_m * 1e3:.1f} mm / "
+            f"{tol.orientation_tolerance_deg:g} deg, at {dense.beyond_tolerance_count} instants"
+            f" of the dense evaluation, the first at t = {dense.beyond_tolerance_t_s[0]:.3f} s "
+            f"and the last at {dense.beyond_tolerance_last_t_s:.3f} s{advice}",
+            list(dense.beyond_tolerance_t_s), dense.position_error_between_max_m,
+            tol.position_tolerance_m))
+    return out
+
+
+def _singularity_advisories(t_s: np.ndarray, q_rad: np.ndarray) -> list[Diagnostic]:
     out: list[Diagnostic] = []
-    t = problem.t_s
     for name, j in (("wrist", 4), ("elbow", 2)):
         margin = np.abs(np.sin(q_rad[:, j]))
         near = margin < SINGULARITY_MARGIN
         if np.any(near):
-            ts = t[near]
+            ts = t_s[near]
             out.append(Diagnostic(
                 f"near_{name}_singularity",
                 f"the {name} passes near its singularity (|sin q{j + 1}| down to "
-                f"{margin.min():.3f}, under {SINGULARITY_MARGIN}) at t = {ts[0]:.3f} .. "
-                f"{ts[-1]:.3f} s ({ts.size} samples): there a small tool motion takes a fast "
-                "joint motion (weights.singularity keeps away where the path allows)",
-                [float(x) for x in ts[:50]], float(margin.min()), SINGULARITY_MARGIN))
-    if beyond_tolerance_t_s:
-        ts = np.asarray(beyond_tolerance_t_s)
-        tol = problem.tracking
-        out.append(Diagnostic(
-            "between_samples",
-            f"between samples the tool strays beyond {tol.position_tolerance_m * 1e3:.1f} mm / "
-            f"{tol.orientation_tolerance_deg:g} deg of the request's interpolant at t = "
-            f"{ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} instants of the dense evaluation; "
-            "metrics.position_error_between_max_m says how far); tracking.between_samples "
-            "holds it there too where the limits allow", [float(x) for x in ts[:50]], None,
-            tol.position_tolerance_m))
+                f"{margin.min():.3f}, under {SINGULARITY_MARGIN}) at {ts.size} samples, the "
+                f"first at t = {ts[0]:.3f} s and the last at {ts[-1]:.3f} s: there a small "
+                "tool motion takes a fast joint motion (weights.singularity keeps away where "
+                "the path allows)", [float(x) for x in ts[:50]], float(margin.min()),
+                SINGULARITY_MARGIN))
     return out

@@ -70,6 +70,8 @@ _TOOL_SIDE_MIN = 0.3
 # One base path is clearer than its mirror if its body reaches this much less (m per sample,
 # on average) into the obstacles.
 _SIDE_PENETRATION_M = 1e-3
+# A fixed start this far (m) to one side of the path's first point decides the side.
+_START_SIDE_MIN_M = 0.05
 # Tool-down postures of a UR arm (every robot in robots/spec.py carries one), the wrist over
 # the tool and the upper arm raised: low targets beside the MiR from these keep the arm out of
 # the top module where the nominal posture's upper arm points into it (lane cases 015, 023:
@@ -152,10 +154,12 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
         - _penetration_m(problem, theta, xy - rotate_xy(theta, offset_base)))
     if abs(clear_vote) > _SIDE_PENETRATION_M * len(t):
         vote = clear_vote  # the side where the base stays out of the obstacles
-    elif abs(side_vote) > 1e-3 * len(t):
-        vote = side_vote
-    elif abs(start_vote := _start_side_vote(problem, theta[0])) > 0.05:
+    elif _tool_decides(forward_side) and abs(side_vote) > 1e-3 * len(t):
+        vote = side_vote  # the side the tool points from (a wall, a tilted nozzle)
+    elif abs(start_vote := _start_side_vote(problem, theta[0])) > _START_SIDE_MIN_M:
         vote = start_vote  # the side a fixed start stands on: the base need not cross over
+    elif abs(side_vote) > 1e-3 * len(t):
+        vote = side_vote  # a nearly vertical tool's slight lean
     else:
         lengths = [float(np.sum(np.linalg.norm(np.diff(xy - rotate_xy(th, offset_base), axis=0),
                                                axis=1))) for th in (theta, theta + np.pi)]

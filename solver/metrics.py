@@ -246,12 +246,14 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
             np.clip(t_dense, t[0], t[-1])).as_matrix()
         e_ori = np.where(inside, orientation_errors_deg(R_ref, R_ee, problem.orientation), 0.0)
     tol = problem.tracking
-    # 5 % over the tolerance: a sample tracked right at it wobbles a little past between.
-    beyond = (e_pos > 1.05 * tol.position_tolerance_m) | (
-        e_ori > 1.05 * tol.orientation_tolerance_deg)
+    beyond = (e_pos > BEYOND_TOLERANCE * tol.position_tolerance_m) | (
+        e_ori > BEYOND_TOLERANCE * tol.orientation_tolerance_deg)
     return float(np.max(e_pos, initial=0.0)), float(np.max(e_ori, initial=0.0)), t_dense[beyond]
 
 
+# A sample tracked right at the tolerance wobbles a little past it between samples: only 5 %
+# beyond counts as straying.
+BEYOND_TOLERANCE = 1.05
 # Intervals per window of the dense evaluation: its arrays (8 instants an interval, every
 # clearance row) then take ~20 MB whatever the sample count (205 MB at once at 12000 samples).
 DENSE_WINDOW_INTERVALS = 1000
@@ -266,7 +268,10 @@ class DenseMetrics:
     clearance_t_s: float | None
     position_error_between_max_m: float
     orientation_error_between_max_deg: float
-    beyond_tolerance_t_s: tuple[float, ...] = ()  # dense instants beyond the tolerance
+    # Dense instants between samples beyond the tolerance: how many, the first 50, the last.
+    beyond_tolerance_count: int = 0
+    beyond_tolerance_t_s: tuple[float, ...] = ()
+    beyond_tolerance_last_t_s: float | None = None
 
 
 def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, bool]:
@@ -295,7 +300,7 @@ def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.nd
     rows = (q_rad, qdot_rad_s, qddot_rad_s2, base_pose_world, base_cmd)
     best = None
     pos = ori = 0.0
-    beyond: list[np.ndarray] = []
+    count, first, last = 0, [], None  # instants beyond the tolerance
     for a in range(0, problem.n_intervals, window):
         b = min(a + window, problem.n_intervals)
         sub, tracks = _window(problem, a, b)
@@ -307,8 +312,8 @@ def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.nd
             p, o, t_out = between_sample_errors(sub, *dense_motion(sub.t_s, *part,
                                                                    DENSE_STEPS))
             pos, ori = max(pos, p), max(ori, o)
-            beyond.append(t_out)
-    t_beyond = np.unique(np.concatenate(beyond)) if beyond else np.zeros(0)
+            count += t_out.size
+            first.extend(float(x) for x in t_out[:max(0, 50 - len(first))])
+            last = float(t_out[-1]) if t_out.size else last
     return DenseMetrics(None if best is None else best.min_m, None if best is None else best.pair,
-                        None if best is None else best.t_s, pos, ori,
-                        tuple(float(x) for x in t_beyond))
+                        None if best is None else best.t_s, pos, ori, count, tuple(first), last)

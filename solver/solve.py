@@ -440,7 +440,7 @@ def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory
                                       d.orientation_error_between_max_deg),
                                   clearance_min_m=d.clearance_min_m,
                                   clearance_pair=d.clearance_pair, clearance_t_s=d.clearance_t_s)
-    advised = plan_advisories(problem, traj.q_rad, d.beyond_tolerance_t_s)
+    advised = plan_advisories(problem, traj.q_rad, d)
     return dataclasses.replace(traj, metrics=metrics), tuple(advised)
 
 

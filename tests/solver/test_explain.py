@@ -7,6 +7,7 @@ import pytest
 
 from solver import PlanningProblem
 from solver.explain import SINGULARITY_MARGIN, failure_hints, plan_advisories
+from solver.metrics import DenseMetrics
 from solver.problem import Tracking, TrackingMode
 from solver.solve import plan
 from solver.trajectories import SEED_TRAJECTORIES
@@ -41,23 +42,37 @@ def test_a_returned_plan_says_where_it_is_near_a_singularity_and_strays_between_
     r = plan(problem)
     assert r.success
     kinds = {d.kind: d for d in r.diagnostics}
-    between = kinds["between_samples"]
+    beyond = kinds["beyond_tolerance_between_samples"]
     # the instants named are where the dense evaluation is beyond 1 mm: the corners' spans
-    assert r.metrics.position_error_between_max_m > 2e-3 and between.t_s
+    assert beyond.value == r.metrics.position_error_between_max_m > 2e-3 and beyond.t_s
+    assert "tracking.between_samples" in beyond.message
     near = kinds["near_wrist_singularity"]
     assert near.value < SINGULARITY_MARGIN and near.t_s
     q5 = np.interp(near.t_s, r.t_s, np.abs(np.sin(r.trajectory.q_rad[:, 4])))
     assert np.all(q5 < SINGULARITY_MARGIN)
 
 
+def _dense(count: int = 0, first: tuple[float, ...] = (), last: float | None = None
+           ) -> DenseMetrics:
+    return DenseMetrics(None, None, None, 2e-3, 0.1, count, first, last)
+
+
 def test_advisories_name_only_what_is_there() -> None:
     problem = _seed("ellipse", False)
     q = np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (problem.t_s.size, 1))  # |sin| 0.93 / 0.93
-    assert plan_advisories(problem, q, ()) == []
+    assert plan_advisories(problem, q, _dense()) == []
     q[10:13, 4] = 0.05
-    (wrist,) = plan_advisories(problem, q, ())
+    (wrist,) = plan_advisories(problem, q, _dense())
     assert wrist.kind == "near_wrist_singularity"
     assert wrist.t_s == pytest.approx(problem.t_s[10:13].tolist())
     (beyond,) = plan_advisories(problem, np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (100, 1)),
-                                (1.5, 1.6))
-    assert beyond.kind == "between_samples" and beyond.t_s == [1.5, 1.6]
+                                _dense(3, (1.5, 1.6, 7.0), 7.0))
+    assert beyond.kind == "beyond_tolerance_between_samples" and beyond.t_s == [1.5, 1.6, 7.0]
+    assert "3 instants" in beyond.message and "7.000" in beyond.message
+
+
+def test_the_corner_hint_is_for_exact_tracking_between_samples_only() -> None:
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+    weighted = PlanningProblem(t, p, o, cyclic=True,
+                               tracking=Tracking(TrackingMode.WEIGHTED, between_samples=True))
+    assert not [d for d in failure_hints(weighted, None) if d.kind == "reference_corner"]
