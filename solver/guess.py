@@ -41,6 +41,7 @@ module). A shorter path whose guesses all fail gets the same treatment as a last
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -658,6 +659,11 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
             break
     assert best is not None
     _, Z, pos_err = best
+    if fixed[0, 0] and not fixed[0, 3] and pos_err[0] > _IK_GOOD_M \
+            and time.perf_counter() < deadline:
+        q0 = _start_posture(problem, Z[0, :3])
+        if q0 is not None:
+            Z, pos_err = _from_start_posture(problem, Z, pos_err, fixed, q0, deadline)
     if np.max(np.abs(np.diff(Z[:, 3:], axis=0))) > _JOINT_JUMP_RAD and \
             time.perf_counter() < deadline:
         # A branch flip between neighbours (a wrist turning over near a singular posture):
@@ -686,6 +692,65 @@ def _arm_shortfall_m(problem: PlanningProblem, Z: np.ndarray) -> float:
     n = Z.shape[1] - 3
     states = np.column_stack([Z[:, 3:], np.zeros((Z.shape[0], n)), Z[:, :3]])
     return worst_shortfall_m(model, problem, states)
+
+
+def _start_posture(problem: PlanningProblem, base_pose_world: np.ndarray,
+                   iterations: int = 100) -> np.ndarray | None:
+    """Arm joints (rad) reaching the first target from a fixed start base pose (the base
+    held), by Levenberg-Marquardt from every seed, the solution clearest of the robot kept;
+    None if no seed reaches it. The path-wide IKs anchor each step to their seed, and from a
+    start folded close to its target (000-helix, 0.32 m away) they stall 5-18 cm short."""
+    lim = problem.limits
+    assert lim is not None and problem.orientation is not None
+    ik = _IKEvaluator(_ik_function(problem.robot, problem.orientation, 1), 1,
+                      problem.positions_world_m[:1],
+                      problem.target_rotations()[0].ravel(order="F")[None, :])
+    q_lo = np.asarray(lim.q_min_rad) + 1e-3
+    q_hi = np.asarray(lim.q_max_rad) - 1e-3
+    found: list[tuple[float, np.ndarray]] = []
+    for seed in _ik_seeds(problem):
+        q = np.clip(np.asarray(seed, dtype=float), q_lo, q_hi)
+        lam = 1e-2
+        for _ in range(iterations):
+            r1, J1 = ik(np.concatenate([base_pose_world, q])[None, :])
+            r, J = r1[0], J1[0][:, 3:]
+            dq = -np.linalg.solve(J.T @ J + lam * np.eye(q.size), J.T @ r)
+            q_new = np.clip(q + dq, q_lo, q_hi)
+            r_new, _ = ik(np.concatenate([base_pose_world, q_new])[None, :])
+            if float(r_new[0] @ r_new[0]) < float(r @ r):
+                q, lam = q_new, max(lam / 3.0, 1e-6)
+            else:
+                lam *= 4.0
+        r1, _ = ik(np.concatenate([base_pose_world, q])[None, :])
+        if float(np.linalg.norm(r1[0, :3])) < _IK_GOOD_M:
+            Zs = np.tile(np.concatenate([base_pose_world, q]), (2, 1))
+            found.append((_arm_shortfall_m(_first_two(problem), Zs), q))
+    return min(found, key=lambda f: f[0])[1] if found else None
+
+
+def _first_two(problem: PlanningProblem) -> PlanningProblem:
+    """The problem's first target twice: a clearance check of one posture."""
+    return dataclasses.replace(problem, t_s=problem.t_s[:2],
+                               positions_world_m=problem.positions_world_m[[0, 0]],
+                               orientations_xyzw=None if problem.orientations_xyzw is None
+                               else problem.orientations_xyzw[[0, 0]], cyclic=False,
+                               tracked=None, start=None)
+
+
+def _from_start_posture(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray,
+                        fixed: np.ndarray, q0_rad: np.ndarray, deadline: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The guess from a start posture ``q0_rad`` that reaches the first target where the
+    batched guess does not: that posture at the start, then sample after sample from it;
+    kept if it misses by less than the batched guess."""
+    Zc = Z.copy()
+    Zc[0, 3:] = q0_rad
+    held = fixed.copy()
+    held[0, 3:] = True
+    Zc, err = _sequential_ik(problem, Zc, held, deadline)
+    if float(np.max(err)) < float(np.max(pos_err)):
+        return Zc, err
+    return Z, pos_err
 
 
 def _with_rates(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray) -> Guess:

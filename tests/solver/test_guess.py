@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from evaluation.generate import generate_cases
 from robots.frames import rotate_xy
 from robots.model import load_robot
 from solver.clearance import clearance_model, measured_key, worst_shortfall_m
@@ -157,3 +158,14 @@ def test_the_start_side_vote_is_positive_for_a_base_right_of_the_heading() -> No
     problem = _line_with_start(0.0)  # the nominal posture reaches left: the base is at y < 0
     assert _start_side_vote(problem, 0.0) > 0.3
     assert _start_side_vote(problem, np.pi) < -0.3
+
+
+def test_a_fixed_start_folded_close_to_its_first_target_is_reached_by_the_guess() -> None:
+    # Robustness case 000: a helix from a base 0.32 m from its first target, facing 47 deg
+    # across the path; the path-wide IKs stalled 5-18 cm short at t = 0 from every seed and
+    # the plan ended at its iteration budget (it now solves in 92 iterations).
+    problem = generate_cases(1)[0].problem()
+    assert problem.start is not None and problem.start.q_rad is None
+    guess = initial_guess(problem, Strategy.FOLLOW)
+    assert guess.ik_error_m[0] < 2e-3
+    np.testing.assert_allclose(guess.X[0, -3:], problem.start.base_pose_world, atol=1e-9)
