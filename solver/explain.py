@@ -69,7 +69,6 @@ def binding_limits(problem: PlanningProblem, qd: np.ndarray, qdd: np.ndarray,
     return out
 
 
-
 def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[Diagnostic]:
     """Hints at why a solve failed: reference speeds beyond the robot, IK misses."""
     out: list[Diagnostic] = []
@@ -102,8 +101,7 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
         h = np.diff(t)
         vel = np.diff(p, axis=0) / h[:, None]
         acc = np.linalg.norm(np.diff(vel, axis=0), axis=1) / (0.5 * (h[:-1] + h[1:]))
-        a_cap = (lim.v_accel_max_m_s2 + kin.reach_bound_m()
-                 * float(np.max(lim.qddot_max_rad_s2)) * 2.0)
+        a_cap = _tool_accel_m_s2(problem, arm_factor=2.0)
         bad = acc > a_cap
         if np.any(bad):
             k = int(np.argmax(acc))
@@ -138,6 +136,13 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
     return out
 
 
+def _tool_accel_m_s2(problem: PlanningProblem, arm_factor: float = 1.0) -> float:
+    """A rough bound on the tool's acceleration (m/s^2): the base's limit plus the fastest
+    joint's at the arm's reach, that part times ``arm_factor`` (2: generous)."""
+    lim = problem.limits
+    assert lim is not None
+    return float(lim.v_accel_max_m_s2 + problem.robot.reach_bound_m()
+                 * float(np.max(lim.qddot_max_rad_s2)) * arm_factor)
 
 
 def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
@@ -164,8 +169,7 @@ def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
         t_c, tracked = t[1:-1], problem.tracked_mask[1:-1]
     dv = np.linalg.norm(np.diff(vel, axis=0), axis=1)
     need = np.where(tracked, dv ** 2 / (8.0 * problem.tracking.position_tolerance_m), 0.0)
-    a_cap = (lim.v_accel_max_m_s2
-             + problem.robot.reach_bound_m() * float(np.max(lim.qddot_max_rad_s2)))
+    a_cap = _tool_accel_m_s2(problem)
     bad = need > a_cap
     if not np.any(bad):
         return None

@@ -108,6 +108,20 @@ def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
                      np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / reach)])
 
 
+def _sparse_sum(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray,
+                values: ca.MX) -> ca.MX:
+    """The sparse matrix with ``values[i]`` at (``rows[i]``, ``cols[i]``), entries met more
+    than once summed: its nonzeros in column-major order, as CasADi keeps them."""
+    key = cols.astype(np.int64) * n_rows + rows
+    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    sp = ca.Sparsity.triplet(n_rows, n_cols, rows[first].tolist(), cols[first].tolist())
+    if uniq.size == key.size:
+        return ca.MX(sp, values[np.argsort(key, kind="stable").tolist()])
+    S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
+                                  list(range(key.size))), 1.0)
+    return ca.MX(sp, ca.mtimes(S, values))
+
+
 @dataclass(frozen=True)
 class StructureKey:
     """What decides the NLP's structure; requests that share it share one built solver."""
@@ -547,14 +561,7 @@ class Transcription:
         a1 = (self._u_start[pairs[:, 1]][:, None] + j).ravel()
         r = np.concatenate([a0, a1, np.minimum(a0, a1)])
         col = np.concatenate([a0, a1, np.maximum(a0, a1)])
-        v = ca.vertcat(C, C, -C)
-        key = col.astype(np.int64) * self.n_w + r
-        uniq, inverse = np.unique(key, return_inverse=True)
-        S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
-                                      list(range(key.size))), 1.0)
-        sp = ca.Sparsity.triplet(self.n_w, self.n_w, (uniq % self.n_w).tolist(),
-                                 (uniq // self.n_w).tolist())
-        return ca.MX(sp, ca.mtimes(S, v))
+        return _sparse_sum(self.n_w, self.n_w, r, col, ca.vertcat(C, C, -C))
 
     def _jacobian(self, s: _StageSymbols, sym: _NLPSymbols, g_all: ca.MX) -> ca.Function:
         """(row, column, value) per entry, values in one vector, then in column-major order."""
@@ -600,20 +607,9 @@ class Transcription:
             vals.append(ca.MX(ca.DM(const_v)))
         row = np.concatenate(rows)
         col = np.concatenate(cols)
-        v = ca.vertcat(*vals)
-        # Column-major order of the entries; an entry met twice is summed (with one interval, a
-        # cyclic path's U_0 - U_{N-1} meets U_0 twice).
-        key = col.astype(np.int64) * self.n_g + row
-        uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-        sp_J = ca.Sparsity.triplet(self.n_g, self.n_w, row[first].tolist(),
-                                   col[first].tolist())
-        if uniq.size == key.size:
-            J_nz = v[np.argsort(key, kind="stable").tolist()]
-        else:
-            S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
-                                          list(range(key.size))), 1.0)
-            J_nz = ca.mtimes(S, v)
-        return ca.Function("nlp_jac_g", [sym.w, sym.p], [g_all, ca.MX(sp_J, J_nz)],
+        # With one interval, a cyclic path's U_0 - U_{N-1} meets U_0 twice: summed.
+        J = _sparse_sum(self.n_g, self.n_w, row, col, ca.vertcat(*vals))
+        return ca.Function("nlp_jac_g", [sym.w, sym.p], [g_all, J],
                            ["x", "p"], ["g", "jac_g_x"])
 
     def _linear_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
