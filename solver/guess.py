@@ -34,8 +34,8 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    the clearest seed that reaches every target is kept.
 6. Velocities and commands by finite differences, clipped to the limits.
 Long trajectories (300 intervals and more) are not guessed this way but planned on a coarser
-grid first; ``from_coarse_plan`` resamples that plan onto the full grid (see the end of this
-module). A shorter path whose guesses all fail gets the same treatment as a last resort.
+grid first (``solver.coarse``). A shorter path whose guesses all fail gets the same treatment
+as a last resort.
 """
 
 from __future__ import annotations
@@ -49,14 +49,13 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from robots.frames import laps, rotate_xy, unicycle_step
+from robots.frames import laps, rotate_xy
 from robots.geometry import robot_geometry
 from robots.model import RobotModel
 from solver.clearance import clearance_model, measured_key, worst_shortfall_m
-from solver.metrics import ee_poses_world
 from solver.problem import Obstacle, ObstacleShape, OrientationMode, PlanningProblem
 from solver.result import Strategy
-from solver.tuning import TUNING, CoarseGrid
+from solver.tuning import TUNING
 
 _HEADING_SMOOTHING_S = 0.5
 _JOINT_JUMP_RAD = 0.5  # a joint moving this much between neighbouring IK samples: a flip
@@ -880,52 +879,3 @@ def _pushed_clear(problem: PlanningProblem, base: np.ndarray, rounds: int = 8) -
             break
         out[:, :2] += move
     return out
-
-
-def coarse_indices(problem: PlanningProblem, grid: CoarseGrid) -> np.ndarray | None:
-    """Sample indices of a coarser grid to plan first, or None to plan ``problem`` directly.
-
-    Coarse-to-fine: a long trajectory is first planned on every m-th sample, and that plan,
-    resampled exactly, starts the full solve. Keeps the first and last samples (so a closed
-    path stays closed and a fixed start stays first), spreading the others evenly, about every
-    m-th sample for the largest factor m in ``grid.factors`` whose coarse step (s) stays within
-    ``grid.max_step_s`` (so the coarse plan is a fair copy); None below ``grid.min_intervals``.
-    """
-    n_intervals = problem.n_intervals
-    if n_intervals < grid.min_intervals:
-        return None
-    h_s = float(np.median(np.diff(problem.t_s)))
-    for m in grid.factors:
-        if m * h_s <= grid.max_step_s:
-            n_coarse = int(np.ceil(n_intervals / m))
-            return np.unique(np.round(np.linspace(0, n_intervals, n_coarse + 1)).astype(int))
-    return None
-
-
-def from_coarse_plan(problem: PlanningProblem, idx: np.ndarray, q_rad: np.ndarray,
-                     qdot_rad_s: np.ndarray, base_pose_world: np.ndarray,
-                     qddot_rad_s2: np.ndarray, base_cmd: np.ndarray, winding: int) -> Guess:
-    """A guess on ``problem``'s grid from a plan on the samples ``idx`` of it.
-
-    The coarse plan's controls are held over every fine interval inside their coarse interval
-    and integrated exactly (double integrator, unicycle arc) from its first state, so the guess
-    meets the fine dynamics and passes through every coarse state; only the tracking between
-    coarse samples, and the base accelerations at the coarse steps, are left to the solve.
-    """
-    t = problem.t_s
-    N = problem.n_intervals
-    n = q_rad.shape[1]
-    h = np.diff(t)
-    coarse_of = np.searchsorted(idx, np.arange(N), side="right") - 1
-    qdd = qddot_rad_s2[:-1][coarse_of]
-    cmd = base_cmd[:-1][coarse_of]
-    X = np.zeros((N + 1, 2 * n + 3))
-    X[0] = np.concatenate([q_rad[0], qdot_rad_s[0], base_pose_world[0]])
-    for k in range(N):
-        q, qd = X[k, :n], X[k, n:2 * n]
-        X[k + 1, :n] = q + qd * h[k] + 0.5 * qdd[k] * h[k] ** 2
-        X[k + 1, n:2 * n] = qd + qdd[k] * h[k]
-        X[k + 1, 2 * n:] = unicycle_step(X[k, 2 * n:], cmd[k, 0], cmd[k, 1], float(h[k]))
-    p_ee, _ = ee_poses_world(problem.robot, X[:, :n], X[:, 2 * n:])
-    err = np.linalg.norm(p_ee - problem.positions_world_m, axis=1)
-    return Guess(X=X, U=np.hstack([qdd, cmd]), winding=winding, ik_error_m=err)

@@ -36,6 +36,7 @@ from solver.clearance import (
     targets_in_obstacles,
     worst_shortfall_m,
 )
+from solver.coarse import coarse_indices, from_coarse_plan
 from solver.compiled import StageCompiler, default_compiler
 from solver.explain import (
     binding_limits,
@@ -43,7 +44,7 @@ from solver.explain import (
     plan_advisories,
     unreachable_targets,
 )
-from solver.guess import coarse_indices, from_coarse_plan, guess_strategies, initial_guess
+from solver.guess import guess_strategies, initial_guess
 from solver.metrics import check_plan, compute_metrics, dense_metrics, ee_poses_world
 from solver.problem import Boundary, PlanningProblem
 from solver.result import (

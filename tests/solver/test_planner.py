@@ -25,12 +25,8 @@ from solver import (
     Weights,
     plan,
 )
-from solver.guess import (
-    coarse_indices,
-    from_coarse_plan,
-    guess_strategies,
-    initial_guess,
-)
+from solver.coarse import coarse_indices, from_coarse_plan
+from solver.guess import guess_strategies, initial_guess
 from solver.metrics import ee_poses_world
 from solver.problem import Collision, rotation_angle_deg
 from solver.solve import Planner
