@@ -1,4 +1,5 @@
-"""An independent re-check of a returned plan: Pinocchio FK, limits, command replay, cycles.
+"""An independent re-check of a returned plan: Pinocchio FK, limits, command replay, cycles,
+and the singularity margins and advisories the plan claims.
 
 Deliberately shares no code with ``solver.metrics`` nor ``robots.frames``: it keeps its own
 copies of the rotation about z, the quaternion conversion and the unicycle replay, and
@@ -147,4 +148,50 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
         if problem.start.q_rad is not None and np.max(
                 np.abs(q[0] - np.array(problem.start.q_rad))) > 1e-9:
             out.append("fixed start joints not held")
+    out.extend(singularity_claim_violations(t, q, r))
+    return out
+
+
+# The service's contract (README): a plan whose wrist (|sin q5|) or elbow (|sin q3|) comes
+# closer than this to its singularity at a sample says so in a diagnostic. Kept here as its
+# own number, not imported from the planner, so a changed planner constant shows up.
+SINGULARITY_MARGIN = 0.15
+_SINGULAR_JOINTS = (("wrist", 4), ("elbow", 2))  # UR: singular where sin q5 / sin q3 = 0
+
+
+def singularity_claim_violations(t_s: np.ndarray, q_rad: np.ndarray, r: PlanResult
+                                 ) -> list[str]:
+    """What is wrong with the singularity margins ``r`` claims, recomputed from its joints
+    ``q_rad`` (N+1, n) at the samples ``t_s`` (s): the metrics' minima of |sin q5|, |sin q3|;
+    a ``near_<wrist|elbow>_singularity`` diagnostic wherever a sample is under
+    SINGULARITY_MARGIN, naming that minimum and (the first of) those samples; none where
+    no sample is."""
+    out: list[str] = []
+    claims = {d.kind: d for d in r.diagnostics}
+    for name, j in _SINGULAR_JOINTS:
+        margin = np.abs(np.sin(q_rad[:, j]))
+        claimed_min = getattr(r.metrics, f"{name}_singularity_margin_min")
+        if abs(claimed_min - float(margin.min())) > 1e-9:
+            out.append(f"{name} singularity margin claimed {claimed_min:.6f}, "
+                       f"is {margin.min():.6f}")
+        below_t_s = t_s[margin < SINGULARITY_MARGIN]
+        advisory = claims.get(f"near_{name}_singularity")
+        if advisory is None:
+            if below_t_s.size:
+                out.append(f"{name} under the singularity margin at {below_t_s.size} samples "
+                           f"(from t = {below_t_s[0]:.3f} s) without an advisory")
+            continue
+        if not below_t_s.size:
+            out.append(f"near_{name}_singularity advised, but every |sin q{j + 1}| >= "
+                       f"{SINGULARITY_MARGIN}")
+            continue
+        listed = np.asarray(advisory.t_s, dtype=float)
+        # The advisory may list only the first of many samples (the planner keeps 50).
+        if (listed.size < min(below_t_s.size, 50) or listed.size > below_t_s.size
+                or np.max(np.abs(listed - below_t_s[:listed.size])) > 1e-9):
+            out.append(f"near_{name}_singularity names other times than the "
+                       f"{below_t_s.size} samples under the margin")
+        if advisory.value is None or abs(advisory.value - float(margin.min())) > 1e-9:
+            out.append(f"near_{name}_singularity claims a minimum of {advisory.value}, "
+                       f"is {margin.min():.6f}")
     return out

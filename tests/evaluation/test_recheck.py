@@ -1,0 +1,78 @@
+"""The independent re-check of the singularity margins and advisories a plan claims."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from evaluation.recheck import SINGULARITY_MARGIN, plan_violations, singularity_claim_violations
+from solver import PlanningProblem, PlanResult, plan
+from solver.result import Diagnostic
+from solver.trajectories import SEED_TRAJECTORIES
+
+
+@pytest.fixture(scope="module")
+def ellipse() -> tuple[PlanningProblem, PlanResult]:
+    # The ellipse's top (z = 1.8 m, 0.8 m above the shoulder) is at the arm's reach: the
+    # wrist passes near its singularity there whatever the weights.
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    r = plan(problem)
+    assert r.success
+    return problem, r
+
+
+def _without_near_advisories(r: PlanResult) -> PlanResult:
+    return dataclasses.replace(r, diagnostics=tuple(
+        d for d in r.diagnostics if not d.kind.startswith("near_")))
+
+
+def _with_advisory(r: PlanResult, advisory: Diagnostic) -> PlanResult:
+    others = tuple(d for d in r.diagnostics if d.kind != advisory.kind)
+    return dataclasses.replace(r, diagnostics=others + (advisory,))
+
+
+def test_a_plans_own_singularity_advisories_pass_the_recheck(ellipse) -> None:
+    problem, r = ellipse
+    assert "near_wrist_singularity" in {d.kind for d in r.diagnostics}
+    assert plan_violations(problem, r) == []
+
+
+def test_a_plan_under_the_margin_without_its_advisory_fails_the_recheck(ellipse) -> None:
+    problem, r = ellipse
+    violations = plan_violations(problem, _without_near_advisories(r))
+    assert any(v.startswith("wrist under the singularity margin") for v in violations)
+
+
+def test_an_advisory_naming_other_samples_or_another_minimum_fails_the_recheck(ellipse
+                                                                               ) -> None:
+    problem, r = ellipse
+    (wrist,) = [d for d in r.diagnostics if d.kind == "near_wrist_singularity"]
+    shifted = dataclasses.replace(wrist, t_s=[t + 0.2 for t in wrist.t_s])
+    assert any("names other times" in v
+               for v in singularity_claim_violations(problem.t_s, r.q_rad,
+                                                     _with_advisory(r, shifted)))
+    deeper = dataclasses.replace(wrist, value=wrist.value / 2)
+    assert any("claims a minimum" in v
+               for v in singularity_claim_violations(problem.t_s, r.q_rad,
+                                                     _with_advisory(r, deeper)))
+
+
+def test_an_advisory_where_every_sample_keeps_the_margin_fails_the_recheck(ellipse) -> None:
+    problem, r = ellipse
+    q_clear = r.q_rad.copy()
+    q_clear[:, [2, 4]] = 1.2  # |sin| 0.93, far from both singularities
+    violations = singularity_claim_violations(problem.t_s, q_clear, r)
+    assert any(v.startswith("near_wrist_singularity advised, but") for v in violations)
+
+
+def test_a_misreported_margin_minimum_fails_the_recheck(ellipse) -> None:
+    problem, r = ellipse
+    metrics = dataclasses.replace(r.metrics, elbow_singularity_margin_min=SINGULARITY_MARGIN)
+    wrong = dataclasses.replace(r, trajectory=dataclasses.replace(r.trajectory, metrics=metrics))
+    true_min = float(np.min(np.abs(np.sin(r.q_rad[:, 2]))))
+    assert true_min != pytest.approx(SINGULARITY_MARGIN)
+    assert any(v.startswith("elbow singularity margin claimed")
+               for v in singularity_claim_violations(problem.t_s, r.q_rad, wrong))
