@@ -4,8 +4,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import json
+import functools
+import gc
 import math
 import pickle
 import re
@@ -14,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import orjson
 
 from app.errors import error_body, invalid_field
 from app.errors import field_loc as field_loc  # re-exported: app/cli.py imports it from here
@@ -150,10 +153,19 @@ def duration(seconds: float) -> dict[str, int]:
     return {"sec": total_ns // _NS, "nanosec": total_ns % _NS}
 
 
-def _rows(a: np.ndarray | None) -> list[list[float]]:
+def durations(seconds: np.ndarray) -> list[dict[str, int]]:
+    """:func:`duration` of each time (s) in ``seconds``, rounded the same way (half to even)
+    but in one numpy pass: a long plan has one per sample and per path pose."""
+    total_ns = np.round(np.maximum(np.asarray(seconds, dtype=float), 0.0) * _NS).astype(np.int64)
+    sec, nanosec = np.divmod(total_ns, _NS)
+    return [{"sec": s, "nanosec": n} for s, n in zip(sec.tolist(), nanosec.tolist(), strict=True)]
+
+
+def _rows(a: np.ndarray | None) -> np.ndarray | list[Any]:
+    """A float array as the JSON encoder takes it directly (C-contiguous; :func:`dumps`)."""
     if a is None:
         return []
-    return np.asarray(a, dtype=float).tolist()
+    return np.ascontiguousarray(a, dtype=float)
 
 
 def _finite_or_none(x: Any) -> Any:
@@ -226,8 +238,15 @@ def ros_options(req: PlanRequest) -> RosOptions:
 def base_frame(spec: RobotSpec) -> str:
     """The URDF's first link: the base frame on the floor (base_footprint for the MiR100, as
     mir_description names it; its base_link coincides with it)."""
+    return _urdf_root_link(str(spec.urdf_path))
+
+
+@functools.lru_cache(maxsize=16)
+def _urdf_root_link(urdf_path: str) -> str:
+    # Read once per process: every plan answer names it, and a worker's robots do not change.
     try:
-        match = _URDF_ROOT.search(spec.urdf_path.read_text())
+        with open(urdf_path, encoding="utf-8") as f:
+            match = _URDF_ROOT.search(f.read())
     except OSError:
         match = None
     return match.group(1) if match else "base_footprint"
@@ -257,13 +276,18 @@ def ros_frames(options: RosOptions, base_frame_id: str, spec: RobotSpec | None =
 def _arm_mount(spec: RobotSpec, parent: str, child: str) -> dict[str, Any]:
     """ur_description's ``base_link`` in the base frame (m, rad; URDF rpy): our mount joint
     places the DH base (ur_description's ``base``), which is base_link turned by pi about z."""
+    return {"parent": parent, "child": child, "xyz_m": [float(v) for v in spec.mount_xyz_m],
+            "rpy_rad": list(_arm_mount_rpy_rad(tuple(spec.mount_rpy_rad)))}
+
+
+@functools.lru_cache(maxsize=16)
+def _arm_mount_rpy_rad(mount_rpy_rad: tuple[float, ...]) -> tuple[float, ...]:
+    # Once per mount: scipy's rotations cost ~0.1 ms, on every answer otherwise.
     from scipy.spatial.transform import Rotation
 
-    ur_base_in_base = Rotation.from_euler("xyz", spec.mount_rpy_rad)
+    ur_base_in_base = Rotation.from_euler("xyz", mount_rpy_rad)
     base_link = ur_base_in_base * Rotation.from_euler("z", -_UR_BASE_FROM_BASE_LINK_YAW_RAD)
-    rpy = [0.0 if abs(a) < 1e-12 else float(a) for a in base_link.as_euler("xyz")]
-    return {"parent": parent, "child": child, "xyz_m": [float(v) for v in spec.mount_xyz_m],
-            "rpy_rad": rpy}
+    return tuple(0.0 if abs(a) < 1e-12 else float(a) for a in base_link.as_euler("xyz"))
 
 
 def ros_time(seconds: float) -> dict[str, int]:
@@ -288,10 +312,10 @@ def _joint_trajectory(result: PlanResult, names: list[str], t_rel_s: np.ndarray
     through them, whose end acceleration is the next interval's: every segment bends off the
     plan (7.3e-6 rad on the ellipse, more where the acceleration jumps further).
     """
-    q, qd = (np.asarray(a, dtype=float) for a in (result.q_rad, result.qdot_rad_s))
-    points = [{"positions": q[k].tolist(), "velocities": qd[k].tolist(), "accelerations": [],
-               "effort": [], "time_from_start": duration(t_rel_s[k])}
-              for k in range(t_rel_s.size)]
+    q, qd = (np.asarray(a, dtype=float).tolist() for a in (result.q_rad, result.qdot_rad_s))
+    points = [{"positions": qk, "velocities": qdk, "accelerations": [], "effort": [],
+               "time_from_start": stamp}
+              for qk, qdk, stamp in zip(q, qd, durations(t_rel_s), strict=True)]
     # stamp 0: the controller starts the trajectory when it receives it
     return {"header": {"stamp": ros_time(0.0), "frame_id": ""}, "joint_names": names,
             "points": points}
@@ -306,10 +330,11 @@ def _twist(v_m_s: float, omega_rad_s: float) -> dict[str, Any]:
 def _pose_path(t_rel_s: np.ndarray, xyz: np.ndarray, quat_xyzw: np.ndarray, frame_id: str
                ) -> dict[str, Any]:
     """nav_msgs/Path: each pose stamped with its time from the plan start, all in frame_id."""
-    poses = [{"header": {"stamp": ros_time(t_rel_s[k]), "frame_id": frame_id},
-              "pose": {"position": dict(zip("xyz", map(float, xyz[k]), strict=True)),
-                       "orientation": dict(zip("xyzw", map(float, quat_xyzw[k]), strict=True))}}
-             for k in range(t_rel_s.size)]
+    poses = [{"header": {"stamp": stamp, "frame_id": frame_id},
+              "pose": {"position": {"x": p[0], "y": p[1], "z": p[2]},
+                       "orientation": {"x": o[0], "y": o[1], "z": o[2], "w": o[3]}}}
+             for stamp, p, o in zip(durations(t_rel_s), np.asarray(xyz, dtype=float).tolist(),
+                                    np.asarray(quat_xyzw, dtype=float).tolist(), strict=True)]
     return {"header": {"stamp": ros_time(0.0), "frame_id": frame_id}, "poses": poses}
 
 
@@ -339,14 +364,15 @@ def base_command_stream(result: PlanResult, spec: RobotSpec | None = None,
 
 def _base_commands(stream: BaseCommandStream, t0_s: float, frame_id: str) -> dict[str, Any]:
     """The stream as timed Twists and TwistStamped, and the limits it was shaped for."""
-    t_rel = stream.t_s - t0_s
-    twists = [_twist(v, w) for v, w in zip(stream.v_m_s, stream.omega_rad_s, strict=True)]
+    stamps = durations(stream.t_s - t0_s)
+    twists = [_twist(v, w) for v, w in zip(stream.v_m_s.tolist(), stream.omega_rad_s.tolist(),
+                                            strict=True)]
     return {
-        "base_commands": [{"time_from_start": duration(t_rel[k]), "twist": twists[k]}
-                          for k in range(t_rel.size)],
-        "base_commands_stamped": [
-            {"header": {"stamp": ros_time(t_rel[k]), "frame_id": frame_id}, "twist": twists[k]}
-            for k in range(t_rel.size)],
+        "base_commands": [{"time_from_start": stamp, "twist": twist}
+                          for stamp, twist in zip(stamps, twists, strict=True)],
+        "base_commands_stamped": [{"header": {"stamp": stamp, "frame_id": frame_id},
+                                   "twist": twist}
+                                  for stamp, twist in zip(stamps, twists, strict=True)],
         "base_command_rate_hz": stream.rate_hz,
         "base_command_ramp": {"v_accel_m_s2": stream.v_accel_m_s2,
                               "omega_accel_rad_s2": stream.omega_accel_rad_s2},
@@ -415,7 +441,31 @@ class PlanOutcome:
 def result_to_body(result: PlanResult, problem: PlanningProblem,
                    ros: RosOptions | None = None) -> tuple[int, dict[str, Any]]:
     """(HTTP status, JSON-ready dict) for a core result: 200 with the plan, or 422 saying why;
-    ``ros`` names the ROS messages' joints and frames (the request's ``ros``)."""
+    ``ros`` names the ROS messages' joints and frames (the request's ``ros``). The dict holds
+    plain lists and ``None`` for NaN, as the answer's JSON parses."""
+    with _collector_paused():
+        code, body = _answer(result, problem, ros)
+        return code, orjson.loads(dumps(body))
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Any:
+    """Python's cyclic garbage collector paused while an answer is built and written: a long
+    plan's answer is ~10^5 small dicts and lists, none in a cycle (reference counting frees
+    them), and at 12000 samples the collector's passes over them took 3/4 of building it."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _answer(result: PlanResult, problem: PlanningProblem, ros: RosOptions | None
+            ) -> tuple[int, dict[str, Any]]:
+    """:func:`result_to_body` with the plan's rows left as numpy arrays, for :func:`dumps`
+    (the service's path: no lists of Python floats on the way to the JSON)."""
     status = _status_value(result.status)
     if not result.success or not result.has_trajectory:
         return 422, error_body(status, result.message or f"no plan: {status}",
@@ -428,7 +478,7 @@ def result_to_body(result: PlanResult, problem: PlanningProblem,
         "message": result.message,
         "robot": spec.name,
         "joint_names": names,
-        "times": np.asarray(result.t_s, dtype=float).tolist(),
+        "times": _rows(result.t_s),
         "joints": {"positions": _rows(result.q_rad), "velocities": _rows(result.qdot_rad_s),
                    "accelerations": _rows(result.qddot_rad_s2)},
         "base": {"poses": _rows(result.base_pose_world), "velocities": _rows(result.base_cmd)},
@@ -439,7 +489,7 @@ def result_to_body(result: PlanResult, problem: PlanningProblem,
         "solver": solver_info(result),
         "ros": ros_messages(result, names, base_frame(spec), ros, spec, problem.limits),
     }
-    return 200, _finite_or_none(body)
+    return 200, body
 
 
 def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
@@ -477,15 +527,20 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
     if notes:
         result = dataclasses.replace(
             result, message=result.message + "".join(f" [{text}]" for text in notes))
-    code, body = result_to_body(result, problem, ros)
     blob = None
-    if code == 200 and plan_id is not None and result.warm_start is not None:
+    if result.success and plan_id is not None and result.warm_start is not None:
         blob = pickle.dumps(result.warm_start, protocol=pickle.HIGHEST_PROTOCOL)
-        if len(blob) <= max_warm_start_bytes:
-            body["plan_id"] = plan_id  # only for a plan the server can keep
-        else:
+        if len(blob) > max_warm_start_bytes:
             blob = None
-    return PlanOutcome(http_status=code, body=dumps(body), status=_status_value(result.status),
+    with _collector_paused():
+        code, body = _answer(result, problem, ros)
+        if code != 200:
+            blob = None
+        elif blob is not None:
+            body["plan_id"] = plan_id  # only for a plan the server can keep
+        encoded = dumps(body)
+        del body  # freed here, by reference counting, while the collector is paused
+    return PlanOutcome(http_status=code, body=encoded, status=_status_value(result.status),
                        iterations=int(result.iterations),
                        build_time_s=float(result.build_time_s),
                        solve_time_s=float(result.solve_time_s), warm_start=blob,
@@ -493,4 +548,16 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
 
 
 def dumps(body: Any) -> bytes:
-    return json.dumps(body, allow_nan=False, separators=(",", ":")).encode()
+    """Compact JSON of an answer: numpy arrays and scalars as numbers, NaN and Inf as null
+    (JSON has neither). orjson: at 12000 samples the answer is ~30 MB, which the standard
+    library took seconds to write (``bench/SERVICE.md``)."""
+    return orjson.dumps(body, default=_json_default, option=orjson.OPT_SERIALIZE_NUMPY)
+
+
+def _json_default(obj: Any) -> Any:
+    """What orjson does not take itself: arrays that are not C-contiguous, other numbers."""
+    if isinstance(obj, np.ndarray):
+        return np.ascontiguousarray(obj).tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON: {type(obj).__name__}")

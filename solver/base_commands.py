@@ -153,11 +153,12 @@ def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float,
     cols = first[:, None] + np.arange(width)[None, :]  # (K, W) tick indices of each step
     n_ticks = int(cols.max()) + 1
     tick_s = cols * dt
+    at = np.clip(cols, 0, None)  # shares before tick 0 go to tick 0
     shift, damping, change = np.zeros(du.size), 1.0, math.inf
     for _ in range(_MAX_SWEEPS):
         share = _shares(du, t_k, half_s, shift, tick_s, accel, dt)
-        total = _totals(share, cols, n_ticks)
-        lag_s = np.sum(share * np.abs(total[np.clip(cols, 0, None)]), axis=1) / (2.0 * accel)
+        total = _totals(share, at, n_ticks)
+        lag_s = np.sum(share * np.abs(total[at]), axis=1) / (2.0 * accel)
         target = delay * lag_s / du
         new_change = float(np.abs(target - shift).max())
         if new_change < _SHIFT_TOL_S:
@@ -165,20 +166,22 @@ def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float,
         if new_change >= change:  # not contracting: halve the step (never needed on plans)
             damping *= 0.5
         shift, change = shift + damping * (target - shift), new_change
-    return _totals(_shares(du, t_k, half_s, shift, tick_s, accel, dt), cols, n_ticks)
+    return _totals(_shares(du, t_k, half_s, shift, tick_s, accel, dt), at, n_ticks)
 
 
-def _totals(share: np.ndarray, cols: np.ndarray, n_ticks: int) -> np.ndarray:
-    """Per-tick sums of the steps' shares; shares before tick 0 go to tick 0."""
-    total = np.zeros(n_ticks)
-    np.add.at(total, np.clip(cols, 0, None).ravel(), share.ravel())
-    return total
+def _totals(share: np.ndarray, at: np.ndarray, n_ticks: int) -> np.ndarray:
+    """Per-tick sums of the steps' shares (K, W), each at its tick index ``at`` (K, W; >= 0).
+    bincount: the same sums in the same order as ``np.add.at``, ~10x faster (it runs in
+    every sweep)."""
+    return np.bincount(at.ravel(), weights=share.ravel(), minlength=n_ticks)
 
 
 def _hat_integral(x: np.ndarray) -> np.ndarray:
     """Integral from -inf to x of the unit hat max(0, 1 - |x|)."""
     xc = np.clip(x, -1.0, 1.0)
-    return np.where(xc <= 0.0, 0.5 * (xc + 1.0) ** 2, 1.0 - 0.5 * (1.0 - xc) ** 2)
+    a = np.abs(xc)
+    # 0.5 (1 + xc)^2 for xc <= 0 and 1 - 0.5 (1 - xc)^2 above: one expression, 0.5 at 0
+    return 0.5 + np.copysign(a - 0.5 * a * a, xc)
 
 
 def _shares(du: np.ndarray, t_k: np.ndarray, half_s: np.ndarray, shift: np.ndarray,

@@ -7,11 +7,13 @@ baselines'. Frames: world; units: SI (errors in metres and degrees).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
-from robots.frames import integrate_unicycle, wrap_angle
+from robots.frames import integrate_unicycle, quat_xyzw_to_matrix, wrap_angle
 from robots.model import RobotModel
 from solver.problem import OrientationMode, PlanningProblem
 from solver.result import Diagnostic, Metrics
@@ -19,13 +21,45 @@ from solver.result import Diagnostic, Metrics
 
 def ee_poses_world(kin: RobotModel, q_rad: np.ndarray, base_pose_world: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """End-effector positions (N+1, 3) and rotations (N+1, 3, 3) in the world (Pinocchio)."""
-    ps, Rs = [], []
-    for q, b in zip(q_rad, base_pose_world, strict=True):
-        p, R = kin.ee_world(q, b)
-        ps.append(p)
-        Rs.append(R)
-    return np.stack(ps), np.stack(Rs)
+    """End-effector positions (N+1, 3) and rotations (N+1, 3, 3) in the world, the arm's FK
+    (the robot's CasADi ``fk_base``, Pinocchio's kinematics written out) at every state at
+    once: a Python loop over Pinocchio cost ~12 us a state, 0.15 s at 12000 samples."""
+    return _ee_world_batch(kin, np.asarray(q_rad, dtype=float),
+                           np.asarray(base_pose_world, dtype=float))
+
+
+def manipulabilities(kin: RobotModel, q_rad: np.ndarray) -> np.ndarray:
+    """Yoshikawa's measure sqrt(det(J J^T)) of the arm Jacobian at each row of ``q_rad``
+    (K, n): :meth:`RobotModel.manipulability` for many postures, from the symbolic FK's
+    Jacobian mapped over them (Pinocchio one posture at a time: ~15 us each)."""
+    q = np.asarray(q_rad, dtype=float)
+    if q.shape[0] == 0:
+        return np.zeros(0)
+    n = q.shape[1]
+    J = np.asarray(_mapped(_arm_jacobian_function(kin), q.shape[0])(q.T))  # (6, K n)
+    J = J.reshape(6, q.shape[0], n).transpose(1, 0, 2)  # (K, 6, n)
+    return np.sqrt(np.maximum(np.linalg.det(J @ J.transpose(0, 2, 1)), 0.0))
+
+
+@functools.lru_cache(maxsize=8)
+def _arm_jacobian_function(kin: RobotModel) -> ca.Function:
+    """q -> the 6 x n end-effector Jacobian in the base frame's axes: linear velocity rows of
+    the FK's position, angular velocity rows vee(dR/dq_i R^T) (Pinocchio's
+    LOCAL_WORLD_ALIGNED Jacobian)."""
+    q = ca.SX.sym("q", kin.n_joints)
+    p, R = kin.fk_base(q)
+    cols = []
+    for i in range(kin.n_joints):
+        W = ca.reshape(ca.jacobian(R, q[i]), 3, 3) @ R.T  # skew: joint i's angular velocity
+        cols.append(ca.vertcat(W[2, 1], W[0, 2], W[1, 0]))
+    return ca.Function("arm_jacobian", [q], [ca.vertcat(ca.jacobian(p, q), ca.horzcat(*cols))])
+
+
+@functools.lru_cache(maxsize=64)
+def _mapped(f: ca.Function, n: int) -> ca.Function:
+    """``f`` mapped over ``n`` columns, built once per size (a map costs ~0.1-1 ms to build:
+    once per answer otherwise, for every dense evaluation)."""
+    return f.map(n)
 
 
 def orientation_errors_deg(R_des: np.ndarray, R: np.ndarray, mode: OrientationMode
@@ -57,7 +91,7 @@ def compute_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.
     e = (ee_position_world_m - problem.positions_world_m)[tracked]
     ori = orientation_errors_deg(problem.target_rotations(), ee_rotation_world,
                                  problem.orientation)[tracked]
-    manip = np.array([kin.manipulability(q) for q in q_rad])
+    manip = manipulabilities(kin, q_rad)
     dxy = np.diff(base_pose_world[:, :2], axis=0)
     phim = 0.5 * (base_pose_world[:-1, 2] + base_pose_world[1:, 2])
     lateral = (-dxy[:, 0] * np.sin(phim) + dxy[:, 1] * np.cos(phim)) / h
@@ -211,7 +245,7 @@ def _ee_world_batch(kin: RobotModel, q_rad: np.ndarray, base_pose_world: np.ndar
     """:func:`ee_poses_world` for many states at once, through the CasADi FK mapped over them
     (a Python loop over Pinocchio costs ~20 us a state: 0.4 s at 2400 samples x 8)."""
     K = q_rad.shape[0]
-    p_b, R_b = kin.fk_base.map(K)(q_rad.T)
+    p_b, R_b = _mapped(kin.fk_base, K)(q_rad.T)
     p_b = np.asarray(p_b).T  # (K, 3)
     R_b = np.asarray(R_b).reshape(3, K, 3).transpose(1, 0, 2)  # (K, 3, 3)
     c, s = np.cos(base_pose_world[:, 2]), np.sin(base_pose_world[:, 2])
@@ -227,8 +261,6 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     """Largest position (m) and orientation (deg) error of the end effector at dense states
     (K, nx) at times ``t_dense``, against the request's interpolant (linear, slerp), and the
     instants (s) where either is beyond the request's tolerance."""
-    from scipy.spatial.transform import Rotation, Slerp
-
     assert problem.orientation is not None
     n = problem.robot.n_joints
     p_ee, R_ee = _ee_world_batch(problem.robot, states[:, :n], states[:, 2 * n:])
@@ -242,13 +274,37 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     e_pos = np.where(inside, np.linalg.norm(p_ee - p_ref, axis=1), 0.0)
     e_ori = np.zeros_like(e_pos)
     if problem.orientation is not OrientationMode.FREE:
-        R_ref = Slerp(t, Rotation.from_matrix(problem.target_rotations()))(
-            np.clip(t_dense, t[0], t[-1])).as_matrix()
+        R_ref = _slerped_targets(problem, t_dense)
         e_ori = np.where(inside, orientation_errors_deg(R_ref, R_ee, problem.orientation), 0.0)
     tol = problem.tracking
     beyond = (e_pos > BEYOND_TOLERANCE * tol.position_tolerance_m) | (
         e_ori > BEYOND_TOLERANCE * tol.orientation_tolerance_deg)
     return float(np.max(e_pos, initial=0.0)), float(np.max(e_ori, initial=0.0)), t_dense[beyond]
+
+
+def _slerped_targets(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:
+    """The request's target rotations (K, 3, 3) at times ``t_s`` (clipped to the path):
+    slerp between the target quaternions of the samples either side, the shorter way (what
+    scipy's ``Slerp`` gives, in plain numpy: it cost ~2 ms an answer at 100 samples)."""
+    t = problem.t_s
+    if problem.orientations_xyzw is None:
+        return np.repeat(np.eye(3)[None], t_s.size, axis=0)
+    quat = np.asarray(problem.orientations_xyzw, dtype=float)
+    quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    tq = np.clip(t_s, t[0], t[-1])
+    k = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+    s = ((tq - t[k]) / (t[k + 1] - t[k]))[:, None]
+    qa, qb = quat[k], quat[k + 1]
+    dot = np.sum(qa * qb, axis=1, keepdims=True)
+    qb = np.where(dot < 0.0, -qb, qb)
+    angle = np.arccos(np.clip(np.abs(dot), 0.0, 1.0))
+    sin = np.sin(angle)
+    near = sin < 1e-9  # (nearly) the same rotation: linear weights, then normalised
+    safe = np.where(near, 1.0, sin)
+    wa = np.where(near, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
+    wb = np.where(near, s, np.sin(s * angle) / safe)
+    q = wa * qa + wb * qb
+    return quat_xyzw_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
 
 
 # A sample tracked right at the tolerance wobbles a little past it between samples: only 5 %
