@@ -26,24 +26,26 @@ class RequestInfo:
     log: dict[str, Any] = field(default_factory=dict)
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_pool(request: Request) -> WorkerPool:
+async def get_pool(request: Request) -> WorkerPool:
     return request.app.state.pool
 
 
-def get_recent_plans(request: Request) -> RecentPlans:
+async def get_recent_plans(request: Request) -> RecentPlans:
     return request.app.state.recent_plans
 
 
-def get_request_info(request: Request) -> RequestInfo:
+async def get_request_info(request: Request) -> RequestInfo:
     info = RequestInfo(request_id=request.state.request_id)
     request.state.log_fields = info.log  # the middleware reads them for the log line
     return info
 
 
+# The getters are ``async def``: FastAPI runs a plain ``def`` dependency on its thread pool,
+# and these only read attributes (four thread hops a /plan request, each ~0.05-1 ms by load).
 AppSettings = Annotated[Settings, Depends(get_settings)]
 Pool = Annotated[WorkerPool, Depends(get_pool)]
 Plans = Annotated[RecentPlans, Depends(get_recent_plans)]
