@@ -54,3 +54,43 @@ def test_windows_leave_untracked_samples_out_of_the_tracking_errors(planned):
     whole = dense_metrics(moved, *rows, window=10**6)
     assert dense_metrics(moved, *rows, window=6) == whole
     assert whole.position_error_between_max_m < 0.01
+
+
+def test_batched_manipulability_equals_pinocchios_posture_by_posture():
+    from robots.model import load_robot
+    from solver.metrics import manipulabilities
+
+    kin = load_robot("ur5e_mir100")
+    q = np.random.default_rng(3).uniform(-np.pi, np.pi, (40, kin.n_joints))
+    q[0, 4] = 0.0  # the wrist singularity: 0 (both ~1e-10: the square root of a rounded 0)
+    expected = [kin.manipulability(x) for x in q]
+    assert manipulabilities(kin, q) == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def test_batched_end_effector_poses_equal_pinocchios_forward_kinematics():
+    from robots.model import load_robot
+    from solver.metrics import ee_poses_world
+
+    kin = load_robot("ur5e_mir100")
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-np.pi, np.pi, (25, kin.n_joints))
+    base = rng.uniform(-3.0, 3.0, (25, 3))
+    p, R = ee_poses_world(kin, q, base)
+    for k in range(25):
+        p_k, R_k = kin.ee_world(q[k], base[k])
+        np.testing.assert_allclose(p[k], p_k, atol=1e-12)
+        np.testing.assert_allclose(R[k], R_k, atol=1e-12)
+
+
+def test_target_slerp_equals_scipys_the_shorter_way_and_clipped_to_the_path():
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from solver.metrics import _slerped_targets
+
+    t, p, o = ellipse(n_samples=12)
+    o = o.copy()
+    o[5] *= -1.0  # the same rotation, the other sign: slerp must still take the short way
+    problem = PlanningProblem(t, p, o, cyclic=False)
+    t_q = np.linspace(t[0] - 1.0, t[-1] + 1.0, 400)
+    ref = Slerp(t, Rotation.from_quat(o))(np.clip(t_q, t[0], t[-1])).as_matrix()
+    np.testing.assert_allclose(_slerped_targets(problem, t_q), ref, atol=1e-12)

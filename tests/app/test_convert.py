@@ -1,0 +1,86 @@
+"""The answer's JSON (``app.convert.dumps``, ``result_to_body``, ``plan_job``): numpy arrays
+written as numbers, NaN and Inf as null, the dict form made of plain lists, and the service's
+bytes the same answer as that dict."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from app.convert import dumps, duration, durations, plan_job, request_to_problem, result_to_body
+from app.schemas import PlanRequest
+from solver.trajectories import ellipse
+
+
+def test_dumps_writes_arrays_scalars_and_views_as_plain_json_numbers():
+    a = np.arange(12, dtype=float).reshape(3, 4)
+    body = {"rows": a, "column": a[:, 1], "every_other": a[::2], "n": np.int64(7),
+            "x": np.float32(0.5), "t": (1.0, 2)}
+    assert json.loads(dumps(body)) == {"rows": a.tolist(), "column": [1.0, 5.0, 9.0],
+                                       "every_other": a[::2].tolist(), "n": 7, "x": 0.5,
+                                       "t": [1.0, 2]}
+
+
+def test_dumps_writes_nan_and_infinity_as_null_in_floats_and_arrays():
+    body = {"f": math.nan, "g": -math.inf, "a": np.array([1.0, np.nan, np.inf]),
+            "s": np.float64(np.nan)}
+    assert json.loads(dumps(body)) == {"f": None, "g": None, "a": [1.0, None, None], "s": None}
+
+
+def test_dumps_refuses_what_json_cannot_hold():
+    with pytest.raises(TypeError):
+        dumps({"x": object()})
+
+
+@pytest.mark.parametrize("t_s", [0.0, 1.5, 2.0000000005, 2.0000000015, 19.8, 1e6 - 1e-9, -3.0])
+def test_durations_round_each_time_as_duration_does(t_s):
+    assert durations(np.array([t_s, t_s])) == [duration(t_s)] * 2
+
+
+@pytest.fixture(scope="module")
+def planned():
+    """A short ellipse (cyclic, 30 samples) planned through plan_job, and its request."""
+    t, p, o = ellipse(n_samples=30)
+    req = PlanRequest.model_validate({"trajectory": {"times": t.tolist(),
+                                                     "positions": p.tolist(),
+                                                     "orientations": o.tolist()},
+                                      "cyclic": True})
+    problem = request_to_problem(req, max_samples=20000, max_solve_time_s=120)
+    outcome = plan_job(problem, plan_id="f" * 32, max_warm_start_bytes=2**30)
+    assert outcome.http_status == 200, outcome.body[:500]
+    return problem, outcome
+
+
+def test_plan_jobs_bytes_are_result_to_bodys_dict_with_the_plan_id(planned):
+    from solver.solve import plan
+
+    problem, outcome = planned
+    answer = json.loads(outcome.body)
+    assert answer.pop("plan_id") == "f" * 32
+    # The same problem again (its NLP cached): the same plan, apart from the timings.
+    code, body = result_to_body(plan(problem, warm_start=None), problem)
+    assert code == 200
+    for d in (answer, body):
+        d.pop("solver")
+    assert answer.keys() == body.keys()
+    assert answer["joints"] == body["joints"] and answer["ros"] == body["ros"]
+
+
+def test_result_to_body_holds_plain_lists_and_numbers(planned):
+    from solver.solve import plan
+
+    problem, _ = planned
+    _, body = result_to_body(plan(problem), problem)
+
+    def plain(x: object) -> bool:
+        if isinstance(x, dict):
+            return all(isinstance(k, str) and plain(v) for k, v in x.items())
+        if isinstance(x, list):
+            return all(plain(v) for v in x)
+        return x is None or type(x) in (str, int, float, bool)
+
+    assert plain(body)
+    assert len(body["times"]) == problem.t_s.size
