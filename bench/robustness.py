@@ -79,6 +79,7 @@ def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
         row["max_orientation_error_deg"] = float(r.metrics.orientation_error_max_deg)
         row["base_path_length_m"] = float(r.metrics.base_path_length_m)
         row["base_rotation_rad"] = float(r.metrics.base_rotation_rad)
+        row.update(_fidelity(problem, r))
     violations: list[str] | None = None
     if r.success:
         try:
@@ -161,6 +162,65 @@ def _start_class(row: dict) -> str:
     return "across" if (row.get("params") or {}).get("fixed_start_across") else "facing"
 
 
+def _fidelity(problem: PlanningProblem, r: PlanResult) -> dict:
+    """Between samples and near singularities: the plan's dense maxima against its own
+    tolerances, its singularity margins, and whether its diagnostics say so where it falls
+    short (the advisories of issue 12)."""
+    m, tr = r.metrics, problem.tracking
+    kinds = {d.kind for d in r.diagnostics}
+    return {
+        "between": {
+            "position_error_max_m": m.position_error_between_max_m,
+            "orientation_error_max_deg": m.orientation_error_between_max_deg,
+            "position_tolerance_m": tr.position_tolerance_m,
+            "orientation_tolerance_deg": tr.orientation_tolerance_deg,
+            "advised": "beyond_tolerance_between_samples" in kinds},
+        "singularity": {
+            "wrist_margin_min": m.wrist_singularity_margin_min,
+            "elbow_margin_min": m.elbow_singularity_margin_min,
+            "manipulability_min": m.manipulability_min,
+            "wrist_advised": "near_wrist_singularity" in kinds,
+            "elbow_advised": "near_elbow_singularity" in kinds},
+    }
+
+
+def _within_between(row: dict, factor: float) -> bool | None:
+    """Whether a plan's dense tracking errors stay within ``factor`` times its tolerances."""
+    b = row.get("between")
+    if not b or b["position_error_max_m"] is None:
+        return None
+    return bool(b["position_error_max_m"] <= factor * b["position_tolerance_m"]
+                and b["orientation_error_max_deg"] <= factor * b["orientation_tolerance_deg"])
+
+
+def summarise_fidelity(rows: list[dict], margin: float = 0.15) -> dict:
+    """Issue 12's figures over the solved plans: between-sample errors within 2x the
+    tolerance (and whether those beyond say so), singularity margins at ``margin`` (and
+    whether those under it say so)."""
+    solved = [r for r in rows if r.get("solved") and r.get("between")]
+    dense = [r for r in solved if _within_between(r, 2.0) is not None]
+    beyond = [r for r in dense if not _within_between(r, 2.0)]
+    ratios = sorted(r["between"]["position_error_max_m"] / r["between"]["position_tolerance_m"]
+                    for r in dense)
+    wrist_low = [r for r in solved if r["singularity"]["wrist_margin_min"] < margin]
+    elbow_low = [r for r in solved if r["singularity"]["elbow_margin_min"] < margin]
+    return {
+        "plans": len(solved),
+        "between_evaluated": len(dense),
+        "between_within_2x_tolerance": len(dense) - len(beyond),
+        "between_beyond_2x_advised": sum(r["between"]["advised"] for r in beyond),
+        "between_beyond_2x_cases": [r["case_id"] for r in beyond],
+        "between_position_error_over_tolerance_median": (
+            round(statistics.median(ratios), 3) if ratios else None),
+        "between_position_error_over_tolerance_max": round(ratios[-1], 3) if ratios else None,
+        "singularity_margin": margin,
+        "wrist_margin_at_least": len(solved) - len(wrist_low),
+        "wrist_below_advised": sum(r["singularity"]["wrist_advised"] for r in wrist_low),
+        "elbow_margin_at_least": len(solved) - len(elbow_low),
+        "elbow_below_advised": sum(r["singularity"]["elbow_advised"] for r in elbow_low),
+    }
+
+
 def summarise(rows: list[dict]) -> dict:
     reach = [r for r in rows if r["expect"] == "reachable"]
     bad = [r for r in rows if r["expect"] == "unreachable"]
@@ -237,6 +297,7 @@ def summarise(rows: list[dict]) -> dict:
         "by_orientation_mode": by_mode,
         "by_fixed_start": by_start,
         "total_solve_time_s": round(sum(r["solve_time_s"] for r in rows), 1),
+        "fidelity": summarise_fidelity(rows),
     }
 
 

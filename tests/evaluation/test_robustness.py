@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bench.robustness import exact_clearance, run_case
+from bench.robustness import exact_clearance, run_case, summarise_fidelity
 from evaluation.generate import (
     ACROSS_RANGE_M,
     DURATION_RANGE_S,
@@ -278,3 +278,36 @@ def test_the_exact_check_fails_a_plan_that_runs_through_an_obstacle() -> None:
     assert not check["passed"]
     assert check["worst_violations"][0]["b"] == "obstacle[0]"
     assert check["min_clearance_m"] < 0.0
+
+
+def _fidelity_row(case_id: str, between_mm: float, advised: bool, wrist: float,
+                  wrist_advised: bool) -> dict:
+    return {"case_id": case_id, "solved": True,
+            "between": {"position_error_max_m": between_mm * 1e-3,
+                        "orientation_error_max_deg": 0.4, "position_tolerance_m": 1e-3,
+                        "orientation_tolerance_deg": 0.5, "advised": advised},
+            "singularity": {"wrist_margin_min": wrist, "elbow_margin_min": 0.9,
+                            "manipulability_min": 0.01, "wrist_advised": wrist_advised,
+                            "elbow_advised": False}}
+
+
+def test_the_fidelity_summary_counts_plans_beyond_twice_the_tolerance_and_whether_they_say_so(
+        ) -> None:
+    rows = [_fidelity_row("a", 1.5, False, 0.5, False),
+            _fidelity_row("b", 3.0, True, 0.05, True),
+            _fidelity_row("c", 2.5, False, 0.10, False),
+            {"case_id": "d", "solved": False}]
+    s = summarise_fidelity(rows)
+    assert s["plans"] == 3 and s["between_within_2x_tolerance"] == 1
+    assert s["between_beyond_2x_cases"] == ["b", "c"] and s["between_beyond_2x_advised"] == 1
+    assert s["between_position_error_over_tolerance_max"] == 3.0
+    assert s["wrist_margin_at_least"] == 1 and s["wrist_below_advised"] == 1
+
+
+def test_a_planned_case_reports_its_between_sample_errors_and_singularity_margins() -> None:
+    case = generate_case(7, kind="wall_ellipse", n_samples=40, duration_s=10.0)
+    row = run_case(case, max_solve_time_s=20.0)
+    assert row["solved"], row.get("failure_reason")
+    b, s = row["between"], row["singularity"]
+    assert b["position_error_max_m"] >= row["max_position_error_m"] - 1e-12
+    assert 0.0 <= s["wrist_margin_min"] <= 1.0 and 0.0 <= s["elbow_margin_min"] <= 1.0
