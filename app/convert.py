@@ -439,13 +439,15 @@ class PlanOutcome:
 
 
 def result_to_body(result: PlanResult, problem: PlanningProblem,
-                   ros: RosOptions | None = None) -> tuple[int, dict[str, Any]]:
+                   ros: RosOptions | None = None, *, plain: bool = True
+                   ) -> tuple[int, dict[str, Any]]:
     """(HTTP status, JSON-ready dict) for a core result: 200 with the plan, or 422 saying why;
     ``ros`` names the ROS messages' joints and frames (the request's ``ros``). The dict holds
-    plain lists and ``None`` for NaN, as the answer's JSON parses."""
+    plain lists and ``None`` for NaN, as the answer's JSON parses; with ``plain=False`` the
+    plan's rows stay numpy arrays (NaN included), for :func:`dumps` (the service's path)."""
     with _collector_paused():
         code, body = _answer(result, problem, ros)
-        return code, orjson.loads(dumps(body))
+        return (code, orjson.loads(dumps(body))) if plain else (code, body)
 
 
 @contextlib.contextmanager
@@ -464,8 +466,7 @@ def _collector_paused() -> Any:
 
 def _answer(result: PlanResult, problem: PlanningProblem, ros: RosOptions | None
             ) -> tuple[int, dict[str, Any]]:
-    """:func:`result_to_body` with the plan's rows left as numpy arrays, for :func:`dumps`
-    (the service's path: no lists of Python floats on the way to the JSON)."""
+    """:func:`result_to_body` with ``plain=False``."""
     status = _status_value(result.status)
     if not result.success or not result.has_trajectory:
         return 422, error_body(status, result.message or f"no plan: {status}",
@@ -533,7 +534,7 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
         if len(blob) > max_warm_start_bytes:
             blob = None
     with _collector_paused():
-        code, body = _answer(result, problem, ros)
+        code, body = result_to_body(result, problem, ros, plain=False)
         if code != 200:
             blob = None
         elif blob is not None:
