@@ -219,18 +219,61 @@ class ClearanceModel:
         par = ca.SX.sym("params", self.n_par + self.n_rows)
         if not self.rows:
             return ca.Function("clearance_g", [x, par], [ca.SX(0, 1)])
-        values = self._values(x[:n], x[2 * n:], par[:self.n_par], SMOOTHING_M)
-        squared = [r.kind is not RowKind.FLOOR for r in self.rows]
-        slack = []
-        for i, v in enumerate(ca.vertsplit(values)):
-            d = ca.sqrt(v + SMOOTHING_M ** 2) if squared[i] else v
-            slack.append(d - par[self.n_par + i])
+        slack = self._slacks(x, par)
         out = []
         for idx in self.groups():
-            si = ca.vertcat(*[slack[i] for i in idx])
+            si = slack[idx.tolist()]
             low = ca.mmin(si)  # a shift for a stable log-sum-exp; its derivative cancels
             out.append(low - ca.log(ca.sum1(ca.exp(-SOFTMIN_BETA * (si - low)))) / SOFTMIN_BETA)
         return ca.Function("clearance_g", [x, par], [ca.vertcat(*out)])
+
+    def _slacks(self, x: ca.SX, par: ca.SX) -> ca.SX:
+        """(n_rows,) each row's smooth clearance less its required distance (m) at state x."""
+        n = self._robot.n_joints
+        values = self._values(x[:n], x[2 * n:], par[:self.n_par], SMOOTHING_M)
+        slack = []
+        for i, v in enumerate(ca.vertsplit(values)):
+            squared = self.rows[i].kind is not RowKind.FLOOR
+            d = ca.sqrt(v + SMOOTHING_M ** 2) if squared else v
+            slack.append(d - par[self.n_par + i])
+        return ca.vertcat(*slack)
+
+    def softmin_curvature(self, x: ca.SX, par: ca.SX, lam: ca.SX, z: ca.SX) -> ca.SX:
+        """The soft minima's own curvature in the Lagrangian, w.r.t. the variables ``z``.
+
+        ``x`` (the state, an expression of ``z``), ``par`` as in :meth:`nlp_function`, ``lam``
+        the groups' multipliers (CasADi's sign: <= 0 on a row held at its lower bound). A
+        group's soft minimum g = -log(sum_i exp(-beta s_i)) / beta of slacks s_i has the
+        Hessian sum_i p_i H(s_i) - beta Cov_p(grad s) with softmax weights p. The second term,
+        beta times the spread of the rows' gradients where several are near their bound, is
+        what bends most (beta = 200 / m against the rows' own ~1-5 / m): without it, Ipopt
+        steps past the row that takes over and backtracks. Kept: -min(lam, 0) beta Cov_p,
+        positive semidefinite, so it never adds negative curvature; the rows' own curvature
+        (forward kinematics) stays out, as in the Hessian's clearance rows before.
+        """
+        nz = int(z.numel())
+        if not self.rows:
+            return ca.SX(nz, nz)
+        n = self._robot.n_joints
+        # The rows depend on q and the base pose only: the spread is taken over those 9
+        # coordinates and carried to z by the state's Jacobian A (dense in z at a midpoint).
+        used = list(range(n)) + list(range(2 * n, 2 * n + 3))
+        xs = ca.SX.sym("x", 2 * n + 3)
+        lam_s = ca.SX.sym("lam", self.n_groups)
+        par_s = ca.SX.sym("params", self.n_nlp_par)
+        slack = self._slacks(xs, par_s)
+        J = ca.jacobian(slack, xs[used])
+        spread = ca.SX(len(used), len(used))
+        for g, idx in enumerate(self.groups()):
+            si, Ji = slack[idx.tolist()], J[idx.tolist(), :]
+            e = ca.exp(-SOFTMIN_BETA * (si - ca.mmin(si)))
+            p = e / ca.sum1(e)
+            mean = Ji.T @ p
+            cov = Ji.T @ (Ji * ca.repmat(p, 1, len(used))) - mean @ mean.T
+            spread += -ca.fmin(lam_s[g], 0) * SOFTMIN_BETA * cov
+        M = ca.Function("softmin_spread", [xs, par_s, lam_s], [spread])(x, par, lam)
+        A = ca.jacobian(x[used], z)
+        return A.T @ M @ A
 
     def nlp_parameters(self, problem: PlanningProblem) -> np.ndarray:
         """The obstacles' shape parameters, then each row's required distance (m), with the

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -16,6 +17,7 @@ from robots.frames import matrix_to_quat_xyzw
 from robots.model import load_robot
 from solver import PlanningProblem, Status, plan
 from solver.clearance import (
+    SOFTMIN_BETA,
     ClearanceKey,
     ClearanceModel,
     obstacle_distance_m,
@@ -160,3 +162,41 @@ def test_the_smooth_nlp_rows_never_claim_more_room_than_there_is() -> None:
     for g, idx in enumerate(model.groups()):
         assert np.all(groups[:, g] <= slack[:, idx].min(axis=1) + 1e-9)
     assert obstacle_parameters(env.obstacles).size == 30
+
+
+def test_the_soft_minimum_curvature_is_the_exact_hessian_less_the_rows_own() -> None:
+    # At random states with a random multiplier per group (<= 0: rows at their lower bound),
+    # the curvature the Hessian gets equals lam * hess(softmin) - lam * sum_i p_i hess(s_i)
+    # (CasADi's own second derivatives), and is positive semidefinite.
+    kin = load_robot("ur5e_mir100")
+    env = Environment(obstacles=(
+        Obstacle(ObstacleShape.BOX, (0.8, 0.3, 0.5), size_m=(0.4, 0.3, 0.2), yaw_rad=0.4),
+        Obstacle(ObstacleShape.CYLINDER, (-0.9, 0.4, 0.8), radius_m=0.15, height_m=1.6)))
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    problem = PlanningProblem(t, p, o, cyclic=True, robot=kin, environment=env)
+    model = ClearanceModel(kin, ClearanceKey.of(problem))
+    x = ca.SX.sym("x", 15)
+    par = ca.SX.sym("par", model.n_nlp_par)
+    lam = ca.SX.sym("lam", model.n_groups)
+    softmin = model.nlp_function()(x, par)
+    slack = model._slacks(x, par)
+    weights = ca.SX.sym("w", model.n_rows)  # p_i * lam_g per row, frozen
+    f = ca.Function("f", [x, par, lam, weights], [
+        ca.hessian(ca.dot(lam, softmin), x)[0], ca.hessian(ca.dot(weights, slack), x)[0],
+        model.softmin_curvature(x, par, lam, x), slack])
+    rng = np.random.default_rng(5)
+    values = model.nlp_parameters(problem)
+    for _ in range(5):
+        xv = np.zeros(15)
+        xv[:6] = rng.uniform(-np.pi, np.pi, 6)
+        xv[12:] = rng.uniform([-0.5, -0.5, -np.pi], [0.5, 0.5, np.pi])
+        lv = -rng.uniform(0.1, 2.0, model.n_groups)
+        s = np.asarray(f(xv, values, lv, np.zeros(model.n_rows))[3]).ravel()
+        w = np.zeros(model.n_rows)
+        for g, idx in enumerate(model.groups()):
+            e = np.exp(-SOFTMIN_BETA * (s[idx] - s[idx].min()))
+            w[idx] = lv[g] * e / e.sum()
+        H_exact, H_rows, H_ours, _ = (np.asarray(v) for v in f(xv, values, lv, w))
+        scale = 1.0 + np.abs(H_exact).max()
+        assert np.abs(H_exact - H_rows - H_ours).max() <= 1e-9 * scale
+        assert np.linalg.eigvalsh(H_ours).min() >= -1e-9 * scale
