@@ -498,12 +498,14 @@ class Transcription:
         return Lt, Ld, Lm
 
     def _hessian(self, s: _StageSymbols, sym: _NLPSymbols) -> ca.Function:
-        """The Lagrangian's Hessian, without the clearance rows' curvature.
+        """The Lagrangian's Hessian, of the clearance rows only their soft minima's curvature.
 
-        Those rows bind at few nodes if any, while their second derivatives through the
-        forward kinematics of every sphere cost 40x the rest of the Hessian (ellipse, 100
-        samples: 1.15 s against 0.03 s over 38 iterations); where they bind, Ipopt moves on
-        their exact Jacobian. The tracking rows keep their curvature.
+        The rows' own second derivatives through the forward kinematics of every sphere cost
+        40x the rest of the Hessian (ellipse, 100 samples: 1.15 s against 0.03 s over 38
+        iterations) and are left out; the soft minima's (``ClearanceModel.softmin_curvature``,
+        positive semidefinite) cost about one Jacobian evaluation and cut the iterations
+        where rows bind (task06 of bench/collision.py: 118 -> 33). The tracking rows keep
+        their curvature.
         """
         nx, N = self.nx, self.N
         xs, us, hs = s.xs, s.us, s.hs
@@ -523,8 +525,15 @@ class Transcription:
             k = s.n_mid_curved
             L_stage += ca.dot(lam_mid[:k], s.mid_rows[:k])
         L_last = sigma * s.node_cost + tracked
-        H_stage = ca.triu(ca.hessian(L_stage, z)[0])
-        H_last = ca.triu(ca.hessian(L_last, xs)[0])
+        H_stage = ca.hessian(L_stage, z)[0]
+        H_last = ca.hessian(L_last, xs)[0]
+        if self.clearance.n_nlp_rows:  # the soft minima's own curvature (see ClearanceModel)
+            c = self.clearance
+            H_stage += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], z)
+            H_stage += c.softmin_curvature(s.step(xs, us, 0.5 * hs), s.obs,
+                                           lam_mid[s.n_mid_curved:], z)
+            H_last += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], xs)
+        H_stage, H_last = ca.triu(H_stage), ca.triu(H_last)
         f_stage = self._stage(ca.Function(
             "hess_stage", [xs, us, hs, *node_in, s.p_mid, s.R9_mid, sigma, lam_tr, lam_dyn,
                            lam_mid], [H_stage.nz[:]]))
