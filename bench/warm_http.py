@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -29,6 +30,7 @@ from typing import Any
 
 import httpx
 
+from bench.robustness import git_state
 from bench.service import start_service, stop_service
 from solver.trajectories import ellipse
 
@@ -110,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     service = start_service(log, workers=args.workers)
     url = service.url
+    load_before = os.getloadavg()
     try:
         results = []
         for collision in (c == "on" for c in args.collision.split(",")):
@@ -126,9 +129,12 @@ def main(argv: list[str] | None = None) -> int:
                 results.append(res)
     finally:
         stop_service(service)
+    # The machine is shared: the load averages (1, 5, 15 min) say how busy it was.
     args.out.write_text(json.dumps({"machine": {"platform": platform.platform(),
-                                                "python": platform.python_version()},
-                                    "workers": args.workers, "layer_m": LAYER_M,
+                                                "python": platform.python_version(),
+                                                "load_average_before": load_before,
+                                                "load_average_after": os.getloadavg()},
+                                    **git_state(), "workers": args.workers, "layer_m": LAYER_M,
                                     "sizes": results}, indent=2))
     print(f"wrote {args.out}", file=sys.stderr)
     return 0
