@@ -20,8 +20,11 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
 3. Base position: the target minus the nominal end-effector offset in the base frame, the
    lateral reach shrinking with the target's height above or below the shoulder, but with
    collision avoidance never so short that the tool would hang beside the base's body.
-4. A fixed start pose is blended into that path over the time the turn and the drive need;
-   fixed start joints seed the IK first (their elbow and wrist branch is the one to keep).
+4. A fixed start pose is blended into that path over the time the turn and the drive need
+   (a cyclic plan, which ends where it starts, blends back into it before the end); fixed
+   start joints seed the IK first (their elbow and wrist branch is the one to keep). Where
+   the start stands on the other side of the path than the tool decides, ``follow`` guesses
+   both sides and keeps the better.
 5. Whole-body IK for all samples at once (damped Gauss-Newton over base x, y, phi and the
    joints, vectorised across samples with one mapped CasADi call per iteration, evaluated
    in place on numpy buffers): positions
@@ -132,14 +135,14 @@ def _tangents(xy: np.ndarray, t: np.ndarray, cyclic: bool) -> np.ndarray:
 
 
 def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
-              offset_base: np.ndarray) -> np.ndarray:
+              offset_base: np.ndarray, start_first: bool = False) -> np.ndarray:
     """Heading per sample (rad, continuous), following the floor-plane tangent modulo pi.
 
     Of the two headings on that line, the one that puts the arm (on the base's left) on the
     side the tool points to, unless the tool is nearly vertical and only one side keeps the
     base out of the obstacles (a table under the path); for a vertical or free tool, the one
     with the shorter base path (the base inside a loop rather than round it), and on a tie the
-    one driving forwards.
+    one driving forwards. ``start_first``: a fixed start's side outranks the tool's.
     """
     p, t = problem.positions_world_m, problem.t_s
     xy = p[:, :2]
@@ -149,14 +152,17 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     left = np.column_stack([-np.sin(theta), np.cos(theta)])
     fwd = np.column_stack([np.cos(theta), np.sin(theta)])
     side_vote = float(np.sum(left * forward_side)) if forward_side is not None else 0.0
+    start_vote = _start_side_vote(problem, float(theta[0]))
     clear_vote = 0.0 if _tool_decides(forward_side) else (
         _penetration_m(problem, theta + np.pi, xy - rotate_xy(theta + np.pi, offset_base))
         - _penetration_m(problem, theta, xy - rotate_xy(theta, offset_base)))
     if abs(clear_vote) > _SIDE_PENETRATION_M * len(t):
         vote = clear_vote  # the side where the base stays out of the obstacles
+    elif start_first and abs(start_vote) > _START_SIDE_MIN_M:
+        vote = start_vote  # the fixed start's side even against the tool's (see initial_guess)
     elif _tool_decides(forward_side) and abs(side_vote) > 1e-3 * len(t):
         vote = side_vote  # the side the tool points from (a wall, a tilted nozzle)
-    elif abs(start_vote := _start_side_vote(problem, theta[0])) > _START_SIDE_MIN_M:
+    elif abs(start_vote) > _START_SIDE_MIN_M:
         vote = start_vote  # the side a fixed start stands on: the base need not cross over
     elif abs(side_vote) > 1e-3 * len(t):
         vote = side_vote  # a nearly vertical tool's slight lean
@@ -501,10 +507,19 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
         held.orientation = OrientationMode.FULL
         return initial_guess(held, Strategy.FOLLOW, iterations, deadline)
     phi, base_xy = _base_path(problem, strategy)  # 1-3
-    phi, base_xy = _blend_fixed_start(problem, phi, base_xy)  # 4
-    if problem.cyclic:
-        base_xy[-1] = base_xy[0]
-    Z, pos_err = _whole_body_ik(problem, phi, base_xy, iterations, deadline)  # 5
+    Z, pos_err = _poses_from(problem, phi, base_xy, iterations, deadline)  # 4, 5
+    if strategy is Strategy.FOLLOW and time.perf_counter() < deadline:
+        # A fixed start on the side the tool points to (the arm reaching back, tool towards
+        # the base) against the side the tool decides: the base either stays on the start's
+        # side with the arm's branch (104-wall_raster: turns 18 deg, clear by 28 mm where the
+        # tool's side turns 162 deg with the arm 114 mm into the top module) or crosses the
+        # path (000-helix: only there does the IK reach t = 0). Both are guessed, the better
+        # kept (ranked as the IK seeds are).
+        phi_s, xy_s = _base_path(problem, strategy, start_first=True)
+        if not np.allclose(phi_s, phi):
+            Zs, err_s = _poses_from(problem, phi_s, xy_s, iterations, deadline)
+            if _pose_rank(problem, Zs, err_s) < _pose_rank(problem, Z, pos_err):
+                Z, pos_err = Zs, err_s
     if problem.cyclic:
         # Close the loop exactly, keeping the laps the heading winds over the path.
         laps = np.round((Z[-1, 2] - Z[0, 2]) / (2 * np.pi))
@@ -513,8 +528,29 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
     return _with_rates(problem, Z, pos_err)  # 6
 
 
-def _base_path(problem: PlanningProblem, strategy: Strategy) -> tuple[np.ndarray, np.ndarray]:
-    """Steps 1-3: headings (N+1,) and base positions (N+1, 2) of a strategy's base path."""
+def _poses_from(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarray,
+                iterations: int, deadline: float) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 4-5: a base path (headings (N+1,) rad, positions (N+1, 2) m) from the fixed
+    start, then the whole-body IK: poses (N+1, 3 + n) and position errors (N+1,) m."""
+    phi, base_xy = _blend_fixed_start(problem, phi, base_xy)
+    if problem.cyclic:
+        base_xy[-1] = base_xy[0]
+    return _whole_body_ik(problem, phi, base_xy, iterations, deadline)
+
+
+def _pose_rank(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray
+               ) -> tuple[bool, float]:
+    """Sort key of IK poses Z (N+1, 3 + n), lower is better: poses that reach every target
+    (within ``_IK_GOOD_M``) first, ranked by their clearance shortfall (m); the others by
+    their largest miss (m)."""
+    miss = float(np.max(pos_err))
+    return (miss >= _IK_GOOD_M, _arm_shortfall_m(problem, Z) if miss < _IK_GOOD_M else miss)
+
+
+def _base_path(problem: PlanningProblem, strategy: Strategy, start_first: bool = False
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 1-3: headings (N+1,) and base positions (N+1, 2) of a strategy's base path;
+    ``start_first``: a fixed start's side outranks the tool's (``follow`` only)."""
     N = problem.n_intervals
     p = problem.positions_world_m
     tool_dir = None
@@ -548,7 +584,7 @@ def _base_path(problem: PlanningProblem, strategy: Strategy) -> tuple[np.ndarray
             return phi, centre + np.outer((b - centre) @ direction, direction)
         return _on_free_side(problem, tool_dir, line(theta), line(theta + np.pi))
     if strategy is Strategy.FOLLOW:
-        phi = _headings(problem, tool_dir, offset)
+        phi = _headings(problem, tool_dir, offset, start_first)
         return phi, xy - rotate_xy(phi, offset)
     raise ValueError(f"unknown guess strategy {strategy!r}")
 
@@ -584,24 +620,41 @@ def _on_free_side(problem: PlanningProblem, tool_dir: np.ndarray | None,
 
 def _blend_fixed_start(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
-    """Step 4: a fixed start base pose blended into the base path over the first seconds."""
+    """Step 4: a fixed start base pose (x, y, phi in the world; m, rad) blended into the base
+    path (headings (N+1,) rad, positions (N+1, 2) m) over the first seconds; a cyclic plan
+    ends where it starts, so there the path is blended back into the start pose over the
+    last seconds too (without, the guess jumps back in its last interval: 052-floor_polygon
+    0.57 m and 79 deg in 0.59 s)."""
     start = problem.start
     if start is None or start.base_pose_world is None:
         return phi, base_xy
-    lim = problem.limits
-    assert lim is not None
     t = problem.t_s
     sx, sy, sphi = (float(v) for v in start.base_pose_world)
     # Whole turns only: a half turn would put the arm on the other side of the base.
     phi = phi + 2 * np.pi * np.round((sphi - phi[0]) / (2 * np.pi))
-    dphi = abs(sphi - phi[0])
-    t_blend = max(1.0, 2.0 * dphi / max(lim.omega_max_rad_s, 1e-3),
-                  2.0 * float(np.hypot(sx - base_xy[0, 0], sy - base_xy[0, 1]))
-                  / max(lim.v_forward_max_m_s, 1e-3))
-    t_blend = min(t_blend, 0.5 * (t[-1] - t[0]))
-    s = np.clip((t - t[0]) / t_blend, 0.0, 1.0)
-    s = 0.5 - 0.5 * np.cos(np.pi * s)
-    return (1 - s) * sphi + s * phi, (1 - s)[:, None] * np.array([sx, sy]) + s[:, None] * base_xy
+    w_in = _blend_weights(problem, t - t[0], sphi - phi[0], (sx, sy) - base_xy[0])
+    phi_out, xy_out = phi + w_in * (sphi - phi), base_xy + w_in[:, None] * ((sx, sy) - base_xy)
+    if problem.cyclic:
+        sphi_end = sphi + 2 * np.pi * np.round((phi[-1] - sphi) / (2 * np.pi))
+        w_end = _blend_weights(problem, t[-1] - t, sphi_end - phi[-1], (sx, sy) - base_xy[-1])
+        phi_out += w_end * (sphi_end - phi)
+        xy_out += w_end[:, None] * ((sx, sy) - base_xy)
+    return phi_out, xy_out
+
+
+def _blend_weights(problem: PlanningProblem, dt_s: np.ndarray, dphi_rad: float,
+                   dxy_m: np.ndarray) -> np.ndarray:
+    """Weights (N+1,) of the fixed start pose against the base path at times ``dt_s`` (s)
+    from the start (or before the end): 1 there, falling smoothly to 0 over the time the turn
+    ``dphi_rad`` and the drive ``dxy_m`` need at half the limits (at least 1 s, at most half
+    the plan)."""
+    lim = problem.limits
+    assert lim is not None
+    t_blend = max(1.0, 2.0 * abs(dphi_rad) / max(lim.omega_max_rad_s, 1e-3),
+                  2.0 * float(np.hypot(*dxy_m)) / max(lim.v_forward_max_m_s, 1e-3))
+    t_blend = min(t_blend, 0.5 * (problem.t_s[-1] - problem.t_s[0]))
+    s = np.clip(dt_s / t_blend, 0.0, 1.0)
+    return 0.5 + 0.5 * np.cos(np.pi * s)
 
 
 def _ik_seeds(problem: PlanningProblem) -> list[tuple[float, ...]]:
@@ -645,11 +698,9 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
             Zs[0, 3:] = start.q_rad
             fixed[0, 3:] = True
         Zs, err = _batched_ik(problem, Zs, fixed, iterations, deadline)
-        score = float(np.max(err))
         # A seed that reaches every target is ranked by how far it falls short of clearance
         # (its arm in the top module, folded into itself), one that misses by its miss.
-        key = (score >= _IK_GOOD_M, _arm_shortfall_m(problem, Zs) if score < _IK_GOOD_M
-               else score)
+        key = _pose_rank(problem, Zs, err)
         if best is None or key[0] < best[0][0] or (
                 key[0] == best[0][0] and key[1] < best[0][1] - _SEED_TIE_M):
             best = (key, Zs, err)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from evaluation.generate import generate_cases
+from evaluation.generate import generate_case, generate_cases
 from robots.frames import rotate_xy
 from robots.model import load_robot
 from solver.clearance import clearance_model, measured_key, worst_shortfall_m
@@ -169,3 +169,47 @@ def test_a_fixed_start_folded_close_to_its_first_target_is_reached_by_the_guess(
     guess = initial_guess(problem, Strategy.FOLLOW)
     assert guess.ik_error_m[0] < 2e-3
     np.testing.assert_allclose(guess.X[0, -3:], problem.start.base_pose_world, atol=1e-9)
+
+
+def _circle_with_start(heading_deg: float, n: int = 101) -> PlanningProblem:
+    """A cyclic tool-down circle (radius 1 m at 0.7 m, 20 s a lap) from a fixed base pose at
+    ``heading_deg`` to the path's start tangent (+y), where the nominal posture holds the
+    first target."""
+    a = np.linspace(0.0, 2 * np.pi, n)
+    p = np.column_stack([np.cos(a), np.sin(a), np.full(n, 0.7)])
+    robot = load_robot("ur5e_mir100")
+    phi = np.pi / 2 + np.radians(heading_deg)
+    base = p[0, :2] - rotate_xy(np.array([phi]), _nominal_offset_base(robot, p[:1, 2]))[0]
+    return PlanningProblem(np.linspace(0.0, 20.0, n), p, np.tile(TOOL_DOWN_XYZW, (n, 1)),
+                           robot=robot, cyclic=True,
+                           start=FixedStart(base_pose_world=(*base, float(phi))))
+
+
+@pytest.mark.parametrize("heading_deg", [90.0, -120.0])
+def test_a_cyclic_guess_from_a_fixed_start_turns_back_to_it_before_the_end(
+        heading_deg: float) -> None:
+    # A cyclic plan ends where it starts: the guess used to blend the start pose in at t = 0
+    # only and jump back to it in the last interval (here 0.42-0.60 m and 50-64 deg in
+    # 0.2 s, ten times its first step; robustness case 052: 0.57 m and 79 deg in 0.59 s).
+    problem = _circle_with_start(heading_deg)
+    g = initial_guess(problem, Strategy.FOLLOW)
+    base = g.X[:, -3:]
+    step_xy = np.linalg.norm(np.diff(base[:, :2], axis=0), axis=1)
+    step_phi = np.abs(np.diff(base[:, 2]))
+    assert step_phi[-1] < 0.2 and step_xy[-1] < 0.2
+    np.testing.assert_allclose(base[-1, :2], base[0, :2], atol=1e-9)
+
+
+def test_a_fixed_start_facing_back_along_a_wall_path_keeps_its_side_and_plans() -> None:
+    # Robustness case 104: a wall raster (tool horizontal) from a base 162 deg across the
+    # path, standing on the side the tool points to. The tool's side put the guess's base
+    # across the path, turned 162 deg with the arm in the top module (114 mm) and the plan
+    # ended at its time budget; on the start's side the base turns 18 deg and the plan
+    # solves (69 iterations, refined from a plan of 153 samples).
+    case = generate_case(104, scene=False)
+    problem = case.problem()
+    assert problem.start is not None and case.params["fixed_start_across"]
+    start_phi = problem.start.base_pose_world[2]
+    g = initial_guess(problem, Strategy.FOLLOW)
+    assert np.max(np.abs(g.X[:, -1] - start_phi)) < np.radians(60.0)
+    assert plan(problem).success
