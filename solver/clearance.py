@@ -9,14 +9,18 @@ links, boxes (and covering spheres) fixed to the base. One row per pair that can
 - ``floor``: an arm sphere's height, ``z_a >= r_a + m``;
 - ``obstacle``: an arm sphere and an obstacle; ``base_obstacle``: a body sphere and one.
 
-In the NLP the rows are gathered into a few groups per node (the robot's own body, itself
-and the floor; the tool and the floor; each obstacle; the tool and each obstacle), each one
-constraint ``softmin_beta(d_i - R_i) >= 0`` over its rows' distances ``d_i`` and required
-distances ``R_i``: a log-sum-exp soft minimum is never above the true minimum, so it is
-conservative, and by at most ``log(m) / beta`` when m rows are equally tight (a few mm at
+In the NLP the rows are gathered into a few groups per node (the whole robot against its own
+body, itself, the floor and every obstacle; the tool and the floor; the tool and each
+obstacle: the tool's rows apart, since the task may waive them), each one constraint
+``softmin_beta(d_i - R_i) >= 0`` over its rows' distances ``d_i`` and required distances
+``R_i``: a log-sum-exp soft minimum is never above the true minimum, so it is conservative,
+and by at most ``log(m) / beta`` when m rows are equally tight (a few mm at
 :data:`SOFTMIN_BETA`). One row per group instead of one per pair keeps the KKT system near
 its size without clearance (ellipse, 100 samples: 86 pair rows per stage made each
-iteration 12x slower).
+iteration 12x slower); the obstacles share the robot's group since a group per obstacle
+cost iterations too (the ten low and lane tasks of bench/collision.py: 355 -> 277
+iterations, task08 101 -> 30). The Hessian gets the soft minima's own curvature
+(:meth:`ClearanceModel.softmin_curvature`).
 
 A built NLP serves any obstacles of the same shapes in the same order (their sizes and places
 are parameters): a box with half extents ``e`` turned by ``yaw``, a sphere (its centre; the
@@ -200,10 +204,11 @@ class ClearanceModel:
         keys: list[tuple[str, int]] = []
         for row in self.rows:
             is_tool = row.a in tool and row.kind in (RowKind.OBSTACLE, RowKind.FLOOR)
-            if row.kind in (RowKind.OBSTACLE, RowKind.BASE_OBSTACLE):
-                keys.append(("tool_obstacle" if is_tool else "obstacle", row.b))
+            if not is_tool:
+                keys.append(("robot", -1))
             else:
-                keys.append(("tool_floor", -1) if is_tool else ("robot", -1))
+                keys.append(("tool_floor", -1) if row.kind is RowKind.FLOOR
+                            else ("tool_obstacle", row.b))
         order = sorted(set(keys), key=lambda k: (k[1], k[0]))
         return [np.array([i for i, k in enumerate(keys) if k == key]) for key in order]
 
