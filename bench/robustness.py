@@ -194,10 +194,11 @@ def _within_between(row: dict, factor: float) -> bool | None:
 
 
 def summarise_fidelity(rows: list[dict], margin: float = 0.15) -> dict:
-    """Issue 12's figures over the solved plans: between-sample errors within 2x the
+    """Issue 12's figures over the returned plans (solved or not by the re-checks, which
+    fail a plan under ``margin`` that does not say so): between-sample errors within 2x the
     tolerance (and whether those beyond say so), singularity margins at ``margin`` (and
     whether those under it say so)."""
-    solved = [r for r in rows if r.get("solved") and r.get("between")]
+    solved = [r for r in rows if r.get("success") and r.get("between")]
     dense = [r for r in solved if _within_between(r, 2.0) is not None]
     beyond = [r for r in dense if not _within_between(r, 2.0)]
     ratios = sorted(r["between"]["position_error_max_m"] / r["between"]["position_tolerance_m"]

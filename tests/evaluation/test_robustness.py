@@ -282,7 +282,7 @@ def test_the_exact_check_fails_a_plan_that_runs_through_an_obstacle() -> None:
 
 def _fidelity_row(case_id: str, between_mm: float, advised: bool, wrist: float,
                   wrist_advised: bool) -> dict:
-    return {"case_id": case_id, "solved": True,
+    return {"case_id": case_id, "success": True, "solved": not (wrist < 0.15 and not wrist_advised),
             "between": {"position_error_max_m": between_mm * 1e-3,
                         "orientation_error_max_deg": 0.4, "position_tolerance_m": 1e-3,
                         "orientation_tolerance_deg": 0.5, "advised": advised},
@@ -296,11 +296,12 @@ def test_the_fidelity_summary_counts_plans_beyond_twice_the_tolerance_and_whethe
     rows = [_fidelity_row("a", 1.5, False, 0.5, False),
             _fidelity_row("b", 3.0, True, 0.05, True),
             _fidelity_row("c", 2.5, False, 0.10, False),
-            {"case_id": "d", "solved": False}]
+            {"case_id": "d", "success": False, "solved": False}]
     s = summarise_fidelity(rows)
     assert s["plans"] == 3 and s["between_within_2x_tolerance"] == 1
     assert s["between_beyond_2x_cases"] == ["b", "c"] and s["between_beyond_2x_advised"] == 1
     assert s["between_position_error_over_tolerance_max"] == 3.0
+    # c is under the margin without saying so: the re-check fails it, the summary counts it
     assert s["wrist_margin_at_least"] == 1 and s["wrist_below_advised"] == 1
 
 
