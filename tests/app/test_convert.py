@@ -84,3 +84,28 @@ def test_result_to_body_holds_plain_lists_and_numbers(planned):
 
     assert plain(body)
     assert len(body["times"]) == problem.t_s.size
+
+
+def _standard_library_plain(x: object) -> object:
+    """The answer as the standard library's encoder took it before orjson: numpy made plain
+    Python, non-finite floats None (written independently of app.convert)."""
+    if isinstance(x, dict):
+        return {k: _standard_library_plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_standard_library_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _standard_library_plain(x.tolist())
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def test_the_whole_answer_parses_to_what_the_standard_library_writes(planned):
+    from solver.solve import plan
+
+    problem, _ = planned
+    _, body = result_to_body(plan(problem), problem, plain=False)
+    expected = json.loads(json.dumps(_standard_library_plain(body), allow_nan=False))
+    assert json.loads(dumps(body)) == expected
