@@ -68,8 +68,11 @@ class WeightsIn(_Strict):
     base_turn_m2: NonNegative | None = Field(
         None, description="how much turning the base costs against driving it (m^2 per rad^2)")
     singularity: NonNegative | None = Field(
-        None, description="keeps the wrist and elbow away from their singularities (|sin q5|, "
-        "|sin q3| under 0.15 cost as (0.15^2 - sin^2)^2 / 0.15^4, per s; default 0: off)")
+        None, description="keeps the wrist and elbow away from their singularities: |sin q5|, "
+        "|sin q3| under 0.15 cost (0.15 - |sin|)^2 / 0.15^2 per s on the side of the "
+        "singularity the initial guess is on, more on the other (default 0.1; 0: off). Where "
+        "the path allows no posture that far, the plan says where it passes closer "
+        "(diagnostics near_wrist_singularity, near_elbow_singularity)")
     posture: NonNegative | None = Field(
         None, description="pull towards the initial guess' arm posture (per rad^2 s; default "
         "0.01): keeps the arm on one elbow/wrist branch")

@@ -228,7 +228,9 @@ def _singularity_advisories(t_s: np.ndarray, q_rad: np.ndarray) -> list[Diagnost
                 f"the {name} passes near its singularity (|sin q{j + 1}| down to "
                 f"{margin.min():.3f}, under {SINGULARITY_MARGIN}) at {ts.size} samples, the "
                 f"first at t = {ts[0]:.3f} s and the last at {ts[-1]:.3f} s: there a small "
-                "tool motion takes a fast joint motion (weights.singularity keeps away where "
-                "the path allows)", [float(x) for x in ts[:50]], float(margin.min()),
+                "tool motion takes a fast joint motion (the cost term weights.singularity "
+                "keeps plans away where the path allows; a larger weight may keep this one "
+                "farther, at the cost of smoothness)", [float(x) for x in ts[:50]],
+                float(margin.min()),
                 SINGULARITY_MARGIN))
     return out

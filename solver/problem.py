@@ -60,11 +60,14 @@ class Weights:
     # Pull towards the initial guess' arm posture, per rad^2 s. Small, but it keeps the arm on
     # the guess' branch and halves Ipopt's iterations on the seed's paths.
     posture: float = 0.01
-    # Keeping the wrist and elbow away from their singularities (|sin q5|, |sin q3| below
-    # 0.15 cost as (0.15^2 - sin^2)^2 / 0.15^4), per s. Off by default: at 0.1 the seed paths
-    # took 69 / 121 / 58 iterations instead of 40 / 54 / 48 and their wrists stayed within
-    # |sin q5| < 0.008 (the paths allow no other posture; the elbow got 0.15 / 0.32 clear).
-    singularity: float = 0.0
+    # Keeping the wrist and elbow away from their singularities, per s: (0.15 - s sin q)^2 /
+    # 0.15^2 for q5 and q3 where positive, s the side of the singularity the guess is on (1 at
+    # the singularity; transcription._singularity_penalty). At 0.1 (was 0: off) the seed
+    # triangle's wrist keeps |sin q5| >= 0.26 (was down to 0.0003, under 0.15 at 17 samples),
+    # 40 iterations instead of 55; the ellipse and the infinity symbol take 52 / 38 (33 / 46)
+    # at 2.1 / 3.9x the smoothness cost: their tops, 0.8 m above the shoulder with the tool
+    # level, allow no posture off the wrist singularity, and the plans say so.
+    singularity: float = 0.1
     # The change of the arm's accelerations between successive intervals, per (rad/s^3)^2 s:
     # int ||dqddot/dt||^2 dt with dqddot/dt = (qddot_k+1 - qddot_k) / h. Without it an arm
     # that cannot move more smoothly flips its accelerations every interval (chattering). Off

@@ -83,13 +83,28 @@ IPOPT_OPTIONS: dict[str, object] = {
 
 
 # UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0. Below this
-# margin of |sin| the cost grows (as (m^2 - sin^2)^2): plans keep away where the path allows.
+# margin of |sin| the cost grows: plans keep away where the path allows.
 SINGULARITY_MARGIN = 0.15
 
 
-def _singularity_penalty(q: ca.SX) -> ca.SX:
-    m2 = SINGULARITY_MARGIN ** 2
-    return sum(ca.fmax(m2 - ca.sin(q[j]) ** 2, 0) ** 2 for j in (2, 4)) / (m2 * m2)
+def _singularity_penalty(q: ca.SX, q_side: ca.SX) -> ca.SX:
+    """Sum over the elbow (q3) and wrist (q5) of (m - s sin q_j)^2 / m^2 where positive
+    (1 at the singularity, 0 from |sin q_j| = m on), s the side of the singularity the
+    posture reference ``q_side`` (the guess) is on: each sample is pushed off to its side.
+
+    Why one-sided: an even penalty of sin q has its maximum, zero slope and negative
+    curvature at the singularity, where the seed paths' guesses sit; on the infinity symbol
+    (weight 0.1) Ipopt then regularised the Hessian at 111 of 144 iterations (10 of 49 at
+    weight 0). This one is convex near the singularity: 15 of 46. The wrist takes the sign
+    of the guess' sin q5 (0, a flat 1, only exactly at the singularity); the elbow only a
+    guess at least m off it, since the guesses cross it at full stretch (the infinity's tops:
+    pushed to the guess' sides there, its elbow came down to 0.006 instead of 0.11)."""
+    m = SINGULARITY_MARGIN
+    s_wrist, s_elbow = ca.sin(q_side[4]), ca.sin(q_side[2])
+    side_wrist = ca.sign(s_wrist)
+    side_elbow = ca.if_else(ca.fabs(s_elbow) >= m, ca.sign(s_elbow), 0)
+    return (ca.fmax(m - side_wrist * ca.sin(q[4]), 0) ** 2
+            + ca.fmax(m - side_elbow * ca.sin(q[2]), 0) ** 2) / (m * m)
 
 
 def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
@@ -291,7 +306,7 @@ class Transcription:
         os_s = ca.SX.sym("os")
         obs = ca.SX.sym("obs", self.clearance.n_nlp_par)
         node_cost = wts_s[4] * nw_s * ca.sumsqr(xs[:n] - qref_s)
-        node_cost += wts_s[5] * nw_s * _singularity_penalty(xs[:n])
+        node_cost += wts_s[5] * nw_s * _singularity_penalty(xs[:n], qref_s)
         if not self.exact:
             node_cost += wts_s[2] * nw_s * (ca.sumsqr(ep) + os_s * eo)
         ctrl_cost = hs * (wts_s[0] * ca.sumsqr(us[:n])

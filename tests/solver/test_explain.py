@@ -37,7 +37,7 @@ def test_smooth_paths_or_sample_tracking_get_no_corner_hint(name: str, between: 
                 if d.kind == "reference_corner"]
 
 
-def test_a_returned_plan_says_where_it_is_near_a_singularity_and_strays_between_samples() -> None:
+def test_the_triangles_plan_says_where_it_strays_between_samples() -> None:
     problem = _seed("triangle", False)
     r = plan(problem)
     assert r.success
@@ -46,10 +46,21 @@ def test_a_returned_plan_says_where_it_is_near_a_singularity_and_strays_between_
     # the instants named are where the dense evaluation is beyond 1 mm: the corners' spans
     assert beyond.value == r.metrics.position_error_between_max_m > 2e-3 and beyond.t_s
     assert "tracking.between_samples" in beyond.message
-    near = kinds["near_wrist_singularity"]
-    assert near.value < SINGULARITY_MARGIN and near.t_s
-    q5 = np.interp(near.t_s, r.t_s, np.abs(np.sin(r.trajectory.q_rad[:, 4])))
-    assert np.all(q5 < SINGULARITY_MARGIN)
+
+
+def test_a_path_forced_through_the_wrist_singularity_says_where_with_time_stamps() -> None:
+    # The ellipse's top (z = 1.8 m at t = 5 s) is 0.8 m above the shoulder with the tool
+    # horizontal: no posture there keeps |sin q5| at 0.15 (whole-body IK from 10 starts), so
+    # the default weight cannot keep the wrist away and the plan must say so.
+    problem = _seed("ellipse", False)
+    r = plan(problem)
+    assert r.success
+    (near,) = [d for d in r.diagnostics if d.kind == "near_wrist_singularity"]
+    q5 = np.abs(np.sin(r.trajectory.q_rad[:, 4]))
+    assert near.value == pytest.approx(q5.min()) and near.limit == SINGULARITY_MARGIN
+    assert near.t_s == pytest.approx(r.t_s[q5 < SINGULARITY_MARGIN][:50].tolist())
+    assert min(near.t_s) < 5.0 < max(near.t_s)
+    assert f"{near.t_s[0]:.3f}" in near.message and "weights.singularity" in near.message
 
 
 def _dense(count: int = 0, first: tuple[float, ...] = (), last: float | None = None

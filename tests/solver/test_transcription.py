@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from solver import PlanningProblem
+from solver import PlanningProblem, explain
 from solver.problem import (
     Environment,
     Obstacle,
@@ -16,8 +16,13 @@ from solver.problem import (
     Weights,
 )
 from solver.solve import plan
-from solver.trajectories import ellipse
-from solver.transcription import StructureKey, Transcription
+from solver.trajectories import ellipse, triangle
+from solver.transcription import (
+    SINGULARITY_MARGIN,
+    StructureKey,
+    Transcription,
+    _singularity_penalty,
+)
 
 
 def _problem(n_intervals: int, cyclic: bool, orientation: str, tracking: str,
@@ -80,3 +85,45 @@ def test_a_two_sample_cyclic_request_plans_without_raising() -> None:
     # One interval: the wrap of the base commands, U_0 - U_{N-1}, is U_0 - U_0.
     result = plan(_problem(1, True, "full", "exact", seed=0))
     assert result.status is not None and result.message
+
+
+def test_the_singularity_penalty_pushes_each_sample_to_its_guess_side_of_the_singularity(
+        ) -> None:
+    q, q_side = ca.SX.sym("q", 6), ca.SX.sym("q_side", 6)
+    penalty = ca.Function("penalty", [q, q_side], [_singularity_penalty(q, q_side)])
+    guess = np.array([0.3, -1.0, 1.2, 0.0, 1.2, 0.0])  # |sin q3| = |sin q5| = 0.93, sides +
+    m = SINGULARITY_MARGIN
+
+    def at(q3: float, q5: float, side: np.ndarray = guess) -> float:
+        return float(penalty(np.array([0.3, -1.0, q3, 0.0, q5, 0.0]), side))
+
+    assert at(1.2, 1.2) == 0.0
+    assert at(1.2, np.pi) == pytest.approx(1.0)  # the wrist singular, q5 = pi as 0
+    assert at(0.0, 0.0) == pytest.approx(2.0)  # both
+    assert at(1.2, np.arcsin(m / 2)) == pytest.approx(0.25)
+    assert at(1.2, np.arcsin(m)) == pytest.approx(0.0, abs=1e-12)
+    # The other side of the singularity costs more than the singularity itself ...
+    assert at(1.2, -np.arcsin(m)) == pytest.approx(4.0)
+    # ... unless the guess is on that side, or on neither (exactly singular): flat there.
+    wrist_below, singular_guess = guess.copy(), guess.copy()
+    wrist_below[4], singular_guess[4] = -1.2, 0.0
+    assert at(1.2, -np.arcsin(m), wrist_below) == pytest.approx(0.0, abs=1e-12)
+    assert at(1.2, 0.1, singular_guess) == at(1.2, -0.1, singular_guess) == pytest.approx(1.0)
+    # An elbow guess within the margin (full stretch, where guesses cross it) picks no side.
+    stretched = guess.copy()
+    stretched[2] = -0.5 * np.arcsin(m)
+    assert at(0.1, 1.2, stretched) == at(-0.1, 1.2, stretched) == pytest.approx(1.0)
+
+
+def test_the_cost_keeps_the_margin_the_advisories_name() -> None:
+    assert SINGULARITY_MARGIN == explain.SINGULARITY_MARGIN
+
+
+def test_the_default_plan_keeps_the_triangles_wrist_off_its_singularity() -> None:
+    # Without the singularity term (weight 0) the triangle's wrist comes down to
+    # |sin q5| = 0.0003, under the margin at 17 samples; the default weight keeps it off.
+    t, p, o = triangle()
+    r = plan(PlanningProblem(t, p, o, cyclic=True))
+    assert Weights().singularity > 0 and r.success
+    assert np.min(np.abs(np.sin(r.q_rad[:, 4]))) >= SINGULARITY_MARGIN
+    assert "near_wrist_singularity" not in {d.kind for d in r.diagnostics}
