@@ -23,7 +23,14 @@ from solver.clearance import (
     obstacle_distance_m,
     obstacle_parameters,
 )
-from solver.problem import Collision, Environment, Obstacle, ObstacleShape, OrientationMode
+from solver.problem import (
+    Collision,
+    Environment,
+    Obstacle,
+    ObstacleShape,
+    OrientationMode,
+    Weights,
+)
 from solver.trajectories import SEED_TRAJECTORIES
 
 TOOL_DOWN = matrix_to_quat_xyzw(np.diag([1.0, -1.0, -1.0]))
@@ -120,13 +127,14 @@ def test_a_plan_in_collision_names_the_pair_and_when() -> None:
 
 
 def test_collision_off_plans_as_before_and_still_reports_its_clearance() -> None:
-    # With the earlier defaults (the thesis' +-pi, no bound on the base command steps) the
-    # plan takes the 38 iterations it took before the clearance rows existed.
+    # With the earlier defaults (the thesis' +-pi, no bound on the base command steps, no
+    # singularity margins) the plan takes the 38 iterations it took before the clearance
+    # rows existed.
     t, p, o = SEED_TRAJECTORIES["ellipse"]()
     lim = load_robot("ur5e_mir100").limits.override(q_min_rad=-np.pi, q_max_rad=np.pi,
                                                     base_ramp_error_m=float("inf"))
     r = plan(PlanningProblem(t, p, o, cyclic=True, collision=Collision(enabled=False),
-                             limits=lim))
+                             limits=lim, weights=Weights(singularity=0.0)))
     assert r.success and r.iterations == 38
     assert r.metrics.clearance_min_m is not None and r.metrics.clearance_pair
 
