@@ -517,10 +517,10 @@ class Transcription:
 
         The rows' own second derivatives through the forward kinematics of every sphere cost
         40x the rest of the Hessian (ellipse, 100 samples: 1.15 s against 0.03 s over 38
-        iterations) and are left out; the soft minima's (``ClearanceModel.softmin_curvature``,
-        positive semidefinite) cost about one Jacobian evaluation and cut the iterations
-        where rows bind (task06 of bench/collision.py: 118 -> 33). The tracking rows keep
-        their curvature.
+        iterations) and are left out; the node rows' soft minima's
+        (``ClearanceModel.softmin_curvature``, positive semidefinite) cost about one Jacobian
+        evaluation and cut the iterations where rows bind (task06 of bench/collision.py: 118
+        -> 36). The tracking rows keep their curvature.
         """
         nx, N = self.nx, self.N
         xs, us, hs = s.xs, s.us, s.hs
@@ -542,11 +542,14 @@ class Transcription:
         L_last = sigma * s.node_cost + tracked
         H_stage = ca.hessian(L_stage, z)[0]
         H_last = ca.hessian(L_last, xs)[0]
-        if self.clearance.n_nlp_rows:  # the soft minima's own curvature (see ClearanceModel)
+        # The node rows' soft minima's own curvature (see ClearanceModel), not the midpoint
+        # rows': the midpoint state depends on every variable of the stage, and its term
+        # filled the stage block (seed infinity: 4483 -> 18739 Hessian entries). Measured
+        # idle, bench/collision.py: node and midpoint terms 1.90x on the seed paths, 1.65x
+        # on the ten tasks; node term alone 1.33x and 1.65x.
+        if self.clearance.n_nlp_rows:
             c = self.clearance
             H_stage += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], z)
-            H_stage += c.softmin_curvature(s.step(xs, us, 0.5 * hs), s.obs,
-                                           lam_mid[s.n_mid_curved:], z)
             H_last += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], xs)
         H_stage, H_last = ca.triu(H_stage), ca.triu(H_last)
         f_stage = self._stage(ca.Function(
