@@ -320,13 +320,14 @@ def git_state() -> dict:
     def git(*a: str) -> str:
         try:
             return subprocess.run(["git", *a], capture_output=True, text=True, timeout=10,
-                                  cwd=Path(__file__).resolve().parents[1]).stdout.strip()
+                                  cwd=Path(__file__).resolve().parents[1]).stdout
         except (OSError, subprocess.SubprocessError):
             return ""
 
+    # Porcelain lines are "XY path": not stripped, or the first line's " M" loses its space.
     dirty = git("status", "--porcelain", "--", "solver", "robots")
-    return {"commit": git("rev-parse", "HEAD"),
-            "uncommitted_planner_files": [ln[3:] for ln in dirty.splitlines()]}
+    return {"commit": git("rev-parse", "HEAD").strip(),
+            "uncommitted_planner_files": [ln[3:] for ln in dirty.splitlines() if ln.strip()]}
 
 
 def main(argv: list[str] | None = None) -> int:
