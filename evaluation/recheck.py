@@ -148,7 +148,7 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
         if problem.start.q_rad is not None and np.max(
                 np.abs(q[0] - np.array(problem.start.q_rad))) > 1e-9:
             out.append("fixed start joints not held")
-    out.extend(singularity_claim_violations(t, q, r))
+    out.extend(singularity_claim_violations(t, q, r, problem.robot.name))
     return out
 
 
@@ -159,39 +159,69 @@ SINGULARITY_MARGIN = 0.15
 _SINGULAR_JOINTS = (("wrist", 4), ("elbow", 2))  # UR: singular where sin q5 / sin q3 = 0
 
 
-def singularity_claim_violations(t_s: np.ndarray, q_rad: np.ndarray, r: PlanResult
-                                 ) -> list[str]:
+def singularity_claim_violations(t_s: np.ndarray, q_rad: np.ndarray, r: PlanResult,
+                                 robot: str | None = None) -> list[str]:
     """What is wrong with the singularity margins ``r`` claims, recomputed from its joints
-    ``q_rad`` (N+1, n) at the samples ``t_s`` (s): the metrics' minima of |sin q5|, |sin q3|;
-    a ``near_<wrist|elbow>_singularity`` diagnostic wherever a sample is under
-    SINGULARITY_MARGIN, naming that minimum and (the first of) those samples; none where
-    no sample is."""
-    out: list[str] = []
+    ``q_rad`` (N+1, n) at the samples ``t_s`` (s): the metrics' minima of |sin q5|, |sin q3|
+    (and, given the ``robot``'s name, of the shoulder distance); a
+    ``near_<wrist|elbow|shoulder>_singularity`` diagnostic wherever a sample is under its
+    margin, naming that minimum and (the first of) those samples; none where no sample is."""
     claims = {d.kind: d for d in r.diagnostics}
+    out: list[str] = []
     for name, j in _SINGULAR_JOINTS:
-        margin = np.abs(np.sin(q_rad[:, j]))
-        claimed_min = getattr(r.metrics, f"{name}_singularity_margin_min")
-        if abs(claimed_min - float(margin.min())) > 1e-9:
-            out.append(f"{name} singularity margin claimed {claimed_min:.6f}, "
-                       f"is {margin.min():.6f}")
-        below_t_s = t_s[margin < SINGULARITY_MARGIN]
-        advisory = claims.get(f"near_{name}_singularity")
-        if advisory is None:
-            if below_t_s.size:
-                out.append(f"{name} under the singularity margin at {below_t_s.size} samples "
-                           f"(from t = {below_t_s[0]:.3f} s) without an advisory")
-            continue
-        if not below_t_s.size:
-            out.append(f"near_{name}_singularity advised, but every |sin q{j + 1}| >= "
-                       f"{SINGULARITY_MARGIN}")
-            continue
-        listed = np.asarray(advisory.t_s, dtype=float)
-        # The advisory may list only the first of many samples (the planner keeps 50).
-        if (listed.size < min(below_t_s.size, 50) or listed.size > below_t_s.size
-                or np.max(np.abs(listed - below_t_s[:listed.size])) > 1e-9):
-            out.append(f"near_{name}_singularity names other times than the "
-                       f"{below_t_s.size} samples under the margin")
-        if advisory.value is None or abs(advisory.value - float(margin.min())) > 1e-9:
-            out.append(f"near_{name}_singularity claims a minimum of {advisory.value}, "
-                       f"is {margin.min():.6f}")
+        out += _margin_claims(name, f"|sin q{j + 1}|", np.abs(np.sin(q_rad[:, j])),
+                              getattr(r.metrics, f"{name}_singularity_margin_min"),
+                              SINGULARITY_MARGIN, t_s, claims)
+    if robot is not None:
+        out += _margin_claims("shoulder", "shoulder distance", shoulder_distances_m(robot, q_rad),
+                              r.metrics.shoulder_singularity_margin_min_m, SHOULDER_MARGIN_M,
+                              t_s, claims)
+    return out
+
+
+def _margin_claims(name: str, what: str, margin: np.ndarray, claimed_min: float,
+                   threshold: float, t_s: np.ndarray, claims: dict) -> list[str]:
+    out: list[str] = []
+    if abs(claimed_min - float(margin.min())) > 1e-9:
+        out.append(f"{name} singularity margin claimed {claimed_min:.6f}, "
+                   f"is {margin.min():.6f}")
+    below_t_s = t_s[margin < threshold]
+    advisory = claims.get(f"near_{name}_singularity")
+    if advisory is None:
+        if below_t_s.size:
+            out.append(f"{name} under the singularity margin at {below_t_s.size} samples "
+                       f"(from t = {below_t_s[0]:.3f} s) without an advisory")
+        return out
+    if not below_t_s.size:
+        out.append(f"near_{name}_singularity advised, but every {what} >= {threshold}")
+        return out
+    listed = np.asarray(advisory.t_s, dtype=float)
+    # The advisory may list only the first of many samples (the planner keeps 50).
+    if (listed.size < min(below_t_s.size, 50) or listed.size > below_t_s.size
+            or np.max(np.abs(listed - below_t_s[:listed.size])) > 1e-9):
+        out.append(f"near_{name}_singularity names other times than the "
+                   f"{below_t_s.size} samples under the margin")
+    if advisory.value is None or abs(advisory.value - float(margin.min())) > 1e-9:
+        out.append(f"near_{name}_singularity claims a minimum of {advisory.value}, "
+                   f"is {margin.min():.6f}")
+    return out
+
+
+# UR arms: the shoulder is singular where the wrist_3 joint's origin lies on joint 1's axis
+# within the arm's plane; the planner advises under 0.1 m (its own number, kept here apart).
+SHOULDER_MARGIN_M = 0.10
+
+
+def shoulder_distances_m(robot: str, q_rad: np.ndarray) -> np.ndarray:
+    """|Distance| (m) of the wrist_3 joint's origin from joint 1's axis along the arm plane's
+    radial direction (joint 2's axis x joint 1's), from Pinocchio's joint Jacobians (their
+    angular rows are the joint axes in the base frame), one posture at a time."""
+    model, data, _ = _model(robot)
+    out = np.empty(len(q_rad))
+    for k, q in enumerate(np.asarray(q_rad, dtype=float)):
+        pin.computeJointJacobians(model, data, q)
+        J = pin.getJointJacobian(model, data, 6, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        radial = np.cross(J[3:, 1], J[3:, 0])
+        out[k] = abs(radial @ (data.oMi[6].translation - data.oMi[1].translation)
+                     ) / np.linalg.norm(radial)
     return out

@@ -62,6 +62,16 @@ def _sx_joint_motion(jm: pin.JointModel, qj: ca.SX) -> tuple[ca.SX, ca.SX]:
     raise NotImplementedError(f"joint type {kind} is not supported")
 
 
+def _joint_axis(jm: pin.JointModel) -> np.ndarray:
+    """The unit axis of a revolute joint in its own frame."""
+    kind = jm.shortname()
+    if kind == "JointModelRevoluteUnaligned":
+        return np.asarray(jm.axis, dtype=float).ravel()
+    if kind.startswith("JointModelR") and kind[-1] in _AXES:
+        return _AXES[kind[-1]]
+    raise NotImplementedError(f"joint type {kind} has no revolute axis")
+
+
 class RobotModel:
     """One robot: its spec and the arm's forward kinematics in the base frame, numeric and
     symbolic (build with :func:`load_robot`)."""
@@ -152,6 +162,17 @@ class RobotModel:
             p, R = self._sx_frame(rot, pos, self.model.getFrameId(link))
             cols.append(p + R @ ca.SX(np.asarray(xyz, dtype=float)))
         return ca.horzcat(*cols)
+
+    def shoulder_distance_sx(self, q: ca.SX) -> ca.SX:
+        """UR arms' shoulder singularity measure (m): the distance of the wrist_3 joint's
+        origin from joint 1's axis within the arm's plane (the plane through that axis
+        normal to joint 2's), signed; 0 where the shoulder is singular (the arm Jacobian's
+        determinant has this factor, besides sin q3 and sin q5)."""
+        rot, pos = self._sx_joint_placements(q)
+        z1, z2 = rot[1] @ ca.SX(_joint_axis(self.model.joints[1])), rot[2] @ ca.SX(
+            _joint_axis(self.model.joints[2]))
+        radial = ca.cross(z2, z1)
+        return ca.dot(radial, pos[6] - pos[1]) / ca.norm_2(radial)
 
     # ---- numeric --------------------------------------------------------------------------
     def ee_base(self, q_rad: np.ndarray) -> pin.SE3:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.metrics import DenseMetrics
+from solver.metrics import DenseMetrics, shoulder_distances_m
 from solver.problem import PlanningProblem, TrackingMode
 from solver.result import Diagnostic
 
@@ -189,15 +189,21 @@ def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
 # UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0. A plan that
 # passes closer than this says where (see plan_advisories).
 SINGULARITY_MARGIN = 0.15
+# The shoulder is singular where the wrist passes over joint 1's axis (in the arm's plane,
+# RobotModel.shoulder_distance_sx): at 0.1 m from it a tool crossing the arm's plane at
+# 0.3 m/s takes shoulder_pan to about 3 rad/s, its speed limit.
+SHOULDER_MARGIN_M = 0.10
 
 
 def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMetrics
                     ) -> list[Diagnostic]:
     """What a returned plan tells its user beyond its success: the samples where it passes
     near the wrist or elbow singularity (|sin q5|, |sin q3| below SINGULARITY_MARGIN; ``q_rad``
-    (N+1, n) at the samples) and the instants between samples where the tool strays beyond
+    (N+1, n) at the samples) or the shoulder's (the wrist within SHOULDER_MARGIN_M of joint
+    1's axis in the arm's plane) and the instants between samples where the tool strays beyond
     the tolerance (from the plan's dense evaluation, ``dense``)."""
     out = _singularity_advisories(problem.t_s, q_rad)
+    out += _shoulder_advisories(problem, q_rad)
     if dense.beyond_tolerance_count:
         tol = problem.tracking
         advice = ("" if tol.between_samples else "; tracking.between_samples holds the "
@@ -214,6 +220,22 @@ def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMet
             list(dense.beyond_tolerance_t_s), dense.position_error_between_max_m,
             tol.position_tolerance_m))
     return out
+
+
+def _shoulder_advisories(problem: PlanningProblem, q_rad: np.ndarray) -> list[Diagnostic]:
+    margin_m = np.abs(shoulder_distances_m(problem.robot, q_rad))
+    near = margin_m < SHOULDER_MARGIN_M
+    if not np.any(near):
+        return []
+    ts = problem.t_s[near]
+    return [Diagnostic(
+        "near_shoulder_singularity",
+        f"the wrist passes near the shoulder's axis (down to {margin_m.min() * 1e3:.0f} mm "
+        f"from it in the arm's plane, under {SHOULDER_MARGIN_M * 1e3:.0f} mm) at {ts.size} "
+        f"samples, the first at t = {ts[0]:.3f} s and the last at {ts[-1]:.3f} s: there a "
+        "small tool motion across the arm takes a fast shoulder_pan motion (a base placed "
+        "farther from the path keeps the wrist off that axis)", [float(x) for x in ts[:50]],
+        float(margin_m.min()), SHOULDER_MARGIN_M)]
 
 
 def _singularity_advisories(t_s: np.ndarray, q_rad: np.ndarray) -> list[Diagnostic]:

@@ -41,6 +41,21 @@ def manipulabilities(kin: RobotModel, q_rad: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(np.linalg.det(J @ J.transpose(0, 2, 1)), 0.0))
 
 
+def shoulder_distances_m(kin: RobotModel, q_rad: np.ndarray) -> np.ndarray:
+    """The shoulder singularity measure (m, signed; :meth:`RobotModel.shoulder_distance_sx`)
+    at each row of ``q_rad`` (K, n), mapped over them."""
+    q = np.asarray(q_rad, dtype=float)
+    if q.shape[0] == 0:
+        return np.zeros(0)
+    return np.asarray(_mapped(_shoulder_function(kin), q.shape[0])(q.T)).ravel()
+
+
+@functools.lru_cache(maxsize=8)
+def _shoulder_function(kin: RobotModel) -> ca.Function:
+    q = ca.SX.sym("q", kin.n_joints)
+    return ca.Function("shoulder_distance", [q], [kin.shoulder_distance_sx(q)])
+
+
 @functools.lru_cache(maxsize=8)
 def _arm_jacobian_function(kin: RobotModel) -> ca.Function:
     """q -> the 6 x n end-effector Jacobian in the base frame's axes: linear velocity rows of
@@ -121,6 +136,8 @@ def compute_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.
         # UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0.
         wrist_singularity_margin_min=float(np.min(np.abs(np.sin(q_rad[:, 4])))),
         elbow_singularity_margin_min=float(np.min(np.abs(np.sin(q_rad[:, 2])))),
+        shoulder_singularity_margin_min_m=float(np.min(np.abs(shoulder_distances_m(kin,
+                                                                                   q_rad)))),
         cyclic_residual=cyc,
         max_lateral_velocity_m_s=float(np.max(np.abs(lateral))) if lateral.size else 0.0,
         joint_limit_violation_rad=violation,

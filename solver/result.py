@@ -78,6 +78,9 @@ class Metrics:
     manipulability_mean: float
     wrist_singularity_margin_min: float  # min |sin q5| over the samples (0: singular)
     elbow_singularity_margin_min: float  # min |sin q3|
+    # min |shoulder distance| (m): the wrist_3 joint's origin from joint 1's axis in the arm's
+    # plane (RobotModel.shoulder_distance_sx; 0: the shoulder singular)
+    shoulder_singularity_margin_min_m: float
     cyclic_residual: float | None  # max |state(t_N) - state(t_0)| (phi modulo 2 pi)
     max_lateral_velocity_m_s: float  # from the poses: nonholonomic residual
     joint_limit_violation_rad: float  # >= 0; 0 when every q is inside its limits

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -76,3 +77,22 @@ def test_a_misreported_margin_minimum_fails_the_recheck(ellipse) -> None:
     assert true_min != pytest.approx(SINGULARITY_MARGIN)
     assert any(v.startswith("elbow singularity margin claimed")
                for v in singularity_claim_violations(problem.t_s, r.q_rad, wrong))
+
+
+def test_the_recheck_finds_a_shoulder_singularity_the_plan_does_not_name() -> None:
+    from evaluation.recheck import SHOULDER_MARGIN_M, shoulder_distances_m
+
+    q = np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (5, 1))
+    q[2] = [0.3, -2.5, 1.98, 0.52, 1.0, 0.0]
+    d = shoulder_distances_m("ur5e_mir100", q)
+    assert d[2] < 0.01 < SHOULDER_MARGIN_M < d[0]
+    metrics = SimpleNamespace(wrist_singularity_margin_min=float(np.abs(np.sin(q[:, 4])).min()),
+                              elbow_singularity_margin_min=float(np.abs(np.sin(q[:, 2])).min()),
+                              shoulder_singularity_margin_min_m=float(d.min()))
+    silent = SimpleNamespace(metrics=metrics, diagnostics=[])
+    t_s = np.arange(5.0)
+    (v,) = singularity_claim_violations(t_s, q, silent, "ur5e_mir100")
+    assert "shoulder under the singularity margin at 1 samples (from t = 2.000 s)" in v
+    advised = SimpleNamespace(metrics=metrics, diagnostics=[SimpleNamespace(
+        kind="near_shoulder_singularity", t_s=[2.0], value=float(d.min()))])
+    assert singularity_claim_violations(t_s, q, advised, "ur5e_mir100") == []

@@ -109,3 +109,20 @@ def test_spec_frames_come_from_the_urdf_and_include_the_end_effector(robot: str)
     spec = get_robot(robot)
     assert spec.frames[0] == "base_footprint"
     assert spec.ee_frame in spec.frames
+
+
+@pytest.mark.parametrize(("robot", "arm"), [("ur5e_mir100", UR5E), ("ur10e_mir100", UR10E)])
+def test_the_shoulder_distance_is_the_shoulder_factor_of_the_arm_jacobians_determinant(
+        robot: str, arm: ArmDH) -> None:
+    # det J = sin q3 sin q5 a2 a3 times the shoulder factor (up to sign) for UR arms.
+    import casadi as ca
+
+    kin = load_robot(robot)
+    q_sx = ca.SX.sym("q", 6)
+    shoulder = ca.Function("shoulder", [q_sx], [kin.shoulder_distance_sx(q_sx)])
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = rng.uniform(-math.pi, math.pi, 6)
+        J = pin.computeJointJacobian(kin.model, kin.data, q, 6)
+        factor = np.linalg.det(J) / (math.sin(q[2]) * math.sin(q[4]) * arm.a_m[1] * arm.a_m[2])
+        assert abs(float(shoulder(q))) == pytest.approx(abs(factor), abs=1e-9)

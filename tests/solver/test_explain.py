@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from solver import PlanningProblem
-from solver.explain import SINGULARITY_MARGIN, failure_hints, plan_advisories
+from solver.explain import (
+    SHOULDER_MARGIN_M,
+    SINGULARITY_MARGIN,
+    failure_hints,
+    plan_advisories,
+)
 from solver.metrics import DenseMetrics
 from solver.problem import Tracking, TrackingMode
 from solver.solve import plan
@@ -87,3 +92,16 @@ def test_the_corner_hint_is_for_exact_tracking_between_samples_only() -> None:
     weighted = PlanningProblem(t, p, o, cyclic=True,
                                tracking=Tracking(TrackingMode.WEIGHTED, between_samples=True))
     assert not [d for d in failure_hints(weighted, None) if d.kind == "reference_corner"]
+
+
+def test_a_wrist_over_the_shoulder_axis_is_advised_with_its_time_stamps() -> None:
+    # q4 = 0.52 puts the wrist_3 joint within a few mm of joint 1's axis in the arm's plane
+    # (the shoulder factor a2 c2 + a3 c23 - d5 s234 of the UR5e nearly 0); q = -1 / 1.2 is
+    # 0.63 m from it.
+    problem = _seed("ellipse", False)
+    q = np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (problem.t_s.size, 1))
+    q[20:24] = [0.3, -2.5, 1.98, 0.52, 1.0, 0.0]
+    (shoulder,) = plan_advisories(problem, q, _dense())
+    assert shoulder.kind == "near_shoulder_singularity" and shoulder.limit == SHOULDER_MARGIN_M
+    assert shoulder.t_s == pytest.approx(problem.t_s[20:24].tolist())
+    assert shoulder.value < 0.01 and f"{problem.t_s[20]:.3f}" in shoulder.message
