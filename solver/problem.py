@@ -66,8 +66,10 @@ class Weights:
     # triangle's wrist keeps |sin q5| >= 0.26 (was down to 0.0003, under 0.15 at 17 samples),
     # 40 iterations instead of 55; the ellipse and the infinity symbol take 52 / 38 (33 / 46)
     # at 2.1 / 3.9x the smoothness cost: their tops, 0.8 m above the shoulder with the tool
-    # level, allow no posture off the wrist singularity, and the plans say so.
-    singularity: float = 0.1
+    # level, allow no posture off the wrist singularity, and the plans say so. Off by default
+    # again: with it, a warm re-plan of the ellipse 1-2 cm higher took 82-88 Ipopt iterations
+    # instead of 10-11 (a cold one 29-30), and warm re-plans are how layers of a print go.
+    singularity: float = 0.0
     # The change of the arm's accelerations between successive intervals, per (rad/s^3)^2 s:
     # int ||dqddot/dt||^2 dt with dqddot/dt = (qddot_k+1 - qddot_k) / h. Without it an arm
     # that cannot move more smoothly flips its accelerations every interval (chattering). Off
