@@ -157,6 +157,9 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
 # own number, not imported from the planner, so a changed planner constant shows up.
 SINGULARITY_MARGIN = 0.15
 _SINGULAR_JOINTS = (("wrist", 4), ("elbow", 2))  # UR: singular where sin q5 / sin q3 = 0
+# UR arms: the shoulder is singular where the wrist_3 joint's origin lies on joint 1's axis
+# within the arm's plane; the planner advises under 0.1 m (its own number, kept here apart).
+SHOULDER_MARGIN_M = 0.10
 
 
 def singularity_claim_violations(t_s: np.ndarray, q_rad: np.ndarray, r: PlanResult,
@@ -205,11 +208,6 @@ def _margin_claims(name: str, what: str, margin: np.ndarray, claimed_min: float,
         out.append(f"near_{name}_singularity claims a minimum of {advisory.value}, "
                    f"is {margin.min():.6f}")
     return out
-
-
-# UR arms: the shoulder is singular where the wrist_3 joint's origin lies on joint 1's axis
-# within the arm's plane; the planner advises under 0.1 m (its own number, kept here apart).
-SHOULDER_MARGIN_M = 0.10
 
 
 def shoulder_distances_m(robot: str, q_rad: np.ndarray) -> np.ndarray:

@@ -14,13 +14,14 @@ body, itself, the floor and every obstacle; the tool and the floor; the tool and
 obstacle: the tool's rows apart, since the task may waive them), each one constraint
 ``softmin_beta(d_i - R_i) >= 0`` over its rows' distances ``d_i`` and required distances
 ``R_i``: a log-sum-exp soft minimum is never above the true minimum, so it is conservative,
-and by at most ``log(m) / beta`` when m rows are equally tight (a few mm at
-:data:`SOFTMIN_BETA`). One row per group instead of one per pair keeps the KKT system near
-its size without clearance (ellipse, 100 samples: 86 pair rows per stage made each
-iteration 12x slower); the obstacles share the robot's group since a group per obstacle
-cost iterations too (the ten low and lane tasks of bench/collision.py: 355 -> 277
-iterations, task08 101 -> 30). The Hessian gets the soft minima's own curvature
-(:meth:`ClearanceModel.softmin_curvature`).
+and by at most ``log(m) / beta`` when m rows are equally tight (at :data:`SOFTMIN_BETA` 1.9
+cm for the robot's 42 rows, 2.1 cm with one obstacle's, 3.4 cm with 32 obstacles'; in
+practice only the rows within about a centimetre of the tightest count). One row per group
+instead of one per pair keeps the KKT system near its size without clearance (ellipse, 100
+samples: 86 pair rows per stage made each iteration 12x slower); the obstacles share the
+robot's group since a group per obstacle cost iterations too (the ten low and lane tasks of
+bench/collision.py: 355 -> 277 iterations, task08 101 -> 30). The Hessian gets the soft
+minima's own curvature (:meth:`ClearanceModel.softmin_curvature`).
 
 A built NLP serves any obstacles of the same shapes in the same order (their sizes and places
 are parameters): a box with half extents ``e`` turned by ``yaw``, a sphere (its centre; the
@@ -261,7 +262,7 @@ class ClearanceModel:
             return ca.SX(nz, nz)
         n = self._robot.n_joints
         # The rows depend on q and the base pose only: the spread is taken over those 9
-        # coordinates and carried to z by the state's Jacobian A (dense in z at a midpoint).
+        # coordinates and carried to z by the state's Jacobian A.
         used = list(range(n)) + list(range(2 * n, 2 * n + 3))
         xs = ca.SX.sym("x", 2 * n + 3)
         lam_s = ca.SX.sym("lam", self.n_groups)

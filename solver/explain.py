@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from solver.metrics import DenseMetrics, shoulder_distances_m
-from solver.problem import PlanningProblem, TrackingMode
+from solver.problem import SINGULARITY_MARGIN, PlanningProblem, TrackingMode
 from solver.result import Diagnostic
 
 
@@ -186,9 +186,6 @@ def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
         [float(x) for x in ts[:50]], float(need[k]), float(a_cap))
 
 
-# UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0. A plan that
-# passes closer than this says where (see plan_advisories).
-SINGULARITY_MARGIN = 0.15
 # The shoulder is singular where the wrist passes over joint 1's axis (in the arm's plane,
 # RobotModel.shoulder_distance_sx): at 0.1 m from it a tool crossing the arm's plane at
 # 0.3 m/s takes shoulder_pan to about 3 rad/s, its speed limit.

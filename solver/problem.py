@@ -44,6 +44,12 @@ class Boundary(str, Enum):
     FREE = "free"  # boundary velocities are free
 
 
+# UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0. Below this
+# margin of |sin| the cost term weights.singularity grows, and a returned plan that passes
+# closer says where (solver.explain).
+SINGULARITY_MARGIN = 0.15
+
+
 @dataclass(frozen=True)
 class Weights:
     """Cost weights. Each term is a time integral, so a weight means the same at any N.

@@ -36,7 +36,13 @@ from robots.frames import unicycle_step_sx
 from robots.model import RobotModel
 from solver.clearance import ClearanceKey, ClearanceModel
 from solver.compiled import StageCompiler
-from solver.problem import OrientationMode, PlanningProblem, TrackingMode, midpoint_references
+from solver.problem import (
+    SINGULARITY_MARGIN,
+    OrientationMode,
+    PlanningProblem,
+    TrackingMode,
+    midpoint_references,
+)
 
 INF = float("inf")
 
@@ -80,11 +86,6 @@ IPOPT_OPTIONS: dict[str, object] = {
     # cost up lets it steer from the first iterations (fewer iterations on the seed paths).
     "ipopt.obj_scaling_factor": 10.0,
 }
-
-
-# UR arms: the wrist is singular where sin q5 = 0, the elbow where sin q3 = 0. Below this
-# margin of |sin| the cost grows: plans keep away where the path allows.
-SINGULARITY_MARGIN = 0.15
 
 
 def _singularity_penalty(q: ca.SX, q_side: ca.SX) -> ca.SX:
