@@ -82,6 +82,14 @@ _START_SIDE_MIN_M = 0.05
 # the robot's own seeds miss or collide.
 _TOOL_DOWN_SEEDS_RAD = ((np.pi / 2, -1.0, 2.0, -2.5, -np.pi / 2, 0.0),
                         (np.pi / 2, -0.6, 1.6, -2.6, -np.pi / 2, 0.0))
+# A heading step over this between neighbouring samples is a reversal (the fixed tool's yaw
+# puts the base on the path's other side); the guess spreads it into a turn at this rate
+# (rad/s), near the planner's own (issue 15's circle: about 0.2 rad/s over 25-30 s).
+_REVERSAL_STEP_RAD = np.pi / 2
+_REVERSAL_TURN_RAD_S = 0.2
+# A seed's last joint is turned along the path (``_seed_along``) where the target's turn about
+# the tool axis spans more than this (rad) relative to the base.
+_WRIST_SPAN_RAD = np.pi / 2
 _SEED_TIE_M = 1e-4  # a later seed must beat the best one by this much (m) to replace it
 _LATERAL_MIN_M = 0.15  # the nominal tool position's least distance out from the shoulder (m)
 _WRIST_REACH_M = 0.1  # wrist and flange round tool0 (UR5e d5, d6 ~ 0.1 m)
@@ -147,8 +155,11 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     p, t = problem.positions_world_m, problem.t_s
     xy = p[:, :2]
     d = _tangents(xy, t, problem.cyclic)
+    tool_yaw = _tool_yaw(problem)
     theta = _drive_headings(_smooth(d, t, _HEADING_SMOOTHING_S, problem.cyclic),
-                            _principal_angle(xy), _tool_yaw(problem))
+                            _principal_angle(xy), tool_yaw)
+    if tool_yaw is not None:
+        theta = _eased_reversals(theta, t, problem.cyclic)
     left = np.column_stack([-np.sin(theta), np.cos(theta)])
     fwd = np.column_stack([np.cos(theta), np.sin(theta)])
     side_vote = float(np.sum(left * forward_side)) if forward_side is not None else 0.0
@@ -174,6 +185,46 @@ def _headings(problem: PlanningProblem, forward_side: np.ndarray | None,
     if vote < 0:
         theta = theta + np.pi
     return theta
+
+
+def _eased_reversals(theta: np.ndarray, t: np.ndarray, cyclic: bool,
+                     rate_rad_s: float = _REVERSAL_TURN_RAD_S) -> np.ndarray:
+    """Headings (rad, continuous) with each reversal of ``theta`` in one sample (a step over
+    ``_REVERSAL_STEP_RAD``, where a fixed tool's yaw makes the base change sides of the path)
+    spread into a turn at about ``rate_rad_s`` centred on it; each step's size is kept, so the
+    laps the headings wind stay the same.
+
+    With the base placed at the target minus the arm's offset turned by the heading, the turn
+    swings the base round the tool on the arm's reach: the arm's posture in the base frame
+    holds and only the wrist turns with the base, where a step put the base across the path
+    at once and the IK onto another arm branch (issue 15: shoulder_pan 2 rad in one sample).
+    A cyclic path's turns wrap round its ends.
+    """
+    steps = np.diff(theta)
+    jumps = np.flatnonzero(np.abs(steps) > _REVERSAL_STEP_RAD)
+    if jumps.size == 0:
+        return theta
+    period = float(t[-1] - t[0])
+    t_jump = 0.5 * (t[jumps] + t[jumps + 1])
+    # Each turn within half the time to its neighbouring reversals (and half the path).
+    gaps = np.diff(np.concatenate([[t[0] - (period if cyclic else np.inf)], t_jump,
+                                   [t[-1] + (period if cyclic else np.inf)]]))
+    if cyclic and jumps.size == 1:
+        gaps[:] = period
+    out = theta - np.concatenate([[0.0], np.cumsum(np.where(
+        np.abs(steps) > _REVERSAL_STEP_RAD, steps, 0.0))])
+    for j, k in enumerate(jumps):
+        width = min(abs(steps[k]) / rate_rad_s, 0.5 * gaps[j], 0.5 * gaps[j + 1],
+                    0.5 * period)
+        shifts = (-period, 0.0, period) if cyclic else (0.0,)
+        ramp = sum(_smooth_step((t - t_jump[j] - s) / width) for s in shifts)
+        out += steps[k] * (ramp - (1.0 if cyclic else 0.0))
+    return out + (theta[0] - out[0] if not cyclic else 0.0)
+
+
+def _smooth_step(x: np.ndarray) -> np.ndarray:
+    """0 below x = -1/2, 1 above x = 1/2, a half cosine between (continuous slope)."""
+    return 0.5 - 0.5 * np.cos(np.pi * (np.clip(x, -0.5, 0.5) + 0.5))
 
 
 def _start_side_vote(problem: PlanningProblem, heading_rad: float) -> float:
@@ -690,10 +741,16 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
     if start is not None and start.base_pose_world is not None:
         Z0[0, :3] = start.base_pose_world
         fixed[0, :3] = True
+        if problem.cyclic:
+            # The loop closes on the start pose (initial_guess): held there in the IK too, so
+            # that the samples before it lead into it rather than step there at the end.
+            Z0[-1, :3] = Z0[0, :3] + (0.0, 0.0, 2 * np.pi * np.round((phi[-1] - phi[0])
+                                                                       / (2 * np.pi)))
+            fixed[-1, :3] = True
     best: tuple[tuple[bool, float], np.ndarray, np.ndarray] | None = None
     for seed in _ik_seeds(problem):
         Zs = Z0.copy()
-        Zs[:, 3:] = seed
+        Zs[:, 3:] = _seed_along(problem, Z0[:, 2], seed)
         if start is not None and start.q_rad is not None:
             Zs[0, 3:] = start.q_rad
             fixed[0, 3:] = True
@@ -731,6 +788,47 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
         held[:, :3] = True
         Z, pos_err = _batched_ik(problem, Zr, held, iterations, deadline)
     return Z, pos_err
+
+
+def _seed_along(problem: PlanningProblem, phi: np.ndarray, seed: tuple[float, ...]
+                ) -> np.ndarray:
+    """Arm seeds (N+1, n) rad: ``seed`` at every sample, with its last joint turned per sample
+    to the target rotation's turn about the tool axis (``full`` mode, a last joint turning the
+    tool about its own axis) where, along the base headings ``phi`` (rad), that turn spans
+    more than ``_WRIST_SPAN_RAD``: a base that turns under a fixed tool (issue 15's circle,
+    pi per reversal) needs the wrist up to pi from a constant seed, where the batched IK
+    lands on either side of a branch. Otherwise ``seed`` everywhere, as before."""
+    n = len(seed)
+    out = np.tile(np.asarray(seed, dtype=float), (phi.size, 1))
+    if problem.orientation is not OrientationMode.FULL:
+        return out
+    kin = problem.robot
+    R0 = kin.ee_base(out[0]).rotation
+    turned = out[0].copy()
+    turned[-1] += 0.1
+    M = R0.T @ kin.ee_base(turned).rotation  # what the last joint does to the tool
+    sign = float(np.sign(M[1, 0]))
+    if abs(M[2, 2]) < 1.0 - 1e-6 or sign == 0.0:
+        return out  # the last joint does not turn the tool about its own z axis
+    Rz = np.zeros((phi.size, 3, 3))
+    Rz[:, 0, 0] = Rz[:, 1, 1] = np.cos(phi)
+    Rz[:, 1, 0] = np.sin(phi)
+    Rz[:, 0, 1] = -Rz[:, 1, 0]
+    Rz[:, 2, 2] = 1.0
+    # The tool's rotation from the seed's to the target's, in the tool frame, per sample.
+    M = R0.T[None] @ Rz.transpose(0, 2, 1) @ problem.target_rotations()
+    turn = np.unwrap(np.arctan2(M[:, 1, 0] - M[:, 0, 1], M[:, 0, 0] + M[:, 1, 1]))
+    if float(np.ptp(turn)) <= _WRIST_SPAN_RAD:
+        return out
+    q_last = seed[-1] + sign * turn
+    lo, hi = problem.limits.q_min_rad[n - 1], problem.limits.q_max_rad[n - 1]
+    if np.min(q_last) < lo or np.max(q_last) > hi:
+        # Whole turns (the same tool rotation) to the middle of the joint's range; within it
+        # the first sample stays within pi of the seed (a fixed start's joints).
+        q_last -= 2 * np.pi * np.round((float(np.mean(q_last)) - 0.5 * (lo + hi))
+                                       / (2 * np.pi))
+    out[:, -1] = q_last
+    return out
 
 
 def _arm_shortfall_m(problem: PlanningProblem, Z: np.ndarray) -> float:
