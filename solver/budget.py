@@ -18,6 +18,7 @@ import numpy as np
 Progress = Callable[[int, float, float], None]
 
 _MIN_SLICE_S = 1e-3  # a spent budget still lets a solve start (and stop at once)
+_G_INDEX = ca.nlpsol_out().index("g")  # the constraint values among the callback's inputs
 
 
 class Budget:
@@ -67,6 +68,9 @@ class StopCallback(ca.Callback):
         self.last = 0.0
         self.step_s = 0.0
         self.reason = ""
+        self.progress: Progress | None = None
+        self._lbg: np.ndarray | None = None
+        self._ubg: np.ndarray | None = None
         self.construct("budget", {})
 
     def arm(self, budget_s: float, max_iterations: int, progress: Progress | None = None,
@@ -96,8 +100,8 @@ class StopCallback(ca.Callback):
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
         # Only the constraint values are read (the progress hook's violation): each input
-        # declared is copied into a new DM at every iteration (with x, lam_x and lam_g too,
-        # the callback took 1.1 instead of 0.7 ms an iteration at 3000 samples).
+        # declared is copied at every iteration (with x, lam_x and lam_g too, the callback
+        # took 1.1 instead of 0.7 ms an iteration at 3000 samples).
         name = ca.nlpsol_out(i)
         if name == "f":
             return ca.Sparsity.scalar()
@@ -105,25 +109,38 @@ class StopCallback(ca.Callback):
             return ca.Sparsity.dense(self._ng)
         return ca.Sparsity(0, 0)
 
-    def _report(self, arg: list, now: float) -> None:
-        violation = 0.0
-        if self._lbg is not None and self._ubg is not None and self._ng:
-            g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
-            violation = float(max(np.max(self._lbg - g), np.max(g - self._ubg), 0.0))
-        assert self.progress is not None
-        self.progress(self.iterations, violation, max(self.deadline - now, 0.0))
+    def has_eval_buffer(self) -> bool:
+        # CasADi hands the inputs and the output over as raw buffers, not as a DM each: the
+        # DMs and the constraint values' conversion to NumPy cost 0.1-0.2 ms a call (2098
+        # rows; bench/SERVICE.md), more than the rest of the callback.
+        return True
 
-    def eval(self, arg: list) -> list:
+    def eval_buffer(self, arg: list, res: list) -> int:
+        """One Ipopt iteration: ``arg`` holds a byte buffer per input (None or empty for those
+        not declared), ``res[0]`` the flag's 8 bytes, set to 1.0 to stop."""
+        res[0].cast("d")[0] = 1.0 if self._stop(arg) else 0.0
+        return 0
+
+    def _violation(self, g_buffer: object) -> float:
+        """The largest constraint violation (the rows' own units) of the iterate's values."""
+        if self._lbg is None or self._ubg is None or not self._ng:
+            return 0.0
+        g = np.frombuffer(g_buffer, dtype=float)  # type: ignore[call-overload]
+        return float(max(np.max(self._lbg - g), np.max(g - self._ubg), 0.0))
+
+    def _stop(self, arg: list) -> bool:
+        """Count the iteration, report it, and say whether to stop (setting ``reason``)."""
         now = time.perf_counter()
         self.step_s = now - self.last
         self.last = now
         self.iterations += 1
         if self.progress is not None:
-            self._report(arg, now)
+            violation = self._violation(arg[_G_INDEX])
+            self.progress(self.iterations, violation, max(self.deadline - now, 0.0))
         if now + self.step_s > self.deadline:
             self.reason = "time"
-            return [1]
+            return True
         if self.iterations >= self.max_iterations:
             self.reason = "iterations"
-            return [1]
-        return [0]
+            return True
+        return False

@@ -6,6 +6,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -25,6 +26,7 @@ from solver import (
     Weights,
     plan,
 )
+from solver.budget import StopCallback
 from solver.coarse import coarse_indices, from_coarse_plan
 from solver.guess import guess_strategies, initial_guess
 from solver.metrics import ee_poses_world
@@ -382,6 +384,20 @@ def test_a_progress_hook_hears_every_iteration_with_its_violation_and_time_left(
     assert 0.0 < seen[-1][2] < seen[0][2] <= 30.0
 
 
+def test_the_stop_callback_reads_the_constraint_values_from_casadis_buffers() -> None:
+    # Called as CasADi calls it (raw buffers, see StopCallback.has_eval_buffer): the violation
+    # is that of the values given, row by row against both bounds, and the iteration cap stops.
+    seen: list[tuple[int, float]] = []
+    cb = StopCallback(4, 3, 0)
+    cb.arm(10.0, 2, lambda k, violation, left: seen.append((k, violation)),
+           np.array([0.0, -1.0, -np.inf]), np.array([1.0, 1.0, 0.5]))
+    first = cb.call({"f": 1.0, "g": ca.DM([1.25, 0.0, 0.75])})
+    second = cb.call({"f": 1.0, "g": ca.DM([0.5, -1.5, 0.0])})
+    assert float(first["ret"]) == 0.0 and float(second["ret"]) == 1.0
+    assert cb.reason == "iterations"
+    assert seen == [(1, pytest.approx(0.25)), (2, pytest.approx(0.5))]
+
+
 def _flips(qdd: np.ndarray, floor_rad_s2: float = 0.1) -> int:
     """Sign flips of the held accelerations between successive intervals, over the joints."""
     a = qdd[:-1]
@@ -391,13 +407,18 @@ def _flips(qdd: np.ndarray, floor_rad_s2: float = 0.1) -> int:
 
 def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> None:
     # The triangle's corners stop the tool; with the default weights (jerk off) its joints
-    # flip their accelerations 31 times, in runs of at most 5 intervals (around the corners,
-    # not along the sides), and at jerk = 0.1 16 times (measured at this commit).
+    # flip their accelerations 26 times, in runs of at most 4 intervals (around the corners,
+    # not along the sides). The jerk term's own effect, singularity term off: 31 flips
+    # without it, 16 at jerk = 0.1 (measured at this commit; with the default singularity
+    # weight 26 -> 19, and the wrist then gives up its margin).
     t, p, o = SEED_TRAJECTORIES["triangle"]()
     problem = PlanningProblem(t, p, o, cyclic=True)
-    plain = plan(problem)
-    calm = plan(dataclasses.replace(problem, weights=dataclasses.replace(problem.weights,
-                                                                         jerk=0.1)))
+    default = plan(problem)
+    assert default.success
+    assert acceleration_sign_flip_run(default.trajectory.qddot_rad_s2) <= 6
+    no_sing = dataclasses.replace(problem.weights, singularity=0.0)
+    plain = plan(dataclasses.replace(problem, weights=no_sing))
+    calm = plan(dataclasses.replace(problem, weights=dataclasses.replace(no_sing, jerk=0.1)))
     assert calm.success and plain.success
     assert acceleration_sign_flip_run(plain.trajectory.qddot_rad_s2) <= 6
     assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 6
