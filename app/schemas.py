@@ -70,8 +70,8 @@ class WeightsIn(_Strict):
     singularity: NonNegative | None = Field(
         None, description="keeps the wrist and elbow away from their singularities: |sin q5|, "
         "|sin q3| under 0.15 cost (0.15 - |sin|)^2 / 0.15^2 per s on the side of the "
-        "singularity the initial guess is on, more on the other (default 0: off; 0.1 keeps the "
-        "seed triangle's wrist at |sin q5| >= 0.26). Where "
+        "singularity the initial guess is on, more on the other (default 0.01: keeps the seed "
+        "triangle's wrist at |sin q5| >= 0.25; 0: off). Where "
         "the path allows no posture that far, the plan says where it passes closer "
         "(diagnostics near_wrist_singularity, near_elbow_singularity)")
     posture: NonNegative | None = Field(

@@ -68,14 +68,16 @@ class Weights:
     posture: float = 0.01
     # Keeping the wrist and elbow away from their singularities, per s: (0.15 - s sin q)^2 /
     # 0.15^2 for q5 and q3 where positive, s the side of the singularity the guess is on (1 at
-    # the singularity; transcription._singularity_penalty). At 0.1 (was 0: off) the seed
-    # triangle's wrist keeps |sin q5| >= 0.26 (was down to 0.0003, under 0.15 at 17 samples),
-    # 40 iterations instead of 55; the ellipse and the infinity symbol take 52 / 38 (33 / 46)
-    # at 2.1 / 3.9x the smoothness cost: their tops, 0.8 m above the shoulder with the tool
-    # level, allow no posture off the wrist singularity, and the plans say so. Off by default
-    # again: with it, a warm re-plan of the ellipse 1-2 cm higher took 82-88 Ipopt iterations
-    # instead of 10-11 (a cold one 29-30), and warm re-plans are how layers of a print go.
-    singularity: float = 0.0
+    # the singularity; transcription._singularity_penalty). At 0.01 the seed triangle's wrist
+    # keeps |sin q5| >= 0.25 (0 samples under 0.15; off: down to 0.0003, 17 samples under),
+    # 44 iterations instead of 56. The ellipse and the infinity symbol cannot leave it at
+    # their smoothness' price (even at weight 10, 59 / 63 of their 100 samples stay under
+    # 0.15: tool level, 0.5-0.9 m above the shoulder), and the plans say so. Stronger weights
+    # slow warm re-plans: the push against a wrist that cannot move is held by the
+    # orientation rows' multipliers (up to 680 at 0.1, 8 at 0), whose tiny tolerance ball is
+    # highly curved: the ellipse at 81 samples re-planned warm 1 cm higher takes 10
+    # iterations off, 13 at 0.01, 71 at 0.1 (a cold plan 30-38).
+    singularity: float = 0.01
     # The change of the arm's accelerations between successive intervals, per (rad/s^3)^2 s:
     # int ||dqddot/dt||^2 dt with dqddot/dt = (qddot_k+1 - qddot_k) / h. Without it an arm
     # that cannot move more smoothly flips its accelerations every interval (chattering). Off

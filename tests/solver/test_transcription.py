@@ -119,11 +119,14 @@ def test_the_cost_keeps_the_margin_the_advisories_name() -> None:
     assert SINGULARITY_MARGIN == explain.SINGULARITY_MARGIN
 
 
-def test_the_singularity_weight_keeps_the_triangles_wrist_off_its_singularity() -> None:
-    # Without the singularity term (weight 0, the default) the triangle's wrist comes down to
-    # |sin q5| = 0.0003, under the margin at 17 samples; a weight of 0.1 keeps it off.
+def test_the_default_singularity_weight_keeps_the_triangles_wrist_off_its_singularity(
+) -> None:
+    # Without the singularity term (weight 0) the triangle's wrist comes down to
+    # |sin q5| = 0.0003, under the margin at 17 samples; the default weight keeps it off.
     t, p, o = triangle()
-    r = plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.1)))
-    assert r.success
+    off = plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0)))
+    r = plan(PlanningProblem(t, p, o, cyclic=True))
+    assert off.success and r.success
+    assert np.min(np.abs(np.sin(off.q_rad[:, 4]))) < SINGULARITY_MARGIN
     assert np.min(np.abs(np.sin(r.q_rad[:, 4]))) >= SINGULARITY_MARGIN
     assert "near_wrist_singularity" not in {d.kind for d in r.diagnostics}
