@@ -461,6 +461,8 @@ class AttemptInfo(BaseModel):
     iterations: int
     seconds: float = Field(description="initial guess and solve (s)")
     n_samples: int = Field(description="samples it planned (fewer on a coarse level)")
+    ipopt_s: float = Field(0.0, description="of its seconds, those inside Ipopt (its "
+                           "iterations with the function evaluations)")
 
 
 class SolverInfo(BaseModel):

@@ -125,18 +125,21 @@ class Strategy(str, Enum):
 @dataclass(frozen=True)
 class Attempt:
     """One solve of the planner: which strategy, how it ended, its Ipopt iterations, its wall
-    time (initial guess and solve, seconds) and the number of samples it planned."""
+    time (initial guess and solve, seconds), the number of samples it planned and, of its
+    time, the seconds inside Ipopt (its iterations with the function evaluations; the rest
+    is the guess, the bounds and the result's checks)."""
 
     strategy: Strategy
     status: Status
     iterations: int
     seconds: float
     n_samples: int
+    ipopt_s: float = 0.0
 
     def as_dict(self) -> dict[str, object]:
         return {"strategy": self.strategy.value, "status": self.status.value,
                 "iterations": self.iterations, "seconds": self.seconds,
-                "n_samples": self.n_samples}
+                "n_samples": self.n_samples, "ipopt_s": self.ipopt_s}
 
 
 @dataclass(frozen=True)

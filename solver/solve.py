@@ -366,11 +366,12 @@ class Planner:
         result_s = self.tuning.result_s_per_sample * (problem.n_intervals + 1)
         built.stop.arm(max(run.budget.left_s() - result_s, 1e-3),
                        max_iterations or problem.max_iterations, self._progress, lbg, ubg)
-        sol = tr.solver(x0=np.clip(start.x0, lbx, ubx),
-                        p=tr.parameters(problem, start.q_posture), lbx=lbx, ubx=ubx,
-                        lbg=lbg, ubg=ubg,
+        x0, par = np.clip(start.x0, lbx, ubx), tr.parameters(problem, start.q_posture)
+        t_ipopt = time.perf_counter()
+        sol = tr.solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
                         lam_x0=zeros_x if start.lam_x0 is None else start.lam_x0,
                         lam_g0=zeros_g if start.lam_g0 is None else start.lam_g0)
+        ipopt_s = time.perf_counter() - t_ipopt
         stats = tr.solver.stats()
         ipopt_status = str(stats.get("return_status", "unknown"))
         status = status_from_ipopt(ipopt_status)
@@ -386,7 +387,7 @@ class Planner:
         run.guess_time_s += start.guess_time_s
         run.attempts.append(Attempt(strategy, result.status, iterations,
                                     time.perf_counter() - t0 + start.guess_time_s,
-                                    problem.n_intervals + 1))
+                                    problem.n_intervals + 1, ipopt_s))
         return result
 
 

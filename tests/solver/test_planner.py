@@ -208,6 +208,16 @@ def test_a_repeated_structure_reuses_the_built_nlp_and_a_warm_start_saves_iterat
     assert plan_violations(moved, warm) == []
 
 
+def test_each_attempt_says_how_much_of_its_time_ipopt_took() -> None:
+    t, p, o = ellipse(n_samples=81)
+    r = Planner().plan(PlanningProblem(t, p, o, cyclic=True))
+    assert r.success and r.attempts
+    for a in r.attempts:
+        assert 0.0 < a.ipopt_s < a.seconds  # the guess and the result's checks are outside
+        assert a.as_dict()["ipopt_s"] == a.ipopt_s
+    assert sum(a.ipopt_s for a in r.attempts) < r.solve_time_s
+
+
 def test_a_warm_start_that_fails_falls_back_to_a_cold_plan_and_says_so() -> None:
     planner = Planner()
     t, p, o = ellipse(n_samples=81)
