@@ -9,10 +9,14 @@ and off, ``--layers`` times, each layer the same path nudged 1 cm up from the on
 cold (no ``warm_start_plan_id``) and once warm (each layer naming the previous layer's
 ``plan_id``). The first layer of each case is planned before timing so both workers have
 built its NLPs. Requests go over one kept-alive connection, as a robot PC's client would.
-Per layer it records the request's wall time, the planner's ``solve_time_s``, its initial
-guess, the Ipopt iterations and what the request spent outside the planner (HTTP, JSON both
-ways, the pipe to the worker: wall time less build and plan time); the JSON has every row and
-the medians. Cold and warm alternate layer by layer, so their ratio compares like with like.
+Per layer it records the request's wall time and its phases: the planner's ``solve_time_s``
+split into the initial guess, the time inside Ipopt (the attempts' ``ipopt_s``; also per
+iteration) and the planner's fixed costs (bounds, the result's checks, the dense metrics); the
+server's own duration of the request (its log line, found by the answer's X-Request-ID) less
+the plan, i.e. the answer's packing, the pipe to the worker and FastAPI; and the client's side
+(wall time less the server's: loopback HTTP and httpx). ``outside_planner_s`` is the wall time
+less build and plan time, both sides together. The JSON has every row and the medians. Cold
+and warm alternate layer by layer, so their ratio compares like with like.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import statistics
 import sys
 import time
@@ -49,6 +54,11 @@ def _request(n_samples: int, layer: int, collision: bool = True) -> dict[str, An
     return body
 
 
+PHASES = ("wall_s", "solve_time_s", "build_time_s", "guess_time_s", "ipopt_s",
+          "ipopt_ms_per_iteration", "planner_fixed_s", "server_outside_s", "client_side_s",
+          "iterations", "outside_planner_s")
+
+
 def _post(client: httpx.Client, url: str, body: dict[str, Any]
           ) -> tuple[dict[str, Any], float]:
     t0 = time.perf_counter()
@@ -57,17 +67,50 @@ def _post(client: httpx.Client, url: str, body: dict[str, Any]
     out = r.json()
     if r.status_code != 200:
         raise RuntimeError(f"plan failed: {r.status_code} {out.get('message')}")
+    out["_request_id"] = r.headers.get("x-request-id", "")
     return out, wall
 
 
 def _row(answer: dict[str, Any], wall_s: float) -> dict[str, Any]:
     solver = answer["solver"]
+    ipopt_s = sum(a.get("ipopt_s", 0.0) for a in solver["attempts"])
     return {"wall_s": wall_s, "solve_time_s": solver["solve_time_s"],
             "build_time_s": solver["build_time_s"], "guess_time_s": solver["guess_time_s"],
+            "ipopt_s": ipopt_s,
+            "ipopt_ms_per_iteration": 1e3 * ipopt_s / max(solver["iterations"], 1),
+            "planner_fixed_s": solver["solve_time_s"] - solver["guess_time_s"] - ipopt_s,
             "iterations": solver["iterations"],
             "outside_planner_s": wall_s - solver["solve_time_s"] - solver["build_time_s"],
             "warm_started": "warm-started" in answer["message"],
-            "max_position_error_m": answer["metrics"]["position_error_norm_max_m"]}
+            "max_position_error_m": answer["metrics"]["position_error_norm_max_m"],
+            "request_id": answer["_request_id"]}
+
+
+def server_durations_s(log_path: Path) -> dict[str, float]:
+    """Each request's duration (s) as the server logged it, by request id."""
+    out = {}
+    for line in log_path.read_text(errors="replace").splitlines():
+        rid = re.search(r"request_id=(\w+)", line)
+        dur = re.search(r"duration_ms=([\d.]+)", line)
+        if rid and dur:
+            out[rid.group(1)] = float(dur.group(1)) * 1e-3
+    return out
+
+
+def add_server_side(result: dict[str, Any], durations: dict[str, float]) -> None:
+    """Split each row's time outside the planner into the server's and the client's side,
+    then (re)compute the medians."""
+    rows = result["layers"]
+    for r in rows:
+        for mode in ("cold", "warm"):
+            row = r[mode]
+            server = durations.get(row["request_id"], float("nan"))
+            row["server_s"] = server
+            row["server_outside_s"] = server - row["solve_time_s"] - row["build_time_s"]
+            row["client_side_s"] = row["wall_s"] - server
+    for mode in ("cold", "warm"):
+        result["median"][mode] = {k: statistics.median(r[mode][k] for r in rows)
+                                  for k in PHASES}
 
 
 def run_layers(url: str, n_samples: int, layers: int, collision: bool = True
@@ -93,8 +136,7 @@ def run_layers(url: str, n_samples: int, layers: int, collision: bool = True
     summary: dict[str, Any] = {}
     for mode in ("cold", "warm"):
         summary[mode] = {k: statistics.median(r[mode][k] for r in rows)
-                         for k in ("wall_s", "solve_time_s", "build_time_s", "guess_time_s",
-                                   "iterations", "outside_planner_s")}
+                         for k in PHASES if k not in ("server_outside_s", "client_side_s")}
     summary["warm_started_layers"] = sum(r["warm"]["warm_started"] for r in rows)
     summary["wall_ratio_cold_over_warm"] = summary["cold"]["wall_s"] / summary["warm"]["wall_s"]
     return {"samples": n_samples, "collision": collision, "layers": rows, "median": summary}
@@ -129,6 +171,18 @@ def main(argv: list[str] | None = None) -> int:
                 results.append(res)
     finally:
         stop_service(service)
+    durations = server_durations_s(log)
+    for res in results:
+        add_server_side(res, durations)
+        m = res["median"]
+        for mode in ("cold", "warm"):
+            p = {k: v * 1e3 for k, v in m[mode].items() if k.endswith("_s")}
+            print(f"  N={res['samples']} collision={'on' if res['collision'] else 'off'} "
+                  f"{mode}: wall {p['wall_s']:.0f} ms = guess {p['guess_time_s']:.0f} + Ipopt "
+                  f"{p['ipopt_s']:.0f} ({m[mode]['iterations']} it, "
+                  f"{m[mode]['ipopt_ms_per_iteration']:.1f} ms/it) + planner fixed "
+                  f"{p['planner_fixed_s']:.0f} + server {p['server_outside_s']:.0f} + client "
+                  f"{p['client_side_s']:.0f} (medians of each)", file=sys.stderr)
     # The machine is shared: the load averages (1, 5, 15 min) say how busy it was.
     args.out.write_text(json.dumps({"machine": {"platform": platform.platform(),
                                                 "python": platform.python_version(),
