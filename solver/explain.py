@@ -9,7 +9,12 @@ from __future__ import annotations
 import numpy as np
 
 from solver.metrics import DenseMetrics, shoulder_distances_m
-from solver.problem import SINGULARITY_MARGIN, PlanningProblem, TrackingMode
+from solver.problem import (
+    SHOULDER_MARGIN_M,
+    SINGULARITY_MARGIN,
+    PlanningProblem,
+    TrackingMode,
+)
 from solver.result import Diagnostic
 
 
@@ -185,11 +190,6 @@ def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
         "(tracking.between_samples false), sample the corners more finely or slow down there",
         [float(x) for x in ts[:50]], float(need[k]), float(a_cap))
 
-
-# The shoulder is singular where the wrist passes over joint 1's axis (in the arm's plane,
-# RobotModel.shoulder_distance_sx): at 0.1 m from it a tool crossing the arm's plane at
-# 0.3 m/s takes shoulder_pan to about 3 rad/s, its speed limit.
-SHOULDER_MARGIN_M = 0.10
 
 
 def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMetrics

@@ -48,6 +48,10 @@ class Boundary(str, Enum):
 # margin of |sin| the cost term weights.singularity grows, and a returned plan that passes
 # closer says where (solver.explain).
 SINGULARITY_MARGIN = 0.15
+# The shoulder is singular where the wrist passes over joint 1's axis (in the arm's plane,
+# RobotModel.shoulder_distance_sx): at 0.1 m from it a tool crossing the arm's plane at
+# 0.3 m/s takes shoulder_pan to about 3 rad/s, its speed limit.
+SHOULDER_MARGIN_M = 0.10
 
 
 @dataclass(frozen=True)
@@ -66,9 +70,12 @@ class Weights:
     # Pull towards the initial guess' arm posture, per rad^2 s. Small, but it keeps the arm on
     # the guess' branch and halves Ipopt's iterations on the seed's paths.
     posture: float = 0.01
-    # Keeping the wrist and elbow away from their singularities, per s: (0.15 - s sin q)^2 /
-    # 0.15^2 for q5 and q3 where positive, s the side of the singularity the guess is on (1 at
-    # the singularity; transcription._singularity_penalty). At 0.01 the seed triangle's wrist
+    # Keeping the wrist, elbow and shoulder away from their singularities, per s: (0.15 -
+    # s sin q)^2 / 0.15^2 for q5 and q3 where positive, s the side of the singularity the guess
+    # is on (1 at the singularity), and ten times (0.1 m - s d)^2 / (0.1 m)^2 for the wrist's
+    # distance d from the shoulder's axis (transcription._singularity_penalty). With it the
+    # ellipse's and the infinity symbol's wrists keep 0.09 / 0.08 m from the shoulder's axis
+    # (0.04 m / crossing it without the shoulder term). At 0.01 the seed triangle's wrist
     # keeps |sin q5| >= 0.25 (0 samples under 0.15; off: down to 0.0003, 17 samples under),
     # 44 iterations instead of 56. The ellipse and the infinity symbol cannot leave it at
     # their smoothness' price (even at weight 10, 59 / 63 of their 100 samples stay under

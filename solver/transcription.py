@@ -37,6 +37,7 @@ from robots.model import RobotModel
 from solver.clearance import ClearanceKey, ClearanceModel
 from solver.compiled import StageCompiler
 from solver.problem import (
+    SHOULDER_MARGIN_M,
     SINGULARITY_MARGIN,
     OrientationMode,
     PlanningProblem,
@@ -88,10 +89,21 @@ IPOPT_OPTIONS: dict[str, object] = {
 }
 
 
-def _singularity_penalty(q: ca.SX, q_side: ca.SX) -> ca.SX:
+# The shoulder term's weight against the wrist's and the elbow's: each is normalised to 1 at
+# its singularity, but at the default weight the shoulder's alone moved nothing (the
+# ellipse's wrist stayed 0.04 m from the shoulder's axis); ten times: 0.09 m, and the
+# infinity symbol's arm no longer crosses the axis (0.08 m), warm re-plans unchanged.
+SHOULDER_PENALTY_GAIN = 10.0
+
+
+def _singularity_penalty(q: ca.SX, q_side: ca.SX, shoulder_m: ca.SX,
+                         shoulder_side_m: ca.SX) -> ca.SX:
     """Sum over the elbow (q3) and wrist (q5) of (m - s sin q_j)^2 / m^2 where positive
     (1 at the singularity, 0 from |sin q_j| = m on), s the side of the singularity the
-    posture reference ``q_side`` (the guess) is on: each sample is pushed off to its side.
+    posture reference ``q_side`` (the guess) is on: each sample is pushed off to its side;
+    plus SHOULDER_PENALTY_GAIN (M - s d)^2 / M^2 where positive for the wrist's signed
+    distance d (``shoulder_m``, m) from the shoulder's axis, s the side of the guess'
+    (``shoulder_side_m``), M = SHOULDER_MARGIN_M.
 
     Why one-sided: an even penalty of sin q has its maximum, zero slope and negative
     curvature at the singularity, where the seed paths' guesses sit; on the infinity symbol
@@ -99,13 +111,17 @@ def _singularity_penalty(q: ca.SX, q_side: ca.SX) -> ca.SX:
     weight 0). This one is convex near the singularity: 15 of 46. The wrist takes the sign
     of the guess' sin q5 (0, a flat 1, only exactly at the singularity); the elbow only a
     guess at least m off it, since the guesses cross it at full stretch (the infinity's tops:
-    pushed to the guess' sides there, its elbow came down to 0.006 instead of 0.11)."""
-    m = SINGULARITY_MARGIN
+    pushed to the guess' sides there, its elbow came down to 0.006 instead of 0.11). The
+    seed paths' guesses keep one side of the shoulder (the plans crossed it on their own)."""
+    m, big_m = SINGULARITY_MARGIN, SHOULDER_MARGIN_M
     s_wrist, s_elbow = ca.sin(q_side[4]), ca.sin(q_side[2])
     side_wrist = ca.sign(s_wrist)
     side_elbow = ca.if_else(ca.fabs(s_elbow) >= m, ca.sign(s_elbow), 0)
-    return (ca.fmax(m - side_wrist * ca.sin(q[4]), 0) ** 2
-            + ca.fmax(m - side_elbow * ca.sin(q[2]), 0) ** 2) / (m * m)
+    side_shoulder = ca.sign(shoulder_side_m)
+    return ((ca.fmax(m - side_wrist * ca.sin(q[4]), 0) ** 2
+             + ca.fmax(m - side_elbow * ca.sin(q[2]), 0) ** 2) / (m * m)
+            + SHOULDER_PENALTY_GAIN * ca.fmax(big_m - side_shoulder * shoulder_m, 0) ** 2
+            / (big_m * big_m))
 
 
 def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
@@ -307,7 +323,8 @@ class Transcription:
         os_s = ca.SX.sym("os")
         obs = ca.SX.sym("obs", self.clearance.n_nlp_par)
         node_cost = wts_s[4] * nw_s * ca.sumsqr(xs[:n] - qref_s)
-        node_cost += wts_s[5] * nw_s * _singularity_penalty(xs[:n], qref_s)
+        node_cost += wts_s[5] * nw_s * _singularity_penalty(
+            xs[:n], qref_s, kin.shoulder_distance_sx(xs[:n]), kin.shoulder_distance_sx(qref_s))
         if not self.exact:
             node_cost += wts_s[2] * nw_s * (ca.sumsqr(ep) + os_s * eo)
         ctrl_cost = hs * (wts_s[0] * ca.sumsqr(us[:n])

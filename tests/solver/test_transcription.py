@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from solver import PlanningProblem, explain
+from solver.metrics import shoulder_distances_m
 from solver.problem import (
+    SHOULDER_MARGIN_M,
     Environment,
     Obstacle,
     ObstacleShape,
@@ -16,8 +18,9 @@ from solver.problem import (
     Weights,
 )
 from solver.solve import plan
-from solver.trajectories import ellipse, triangle
+from solver.trajectories import ellipse, infinity, triangle
 from solver.transcription import (
+    SHOULDER_PENALTY_GAIN,
     SINGULARITY_MARGIN,
     StructureKey,
     Transcription,
@@ -90,12 +93,15 @@ def test_a_two_sample_cyclic_request_plans_without_raising() -> None:
 def test_the_singularity_penalty_pushes_each_sample_to_its_guess_side_of_the_singularity(
         ) -> None:
     q, q_side = ca.SX.sym("q", 6), ca.SX.sym("q_side", 6)
-    penalty = ca.Function("penalty", [q, q_side], [_singularity_penalty(q, q_side)])
+    d, d_side = ca.SX.sym("d"), ca.SX.sym("d_side")
+    penalty = ca.Function("penalty", [q, q_side, d, d_side],
+                          [_singularity_penalty(q, q_side, d, d_side)])
     guess = np.array([0.3, -1.0, 1.2, 0.0, 1.2, 0.0])  # |sin q3| = |sin q5| = 0.93, sides +
-    m = SINGULARITY_MARGIN
+    m, big_m = SINGULARITY_MARGIN, SHOULDER_MARGIN_M
 
-    def at(q3: float, q5: float, side: np.ndarray = guess) -> float:
-        return float(penalty(np.array([0.3, -1.0, q3, 0.0, q5, 0.0]), side))
+    def at(q3: float, q5: float, side: np.ndarray = guess, d_m: float = 0.3,
+           d_side_m: float = 0.3) -> float:
+        return float(penalty(np.array([0.3, -1.0, q3, 0.0, q5, 0.0]), side, d_m, d_side_m))
 
     assert at(1.2, 1.2) == 0.0
     assert at(1.2, np.pi) == pytest.approx(1.0)  # the wrist singular, q5 = pi as 0
@@ -113,6 +119,12 @@ def test_the_singularity_penalty_pushes_each_sample_to_its_guess_side_of_the_sin
     stretched = guess.copy()
     stretched[2] = -0.5 * np.arcsin(m)
     assert at(0.1, 1.2, stretched) == at(-0.1, 1.2, stretched) == pytest.approx(1.0)
+    # The shoulder: its own margin (m), its gain, the guess' side however near the axis.
+    gain = SHOULDER_PENALTY_GAIN
+    assert at(1.2, 1.2, d_m=big_m) == pytest.approx(0.0, abs=1e-12)
+    assert at(1.2, 1.2, d_m=0.0) == pytest.approx(gain)
+    assert at(1.2, 1.2, d_m=-big_m) == pytest.approx(4.0 * gain)
+    assert at(1.2, 1.2, d_m=-big_m, d_side_m=-0.02) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_the_cost_keeps_the_margin_the_advisories_name() -> None:
@@ -130,3 +142,18 @@ def test_the_default_singularity_weight_keeps_the_triangles_wrist_off_its_singul
     assert np.min(np.abs(np.sin(off.q_rad[:, 4]))) < SINGULARITY_MARGIN
     assert np.min(np.abs(np.sin(r.q_rad[:, 4]))) >= SINGULARITY_MARGIN
     assert "near_wrist_singularity" not in {d.kind for d in r.diagnostics}
+
+
+def test_the_default_singularity_weight_keeps_the_infinity_symbols_wrist_off_the_shoulder_axis(
+) -> None:
+    # Without the term the plan's wrist passes within 0.03 m of the shoulder's axis (its
+    # guess keeps 0.03-0.57 m on one side); with it 0.08 m.
+    t, p, o = infinity()
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    off = plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0)))
+    r = plan(problem)
+    assert off.success and r.success
+    d_off = np.abs(shoulder_distances_m(problem.robot, off.q_rad))
+    d = np.abs(shoulder_distances_m(problem.robot, r.q_rad))
+    assert d_off.min() < 0.5 * SHOULDER_MARGIN_M <= 0.75 * SHOULDER_MARGIN_M <= d.min()
+    assert r.metrics.shoulder_singularity_margin_min_m == pytest.approx(d.min(), abs=1e-9)
