@@ -271,15 +271,16 @@ def test_a_long_trajectory_planned_coarse_to_fine_holds_every_constraint() -> No
 
 def _saved_case(name: str) -> PlanningProblem:
     """A robustness case saved under bench/cases, as the benchmark planned it when it was
-    saved: 60 s budget, the thesis' +-pi joint ranges, no collision rows and no bound on the
-    base command steps. They pin the last resorts; with today's defaults (the UR's +-2 pi)
-    case 132 plans directly, and collision-aware robustness is bench/ROBUSTNESS.md's."""
+    saved: 60 s budget, the thesis' +-pi joint ranges, no collision rows, no bound on the
+    base command steps and no singularity term. They pin the last resorts; with today's
+    defaults (the UR's +-2 pi) case 132 plans directly, 088 too (290 iterations, with the
+    singularity term), and collision-aware robustness is bench/ROBUSTNESS.md's."""
     case = Case.load(Path(__file__).parents[2] / "bench" / "cases" / f"{name}.json")
     lim = load_robot("ur5e_mir100").limits
     thesis = lim.override(q_min_rad=-math.pi, q_max_rad=math.pi,
                           base_ramp_error_m=float("inf"))
     return case.problem(max_solve_time_s=60.0, collision=Collision(enabled=False),
-                        limits=thesis)
+                        limits=thesis, weights=Weights(singularity=0.0))
 
 
 def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_last() -> None:
