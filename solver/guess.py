@@ -6,7 +6,11 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    it turns (forwards, the short way round), at a cusp where the path doubles back it
    reverses instead, so a back-and-forth path like the seed's ellipse keeps a constant heading
    while a loop or a polygon winds it. Where the reference stands still in the floor plane the
-   heading holds; a path that never moves there uses its principal direction.
+   heading holds; a path that never moves there uses its principal direction. With the tool's
+   whole rotation fixed the heading stays near the tool's yaw instead, so a loop makes it
+   reverse (the base changes sides of the path, twice a lap round a circle): each reversal is
+   a turn of about pi at ``_REVERSAL_TURN_RAD_S``, the base swinging round the tool, not a
+   step, and the IK's seeds turn the wrist with it (``_seed_along``).
    That is the ``follow`` strategy; ``line`` (constant heading along the principal direction)
    and ``park`` (base standing still) are the others, tried in an order that suits the path
    and in turn when a solve fails (see ``guess_strategies``); a tool_axis request last tries
@@ -794,14 +798,15 @@ def _seed_along(problem: PlanningProblem, phi: np.ndarray, seed: tuple[float, ..
                 ) -> np.ndarray:
     """Arm seeds (N+1, n) rad: ``seed`` at every sample, with its last joint turned per sample
     to the target rotation's turn about the tool axis (``full`` mode, a last joint turning the
-    tool about its own axis) where, along the base headings ``phi`` (rad), that turn spans
-    more than ``_WRIST_SPAN_RAD``: a base that turns under a fixed tool (issue 15's circle,
-    pi per reversal) needs the wrist up to pi from a constant seed, where the batched IK
-    lands on either side of a branch. Otherwise ``seed`` everywhere, as before."""
+    tool about its own axis) where the base headings ``phi`` (rad) and that turn along them
+    both span more than ``_WRIST_SPAN_RAD``: a base that turns under a fixed tool (issue 15's
+    circle, pi per reversal) needs the wrist up to pi from a constant seed, where the batched
+    IK lands on either side of a branch. Otherwise ``seed`` everywhere, as before (a tool
+    turning over a base that does not: measured neither way, left alone)."""
     n = len(seed)
     out = np.tile(np.asarray(seed, dtype=float), (phi.size, 1))
-    if problem.orientation is not OrientationMode.FULL:
-        return out
+    if problem.orientation is not OrientationMode.FULL or float(np.ptp(phi)) <= _WRIST_SPAN_RAD:
+        return out  # only where the base turns under the tool (a tool turning alone: as before)
     kin = problem.robot
     R0 = kin.ee_base(out[0]).rotation
     turned = out[0].copy()

@@ -92,3 +92,8 @@ def test_a_seed_is_turned_along_the_path_only_where_the_wrist_must_turn_far() ->
     np.testing.assert_array_equal(turned[:, :-1], np.tile(seed[:-1], (201, 1)))
     assert abs(abs(turned[-1, -1] - turned[0, -1]) - np.pi) < 1e-6
     assert np.max(np.abs(np.diff(turned[:, -1]))) < 0.02
+    # A tool turning by pi over a base that does not: the seed as given (as before the turns).
+    a = np.linspace(0.0, np.pi, 201)
+    problem.orientations_xyzw = np.column_stack([np.cos(a / 2), np.sin(a / 2),
+                                                 np.zeros(201), np.zeros(201)])
+    np.testing.assert_array_equal(_seed_along(problem, np.zeros(201), seed), still)
