@@ -127,10 +127,16 @@ def _singularity_penalty(q: ca.SX, q_side: ca.SX, shoulder_m: ca.SX,
 def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
     """The largest step (v m/s, omega rad/s) between successive base commands.
 
-    A base driver ramps to each new command at its acceleration limit a, so a step dv lags
-    the planned path by dv^2 / (2 a); a turn-rate step lags the heading by dw^2 / (2 alpha),
-    which moves the tool by up to the arm's reach times that. Bounding the steps keeps both
-    within ``limits.base_ramp_error_m`` (inf: off).
+    A base driver ramps to each new command at its acceleration limit a, so a step dv sent
+    as it is lags the planned path by dv^2 / (2 a); a turn-rate step lags the heading by
+    dw^2 / (2 alpha), which moves the tool by up to the arm's reach times that. Bounding the
+    steps keeps both within ``limits.base_ramp_error_m`` (inf: off): 0.063 m/s, 0.060 rad/s
+    at 1 mm on the MiR. The returned stream (:mod:`solver.base_commands`) centres each ramp
+    on its sample, so a ramping driver strays by dv^2 / (8 a) plus about a dt^2 / 8 for its
+    50 Hz ticks in each channel, both at once at the tool: 0.47 mm on the seed triangle.
+    Bounds for 1 mm at the tool by that account (0.08 m/s, 0.067 rad/s) do not plan
+    robustness case 052 (a fixed start across the path on 0.59 s samples); 0.113 m/s and
+    0.107 rad/s do, and stray 1.6 mm at the tool on the triangle.
     """
     lim = problem.limits
     assert lim is not None
