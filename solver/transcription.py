@@ -86,6 +86,13 @@ IPOPT_OPTIONS: dict[str, object] = {
     # The cost is O(1) while the barrier terms of ~2000 bounds start at mu = 0.1: scaling the
     # cost up lets it steer from the first iterations (fewer iterations on the seed paths).
     "ipopt.obj_scaling_factor": 10.0,
+    # MUMPS' permuting scaling (a weighted matching, once per solve: 7.0 of a warm solve's
+    # ~58 ms at 100 samples) and the refinement step that every back-solve repeats buy
+    # nothing here: the seed ellipse's layers take the same iterations without them, the
+    # saved hard cases the same outcomes; warm 88 -> 76 ms, cold 396 -> 321 ms of Ipopt CPU
+    # with collision rows (bench/SERVICE.md, "The price of an Ipopt iteration").
+    "ipopt.mumps_permuting_scaling": 0,
+    "ipopt.min_refinement_steps": 0,
 }
 
 
