@@ -745,12 +745,6 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
     if start is not None and start.base_pose_world is not None:
         Z0[0, :3] = start.base_pose_world
         fixed[0, :3] = True
-        if problem.cyclic:
-            # The loop closes on the start pose (initial_guess): held there in the IK too, so
-            # that the samples before it lead into it rather than step there at the end.
-            Z0[-1, :3] = Z0[0, :3] + (0.0, 0.0, 2 * np.pi * np.round((phi[-1] - phi[0])
-                                                                       / (2 * np.pi)))
-            fixed[-1, :3] = True
     best: tuple[tuple[bool, float], np.ndarray, np.ndarray] | None = None
     for seed in _ik_seeds(problem):
         Zs = Z0.copy()

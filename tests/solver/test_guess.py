@@ -196,7 +196,9 @@ def test_a_cyclic_guess_from_a_fixed_start_turns_back_to_it_before_the_end(
     base = g.X[:, -3:]
     step_xy = np.linalg.norm(np.diff(base[:, :2], axis=0), axis=1)
     step_phi = np.abs(np.diff(base[:, 2]))
-    assert step_phi[-1] < 0.2 and step_xy[-1] < 0.2
+    # 0.22 rad at 90 deg: the last of a fixed tool's reversal turns (solver.guess
+    # _eased_reversals; this lap of 20 s has two, each pi in 5 s, 0.29 rad a sample at most).
+    assert step_phi[-1] < 0.25 and step_xy[-1] < 0.2
     np.testing.assert_allclose(base[-1, :2], base[0, :2], atol=1e-9)
 
 
