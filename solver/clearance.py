@@ -54,6 +54,8 @@ import pinocchio as pin
 from robots.frames import unicycle_steps
 from robots.geometry import RobotGeometry, robot_geometry
 from robots.model import RobotModel
+from solver.compiled import StageCompiler
+from solver.metrics import Batched
 from solver.problem import Obstacle, ObstacleShape, PlanningProblem
 from solver.result import Diagnostic
 
@@ -185,7 +187,9 @@ class ClearanceModel:
     """The clearance rows of one NLP structure: the function, its bounds per request, and the
     exact numeric distances behind the metrics and diagnostics."""
 
-    def __init__(self, robot: RobotModel, key: ClearanceKey) -> None:
+    def __init__(self, robot: RobotModel, key: ClearanceKey,
+                 compiler: StageCompiler | None = None) -> None:
+        """``compiler`` compiles the exact distances (None: the process's, at first use)."""
         self.key = key
         self.geometry = robot_geometry(robot.spec) if key.enabled else None
         self.rows = clearance_rows(self.geometry, key) if self.geometry is not None else ()
@@ -194,7 +198,10 @@ class ClearanceModel:
         self.n_par = OBSTACLE_PARAMS * key.n_obstacles
         self.n_nlp_par = self.n_par + self.n_rows  # the NLP's clearance parameters
         self.n_nlp_rows = len(self.groups())  # the NLP's clearance rows per node
-        self._exact: ca.Function | None = None
+        self._compiler = compiler
+        self._exact: Batched | None = None  # the exact rows, built at first use
+        # Rows whose values are squared centre distances (a floor row's is a height).
+        self._squared = np.array([r.kind is not RowKind.FLOOR for r in self.rows], dtype=bool)
 
     def groups(self) -> list[np.ndarray]:
         """Row indices of each NLP constraint group, in a fixed order (see the module doc)."""
@@ -399,16 +406,18 @@ class ClearanceModel:
     def distances_m(self, problem: PlanningProblem, states: np.ndarray) -> np.ndarray:
         """(K, n_rows) exact clearance of each row (centre distance less the required
         distance without the margin: the gap between the surfaces) at states (K, nx)."""
-        if self._exact is None:
-            self._exact = self.function(eps=0.0)
-        par = obstacle_parameters(problem.environment.obstacles)
-        values = np.asarray(self._exact.map(states.shape[0])(states.T, par)).T
-        tool = set(self.geometry.tool_spheres) if self.geometry is not None else set()
-        margins = np.array([_margin(r, tool, problem) for r in self.rows])
-        contact = self.required_m(problem) - margins  # radii only
-        squared = np.array([r.kind is not RowKind.FLOOR for r in self.rows], dtype=bool)
-        dist = np.where(squared, np.sqrt(np.maximum(values, 0.0)), values)
+        values = self._exact_values(states, obstacle_parameters(problem.environment.obstacles))
+        contact = self.required_m(problem) - self.margins_m(problem)  # radii only
+        dist = np.where(self._squared, np.sqrt(np.maximum(values, 0.0)), values)
         return dist - contact
+
+    def _exact_values(self, states: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """(K, n_rows) the rows' exact values (:meth:`function` without smoothing) at states
+        (K, nx), the obstacles' parameters ``par`` shared: compiled (the virtual machine took
+        ~2 us a state, most of a warm answer's dense metrics), see ``Batched``."""
+        if self._exact is None:
+            self._exact = Batched(self.function(eps=0.0), shared=(1,), compiler=self._compiler)
+        return self._exact(states, par)[0]
 
 
 def worst_shortfall_m(model: ClearanceModel, problem: PlanningProblem,
@@ -501,7 +510,9 @@ def binding_clearance(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray,
     waived = model.task_contacts(problem)
     k_of = np.minimum(np.searchsorted(problem.t_s, t_d, side="right") - 1, waived.shape[0] - 1)
     short[waived[k_of]] = -np.inf
-    return _shortfall_diagnostics(model, t_d, short, -within_m, kind="binding_clearance")
+    rows = _RowShortfalls(model.n_rows, -within_m)
+    rows.add(t_d, short)
+    return rows.diagnostics(model, kind="binding_clearance")
 
 
 @dataclass(frozen=True)
@@ -516,55 +527,120 @@ class ClearanceReport:
     shortfalls: tuple[Diagnostic, ...]
 
 
+class _RowShortfalls:
+    """Per clearance row, over instants added piece by piece: the most it falls short of its
+    margin (m), and the instants (s) where that is more than ``tol_m``: how many, the first
+    50, the last."""
+
+    def __init__(self, n_rows: int, tol_m: float) -> None:
+        self.tol_m = tol_m
+        self.worst = np.full(n_rows, -np.inf)
+        self.count = np.zeros(n_rows, dtype=int)
+        self.first: dict[int, list[float]] = {}
+        self.last: dict[int, float] = {}
+
+    def add(self, t_s: np.ndarray, short: np.ndarray) -> None:
+        """Instants (M,) and each row's shortfall there (M, n_rows; -inf: not checked)."""
+        if not t_s.size:
+            return
+        np.maximum(self.worst, short.max(axis=0), out=self.worst)
+        over = short > self.tol_m
+        self.count += over.sum(axis=0)
+        for i in np.flatnonzero(over.any(axis=0)):
+            ts = t_s[over[:, i]]
+            first = self.first.setdefault(int(i), [])
+            first.extend(float(x) for x in ts[:max(0, 50 - len(first))])
+            self.last[int(i)] = float(ts[-1])
+
+    def diagnostics(self, model: ClearanceModel, max_rows: int = 4, kind: str = "clearance"
+                    ) -> list[Diagnostic]:
+        """One diagnostic per row (the worst ``max_rows``) short of its margin by more than
+        ``tol_m`` (m; negative: within that much of it), with when; value = the gap left less
+        the margin (m, < 0 when short)."""
+        out = []
+        for i in np.argsort(-self.worst)[:max_rows]:
+            worst = self.worst[i]
+            if worst <= self.tol_m:
+                break
+            first, last = self.first[int(i)], self.last[int(i)]
+            name = model.rows[i].name(model.geometry)
+            if worst > 0:
+                what = f"closer than required by {worst * 1e3:.1f} mm"
+            else:
+                what = f"at its margin (within {-worst * 1e3:.1f} mm)"
+            out.append(Diagnostic(kind, f"{name} {what} at t = {first[0]:.3f} .. {last:.3f} s "
+                                  f"({self.count[i]} instants)", list(first), float(-worst),
+                                  0.0))
+        return out
+
+
+class ClearanceScan:
+    """A plan's clearance (see :class:`ClearanceReport`) measured along its dense motion
+    piece by piece (each instant once, in order), so that a long plan's states need not be
+    held at once: the smallest gap over every instant, and over the constrained ones alone
+    (the samples and midpoints: instants 0 and ``steps / 2`` of each interval, and the last
+    sample), with what falls short there by more than ``tol_m`` (m). Rows the task waives
+    (the tool at its work) are left out: at an instant of interval k, where sample k or k+1
+    waives them."""
+
+    def __init__(self, problem: PlanningProblem, steps: int = DENSE_STEPS,
+                 tol_m: float = 1e-4) -> None:
+        self.problem, self.steps = problem, steps
+        self.model = clearance_model(problem.robot, measured_key(problem))
+        self._waived = self.model.task_contacts(problem)
+        self._margins = self.model.margins_m(problem)
+        self._rows = (_RowShortfalls(self.model.n_rows, tol_m) if problem.collision.enabled
+                      else None)
+        self._best: tuple[float, int, float] | None = None  # gap, row, time
+        self._best_checked: tuple[float, int, float] | None = None
+
+    def add(self, t_d: np.ndarray, states: np.ndarray, first: int) -> None:
+        """Instants (M,) and states (M, nx) of the plan's dense motion at ``steps`` instants
+        per interval, the first of them its ``first``-th instant (0: the first sample)."""
+        if not self.model.n_rows or not t_d.size:
+            return
+        t = self.problem.t_s
+        dist = self.model.distances_m(self.problem, states)
+        k_of = np.minimum(np.searchsorted(t, t_d, side="right") - 1, t.size - 1)
+        waived = self._waived[k_of] | self._waived[np.minimum(k_of + 1, t.size - 1)]
+        dist = np.where(waived, np.inf, dist)
+        self._best = _smaller(self._best, dist, t_d)
+        checked = (first + np.arange(t_d.size)) % (self.steps // 2) == 0
+        self._best_checked = _smaller(self._best_checked, dist[checked], t_d[checked])
+        if self._rows is not None:
+            self._rows.add(t_d[checked], self._margins[None, :] - dist[checked])
+
+    def report(self, constrained: bool = False) -> ClearanceReport:
+        """The report over every instant added, or over the constrained ones alone; the
+        shortfalls are the constrained instants' either way."""
+        best = self._best_checked if constrained else self._best
+        if best is None:
+            return ClearanceReport(None, None, None, ())
+        shortfalls = () if self._rows is None else tuple(self._rows.diagnostics(self.model))
+        return ClearanceReport(best[0], self.model.rows[best[1]].name(self.model.geometry),
+                               best[2], shortfalls)
+
+
+def _smaller(best: tuple[float, int, float] | None, dist: np.ndarray, t_d: np.ndarray
+             ) -> tuple[float, int, float] | None:
+    """The smallest of ``best`` and the (instant, row) entries of ``dist``, as (gap, row,
+    time); the earlier one on a tie (the whole plan's argmin)."""
+    if not dist.size:
+        return best
+    j, i = np.unravel_index(int(np.argmin(dist)), dist.shape)
+    if best is not None and not dist[j, i] < best[0]:
+        return best
+    return float(dist[j, i]), int(i), float(t_d[j])
+
+
 def clearance_report(problem: PlanningProblem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                      base: np.ndarray, cmd: np.ndarray, tol_m: float = 1e-4,
                      steps: int = DENSE_STEPS) -> ClearanceReport:
     """Measure a plan's clearance (see :class:`ClearanceReport`) at ``steps`` (even) instants
     per interval; rows the task waives (the tool at its work) are left out."""
-    model = clearance_model(problem.robot, measured_key(problem))
-    if not model.n_rows:
-        return ClearanceReport(None, None, None, ())
-    t_d, states = dense_motion(problem.t_s, q, qd, qdd, base, cmd, steps)
-    dist = model.distances_m(problem, states)
-    waived = model.task_contacts(problem)
-    k_of = np.minimum(np.searchsorted(problem.t_s, t_d, side="right") - 1, problem.t_s.size - 1)
-    dist = np.where(waived[k_of] | waived[np.minimum(k_of + 1, waived.shape[0] - 1)], np.inf,
-                    dist)
-    j, i = np.unravel_index(int(np.argmin(dist)), dist.shape)
-    shortfalls: tuple[Diagnostic, ...] = ()
-    if problem.collision.enabled:
-        tool = set(model.geometry.tool_spheres) if model.geometry is not None else set()
-        margins = np.array([_margin(r, tool, problem) for r in model.rows])
-        checked = np.zeros(t_d.size, dtype=bool)
-        checked[::steps // 2] = True  # samples and midpoints
-        checked[-1] = True
-        short = np.where(checked[:, None], margins[None, :] - dist, -np.inf)
-        shortfalls = tuple(_shortfall_diagnostics(model, t_d, short, tol_m))
-    return ClearanceReport(float(dist[j, i]), model.rows[i].name(model.geometry),
-                           float(t_d[j]), shortfalls)
-
-
-def _shortfall_diagnostics(model: ClearanceModel, t_d: np.ndarray, short: np.ndarray,
-                           tol_m: float, max_rows: int = 4, kind: str = "clearance"
-                           ) -> list[Diagnostic]:
-    """One diagnostic per row (the worst ``max_rows``) short of its margin by more than
-    ``tol_m`` (m; negative: within that much of it), with when; value = the gap left less
-    the margin (m, < 0 when short)."""
-    worst = short.max(axis=0)
-    out = []
-    for i in np.argsort(-worst)[:max_rows]:
-        if worst[i] <= tol_m:
-            break
-        ts = t_d[short[:, i] > tol_m]
-        name = model.rows[i].name(model.geometry)
-        if worst[i] > 0:
-            what = f"closer than required by {worst[i] * 1e3:.1f} mm"
-        else:
-            what = f"at its margin (within {-worst[i] * 1e3:.1f} mm)"
-        out.append(Diagnostic(kind, f"{name} {what} at t = {ts[0]:.3f} .. {ts[-1]:.3f} s "
-                              f"({ts.size} instants)", [float(x) for x in ts[:50]],
-                              float(-worst[i]), 0.0))
-    return out
+    scan = ClearanceScan(problem, steps, tol_m)
+    scan.add(*dense_motion(problem.t_s, q, qd, qdd, base, cmd, steps), 0)
+    return scan.report()
 
 
 def obstacle_depth_m(o: Obstacle, points_world: np.ndarray) -> np.ndarray:

@@ -1,4 +1,7 @@
-"""Quality metrics and constraint checks of a plan, recomputed with Pinocchio (not CasADi).
+"""Quality metrics and constraint checks of a plan, recomputed from its trajectories (not
+from the NLP): the robot's kinematics written out symbolically (Pinocchio's, as CasADi
+functions) and evaluated at all states at once (:class:`Batched`, compiled when a compiler is
+at hand).
 
 Inputs are the returned trajectories, so the same functions judge mmplan's plans and the
 baselines'. Frames: world; units: SI (errors in metres and degrees).
@@ -8,13 +11,16 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from robots.frames import integrate_unicycle, quat_xyzw_to_matrix, wrap_angle
 from robots.model import RobotModel
+from solver.compiled import StageCompiler, default_compiler
 from solver.problem import OrientationMode, PlanningProblem
 from solver.result import Diagnostic, Metrics
 
@@ -35,9 +41,7 @@ def manipulabilities(kin: RobotModel, q_rad: np.ndarray) -> np.ndarray:
     q = np.asarray(q_rad, dtype=float)
     if q.shape[0] == 0:
         return np.zeros(0)
-    n = q.shape[1]
-    J = np.asarray(_mapped(_arm_jacobian_function(kin), q.shape[0])(q.T))  # (6, K n)
-    J = J.reshape(6, q.shape[0], n).transpose(1, 0, 2)  # (K, 6, n)
+    J = _batched(_arm_jacobian_function(kin))(q)[0]  # (K, 6, n)
     return np.sqrt(np.maximum(np.linalg.det(J @ J.transpose(0, 2, 1)), 0.0))
 
 
@@ -47,7 +51,7 @@ def shoulder_distances_m(kin: RobotModel, q_rad: np.ndarray) -> np.ndarray:
     q = np.asarray(q_rad, dtype=float)
     if q.shape[0] == 0:
         return np.zeros(0)
-    return np.asarray(_mapped(_shoulder_function(kin), q.shape[0])(q.T)).ravel()
+    return _batched(_shoulder_function(kin))(q)[0][:, 0]
 
 
 @functools.lru_cache(maxsize=8)
@@ -70,11 +74,83 @@ def _arm_jacobian_function(kin: RobotModel) -> ca.Function:
     return ca.Function("arm_jacobian", [q], [ca.vertcat(ca.jacobian(p, q), ca.horzcat(*cols))])
 
 
-@functools.lru_cache(maxsize=64)
-def _mapped(f: ca.Function, n: int) -> ca.Function:
-    """``f`` mapped over ``n`` columns, built once per size (a map costs ~0.1-1 ms to build:
-    once per answer otherwise, for every dense evaluation)."""
-    return f.map(n)
+class Batched:
+    """An SX function of column vectors evaluated at many points at once: mapped over
+    ``chunk`` points at a time (the inputs ``shared`` are the same for every point), machine
+    code once the compiler has it (the process's unless given; the virtual machine until
+    then), through CasADi's buffers. A (K, n) array in row-major order is the (n, K) matrix a
+    map takes in column-major order, so the points go in and out without a DM (whose
+    conversions cost as much as the evaluation: 1.2 ms for 800 states' clearance rows). One
+    map of a fixed size, the last chunk padded: a map per point count cost ~4 us a point to
+    build, every new sample count's answer. The numbers are the function's to rounding."""
+
+    def __init__(self, f: ca.Function, shared: tuple[int, ...] = (),
+                 compiler: StageCompiler | None = None, chunk: int = 128) -> None:
+        x = f.sx_in()
+        # Dense outputs: each point's output is then its (rows * cols) values, column-major.
+        self._f = ca.Function(f.name(), x, [ca.densify(y) for y in f.call(x)])
+        self._shapes = [f.size_out(i) for i in range(f.n_out())]
+        self._shared = shared
+        self._compiler = compiler
+        self._compiled = False
+        self._digest: str | None = None
+        self.chunk = chunk
+        self._map: tuple[ca.Function, Any, Callable[[], None]] | None = None
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        """The outputs (K, rows) or (K, rows, cols) at the K points of the mapped inputs
+        (K, n_i) (shared ones: (n_i,))."""
+        ins = [np.ascontiguousarray(a, dtype=float) for a in args]
+        mapped = [i for i in range(len(ins)) if i not in self._shared]
+        K = ins[mapped[0]].shape[0]
+        outs = [np.empty((K, c, r)) for r, c in self._shapes]
+        if K:
+            _, buffer, evaluate = self._mapped()
+            for i in self._shared:
+                buffer.set_arg(i, memoryview(ins[i]))
+            for a in range(0, K, self.chunk):
+                self._evaluate(buffer, evaluate, [ins[i][a:a + self.chunk] for i in mapped],
+                               [y[a:a + self.chunk] for y in outs], mapped)
+        return [y[:, 0, :] if y.shape[1] == 1 else y.transpose(0, 2, 1) for y in outs]
+
+    def _evaluate(self, buffer: Any, evaluate: Callable[[], None], ins: list[np.ndarray],
+                  outs: list[np.ndarray], mapped: list[int]) -> None:
+        """One chunk: its mapped inputs and outputs (m, ...), m <= chunk (then padded)."""
+        m = ins[0].shape[0]
+        if m < self.chunk:  # the last one: padded with zeros, its outputs copied out
+            padded = [np.zeros((self.chunk, *x.shape[1:])) for x in ins]
+            for x, p in zip(ins, padded, strict=True):
+                p[:m] = x
+            res = [np.empty((self.chunk, *y.shape[1:])) for y in outs]
+            self._evaluate(buffer, evaluate, padded, res, mapped)
+            for y, r in zip(outs, res, strict=True):
+                y[:] = r[:m]
+            return
+        for i, x in zip(mapped, ins, strict=True):
+            buffer.set_arg(i, memoryview(x))
+        for i, y in enumerate(outs):
+            buffer.set_res(i, memoryview(y))
+        evaluate()
+
+    def _mapped(self) -> tuple[ca.Function, Any, Callable[[], None]]:
+        if not self._compiled:
+            compiler = self._compiler or default_compiler()
+            if compiler.enabled:
+                self._digest = self._digest or compiler.digest(self._f)
+                compiled = compiler.function(self._f, self._digest)
+                if compiled is not self._f:  # from now on: the machine code's map
+                    self._f, self._compiled, self._map = compiled, True, None
+        if self._map is None:
+            f = self._f.map(f"{self._f.name()}_map", "serial", self.chunk,
+                            list(self._shared), [])
+            self._map = (f, *f.buffer())
+        return self._map
+
+
+@functools.lru_cache(maxsize=16)
+def _batched(f: ca.Function) -> Batched:
+    """One :class:`Batched` per function and process."""
+    return Batched(f)
 
 
 def orientation_errors_deg(R_des: np.ndarray, R: np.ndarray, mode: OrientationMode
@@ -262,9 +338,7 @@ def _ee_world_batch(kin: RobotModel, q_rad: np.ndarray, base_pose_world: np.ndar
     """:func:`ee_poses_world` for many states at once, through the CasADi FK mapped over them
     (a Python loop over Pinocchio costs ~20 us a state: 0.4 s at 2400 samples x 8)."""
     K = q_rad.shape[0]
-    p_b, R_b = _mapped(kin.fk_base, K)(q_rad.T)
-    p_b = np.asarray(p_b).T  # (K, 3)
-    R_b = np.asarray(R_b).reshape(3, K, 3).transpose(1, 0, 2)  # (K, 3, 3)
+    p_b, R_b = _batched(kin.fk_base)(q_rad)  # (K, 3), (K, 3, 3)
     c, s = np.cos(base_pose_world[:, 2]), np.sin(base_pose_world[:, 2])
     Rz = np.zeros((K, 3, 3))
     Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
@@ -345,6 +419,14 @@ class DenseMetrics:
     beyond_tolerance_count: int = 0
     beyond_tolerance_t_s: tuple[float, ...] = ()
     beyond_tolerance_last_t_s: float | None = None
+    # The same clearance at the instants the NLP constrains alone (the samples and midpoints,
+    # among the dense ones): the smallest gap (m), its pair and time, and what falls short of
+    # the required clearance there (collision on), as ``solver.clearance.clearance_report``
+    # at 2 instants an interval gives them.
+    constrained_clearance_min_m: float | None = None
+    constrained_clearance_pair: str | None = None
+    constrained_clearance_t_s: float | None = None
+    clearance_shortfalls: tuple[Diagnostic, ...] = ()
 
 
 def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, bool]:
@@ -365,28 +447,31 @@ def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, 
 def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarray,
                   qddot_rad_s2: np.ndarray, base_pose_world: np.ndarray, base_cmd: np.ndarray,
                   window: int = DENSE_WINDOW_INTERVALS) -> DenseMetrics:
-    """The smallest clearance (m, with its pair and time) and the largest tracking errors
-    between samples (m, deg) of a plan's exact motion at ``DENSE_STEPS`` instants per
-    interval, evaluated ``window`` intervals at a time so that memory stays bounded."""
-    from solver.clearance import DENSE_STEPS, clearance_report, dense_motion
+    """The smallest clearance (m, with its pair and time; at every dense instant and at the
+    constrained ones, with the shortfalls there) and the largest tracking errors between
+    samples (m, deg) of a plan's exact motion at ``DENSE_STEPS`` instants per interval,
+    evaluated ``window`` intervals at a time so that memory stays bounded."""
+    from solver.clearance import DENSE_STEPS, ClearanceScan, dense_motion
 
     rows = (q_rad, qdot_rad_s, qddot_rad_s2, base_pose_world, base_cmd)
-    best = None
+    scan = ClearanceScan(problem, DENSE_STEPS)
     pos = ori = 0.0
     count, first, last = 0, [], None  # instants beyond the tolerance
     for a in range(0, problem.n_intervals, window):
         b = min(a + window, problem.n_intervals)
         sub, tracks = _window(problem, a, b)
         part = tuple(x[a : b + 1] for x in rows)
-        report = clearance_report(sub, *part)
-        if report.min_m is not None and (best is None or report.min_m < best.min_m):
-            best = report
+        t_d, states = dense_motion(sub.t_s, *part, DENSE_STEPS)
+        # A window's last sample is the next one's first instant: counted once.
+        end = None if b == problem.n_intervals else -1
+        t_d, states = t_d[:end], states[:end]
+        scan.add(t_d, states, a * DENSE_STEPS)
         if tracks:
-            p, o, t_out = between_sample_errors(sub, *dense_motion(sub.t_s, *part,
-                                                                   DENSE_STEPS))
+            p, o, t_out = between_sample_errors(sub, t_d, states)
             pos, ori = max(pos, p), max(ori, o)
             count += t_out.size
             first.extend(float(x) for x in t_out[:max(0, 50 - len(first))])
             last = float(t_out[-1]) if t_out.size else last
-    return DenseMetrics(None if best is None else best.min_m, None if best is None else best.pair,
-                        None if best is None else best.t_s, pos, ori, count, tuple(first), last)
+    every, checked = scan.report(), scan.report(constrained=True)
+    return DenseMetrics(every.min_m, every.pair, every.t_s, pos, ori, count, tuple(first), last,
+                        checked.min_m, checked.pair, checked.t_s, checked.shortfalls)

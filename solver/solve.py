@@ -45,7 +45,13 @@ from solver.explain import (
     unreachable_targets,
 )
 from solver.guess import guess_strategies, initial_guess
-from solver.metrics import check_plan, compute_metrics, dense_metrics, ee_poses_world
+from solver.metrics import (
+    DenseMetrics,
+    check_plan,
+    compute_metrics,
+    dense_metrics,
+    ee_poses_world,
+)
 from solver.problem import Boundary, PlanningProblem
 from solver.result import (
     Attempt,
@@ -102,6 +108,7 @@ class _Run:
         self.budget = budget
         self.progress = progress
         self.dense = dense  # the returned plan's dense metrics (not a sub-plan's)
+        self.dense_done: _Dense | None = None  # the last solve's, when it measured them
         self.attempts: list[Attempt] = []
         self.notes: list[str] = []
         self.guess_time_s = 0.0
@@ -114,7 +121,10 @@ class _Run:
         notes = "".join(f" [{n}]" for n in self.notes)
         traj, advised = result.trajectory, ()
         if traj is not None and self.dense and result.success:  # a failure's is not shown
-            traj, advised = _with_dense_metrics(self.problem, traj)
+            d = self.dense_done
+            if d is None or d.source is not traj:
+                d = _with_dense_metrics(self.problem, traj)
+            traj, advised = d.trajectory, d.advised
         return dataclasses.replace(
             result, trajectory=traj, message=result.message + notes,
             diagnostics=result.diagnostics + advised,
@@ -379,7 +389,8 @@ class Planner:
             status = Status.TIME_LIMIT if built.stop.reason == "time" else Status.MAX_ITERATIONS
         iterations = int(stats.get("iter_count", built.stop.iterations))
         w = np.asarray(sol["x"]).ravel()
-        result = _result(problem, tr, w, status, ipopt_status, iterations, start)
+        result, run.dense_done = _result(problem, tr, w, status, ipopt_status, iterations,
+                                         start, run.dense)
         result = dataclasses.replace(
             result, objective=float(sol["f"]),
             warm_start=WarmStart(tr.key, w, np.asarray(sol["lam_x"]).ravel(),
@@ -410,10 +421,10 @@ def _no_plan(problem: PlanningProblem, status: Status, why: Diagnostic,
 
 
 def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
-                ) -> tuple[Trajectory, np.ndarray, tuple[Diagnostic, ...]]:
-    """The motion of the NLP point ``w`` with its end-effector poses and metrics, the
-    end-effector rotations (N+1, 3, 3) in the world, and where it falls short of clearance
-    at the samples and midpoints (the instants the NLP constrains)."""
+                ) -> tuple[Trajectory, np.ndarray]:
+    """The motion of the NLP point ``w`` with its end-effector poses and metrics (their
+    clearance not yet measured: see :func:`_result`), and the end-effector rotations
+    (N+1, 3, 3) in the world."""
     n = tr.n
     X, U = tr.unpack(w)
     q, qd, base = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
@@ -421,16 +432,23 @@ def _trajectory(problem: PlanningProblem, tr: Transcription, w: np.ndarray
     qdd = np.vstack([U[:, :n], after[:n]])
     cmd = np.vstack([U[:, n:], after[n:]])
     p_ee, R_ee = ee_poses_world(problem.robot, q, base)
-    clearance = clearance_report(problem, q, qd, qdd, base, cmd, steps=2)
-    metrics = dataclasses.replace(compute_metrics(problem, q, qd, qdd, base, p_ee, R_ee),
-                                  clearance_min_m=clearance.min_m,
-                                  clearance_pair=clearance.pair, clearance_t_s=clearance.t_s)
+    metrics = compute_metrics(problem, q, qd, qdd, base, p_ee, R_ee)
     return Trajectory(problem.t_s, q, qd, qdd, base, cmd, p_ee, matrix_to_quat_xyzw(R_ee),
-                      metrics), R_ee, clearance.shortfalls
+                      metrics), R_ee
 
 
-def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory
-                        ) -> tuple[Trajectory, tuple[Diagnostic, ...]]:
+@dataclass(frozen=True)
+class _Dense:
+    """A trajectory with its dense metrics in place, what its user is advised of, and the
+    trajectory it was made from (its solve's result's)."""
+
+    source: Trajectory
+    trajectory: Trajectory
+    advised: tuple[Diagnostic, ...]
+    metrics: DenseMetrics
+
+
+def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory) -> _Dense:
     """The returned plan's metrics from a dense evaluation of its exact motion (once a plan:
     at 2400 samples it costs ~0.4 s): clearance and tracking between the samples; and what
     the plan should tell its user (near singularities, beyond the tolerance between)."""
@@ -443,17 +461,42 @@ def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory
                                   clearance_min_m=d.clearance_min_m,
                                   clearance_pair=d.clearance_pair, clearance_t_s=d.clearance_t_s)
     advised = plan_advisories(problem, traj.q_rad, d)
-    return dataclasses.replace(traj, metrics=metrics), tuple(advised)
+    return _Dense(traj, dataclasses.replace(traj, metrics=metrics), tuple(advised), d)
+
+
+def _constrained_clearance(problem: PlanningProblem, traj: Trajectory, dense: bool
+                           ) -> tuple[Trajectory, tuple[Diagnostic, ...], _Dense | None]:
+    """``traj`` with the clearance at the instants the NLP constrains (samples and
+    midpoints) in its metrics, where it falls short there, and, when ``dense``, the
+    trajectory's dense metrics: those instants are among the dense ones, so one evaluation
+    gives both (a separate report at 2 instants an interval cost 2.5 ms a warm answer)."""
+    if dense:
+        d = _with_dense_metrics(problem, traj)
+        m = d.metrics
+        low, pair, t, short = (m.constrained_clearance_min_m, m.constrained_clearance_pair,
+                               m.constrained_clearance_t_s, m.clearance_shortfalls)
+    else:
+        d = None
+        c = clearance_report(problem, traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2,
+                             traj.base_pose_world, traj.base_cmd, steps=2)
+        low, pair, t, short = c.min_m, c.pair, c.t_s, c.shortfalls
+    metrics = dataclasses.replace(traj.metrics, clearance_min_m=low, clearance_pair=pair,
+                                  clearance_t_s=t)
+    return dataclasses.replace(traj, metrics=metrics), short, d
 
 
 def _result(problem: PlanningProblem, tr: Transcription, w: np.ndarray, status: Status,
-            ipopt_status: str, iterations: int, start: _Start) -> PlanResult:
-    """The result of one solve: its trajectory, re-checked, and why it fails if it does."""
-    traj, R_ee, short = _trajectory(problem, tr, w)
+            ipopt_status: str, iterations: int, start: _Start, dense: bool = False
+            ) -> tuple[PlanResult, _Dense | None]:
+    """The result of one solve: its trajectory, re-checked, and why it fails if it does;
+    with ``dense`` (a plan that may be returned), its dense metrics when it passes the other
+    checks (else the clearance is measured at the constrained instants alone)."""
+    traj, R_ee = _trajectory(problem, tr, w)
     problems = check_plan(problem, traj.q_rad, traj.qdot_rad_s, traj.qddot_rad_s2,
                           traj.base_pose_world, traj.base_cmd, traj.ee_position_world_m, R_ee)
-    problems += short
     solved = status in (Status.SOLVED, Status.SOLVED_ACCEPTABLE)
+    traj, short, d = _constrained_clearance(problem, traj, dense and solved and not problems)
+    problems += short
     success = solved and not problems
     m = traj.metrics
     if success:
@@ -474,7 +517,8 @@ def _result(problem: PlanningProblem, tr: Transcription, w: np.ndarray, status: 
             status = Status.NUMERICAL_ERROR
     return PlanResult(success, status, message, iterations, 0.0, 0.0, start.guess_time_s,
                       ipopt_status, problem.t_s, trajectory=traj, diagnostics=tuple(problems),
-                      joint_names=problem.robot.arm_joints)
+                      joint_names=problem.robot.arm_joints), (
+        None if d is None else dataclasses.replace(d, source=traj))
 
 
 _DEFAULT = Planner()
