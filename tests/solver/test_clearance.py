@@ -160,3 +160,18 @@ def test_a_returned_plan_is_checked_by_its_dense_evaluation_alone(monkeypatch):
                       tr.base_cmd)
     assert (r.metrics.clearance_min_m, r.metrics.clearance_pair) == (d.clearance_min_m,
                                                                      d.clearance_pair)
+
+
+def test_a_background_compile_is_picked_up_by_a_later_evaluation(tmp_path):
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("norms", [x], [ca.vertcat(ca.norm_2(x), ca.sumsqr(x))])
+    compiler = StageCompiler(CompilerSettings(mode=Compilation.BACKGROUND, cache_dir=tmp_path))
+    batched = Batched(f, compiler=compiler)
+    xs = np.random.default_rng(6).normal(size=(300, 3))
+    (first,) = batched(xs)
+    assert not batched._compiled  # the virtual machine meanwhile
+    compiler.wait()
+    (second,) = batched(xs)
+    assert batched._compiled
+    np.testing.assert_allclose(second, first, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(first[:, 0], np.linalg.norm(xs, axis=1), rtol=1e-15)
