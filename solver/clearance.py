@@ -413,8 +413,8 @@ class ClearanceModel:
 
     def _exact_values(self, states: np.ndarray, par: np.ndarray) -> np.ndarray:
         """(K, n_rows) the rows' exact values (:meth:`function` without smoothing) at states
-        (K, nx), the obstacles' parameters ``par`` shared: compiled (the virtual machine took
-        ~2 us a state, most of a warm answer's dense metrics), see ``Batched``."""
+        (K, nx), the obstacles' parameters ``par`` shared, by :class:`Batched` (compiled, no
+        DM: the virtual machine with a DM in and out took ~7 us a state, 1 us now)."""
         if self._exact is None:
             self._exact = Batched(self.function(eps=0.0), shared=(1,), compiler=self._compiler)
         return self._exact(states, par)[0]
