@@ -255,15 +255,18 @@ class Planner:
 
     def _last_resorts(self, run: _Run, key: StructureKey, final: PlanResult,
                       short_path: bool) -> PlanResult:
-        """Coarse-to-fine from every other sample (a shorter path), then the open path closed
-        into a loop (a cyclic path), while the guesses' plan fails and time is left."""
+        """The path without the singularity term, coarse-to-fine from every other sample (a
+        shorter path), then the open path closed into a loop (a cyclic path), while the
+        guesses' plan fails and time is left."""
         problem, budget = run.problem, run.budget
-        for strategy in (Strategy.LAST_RESORT_COARSE, Strategy.LAST_RESORT_OPEN):
+        for strategy in (None, Strategy.LAST_RESORT_COARSE, Strategy.LAST_RESORT_OPEN):
             if (final.success or final.status is Status.TIME_LIMIT
                     or budget.spent_s() >= self.tuning.cold_stop_share * budget.limit_s):
                 break
             last: PlanResult | None = None
-            if strategy is Strategy.LAST_RESORT_COARSE and short_path:
+            if strategy is None:
+                last = self._without_singularity_term(run)
+            elif strategy is Strategy.LAST_RESORT_COARSE and short_path:
                 idx = coarse_indices(problem, self.tuning.last_resort)
                 last = self._coarse_to_fine(run, key, idx, strategy)
             elif strategy is Strategy.LAST_RESORT_OPEN and problem.cyclic:
@@ -272,6 +275,24 @@ class Planner:
                 run.notes.append(f"after the initial guesses failed: {final.status.value}")
                 final = last
         return final
+
+    def _without_singularity_term(self, run: _Run) -> PlanResult | None:
+        """The path planned without the singularity term, on a share of what is left.
+
+        The term is a preference (away from the singularities where the path allows): where
+        it stalls Ipopt from every guess (robustness case 081, a wall raster: 891 iterations
+        and no plan; 152 without the term) a plan without it is better than none, and its
+        advisories say where it passes close. Its cost is the term-free one."""
+        problem, budget = run.problem, run.budget
+        if problem.weights.singularity == 0.0:
+            return None
+        sub = self._sub_plan(run, dataclasses.replace(
+            problem, weights=dataclasses.replace(problem.weights, singularity=0.0),
+            max_solve_time_s=budget.share_s(self.tuning.coarse_budget_share)))
+        if not sub.success:
+            return None
+        run.notes.append("planned without the singularity term (weights.singularity 0)")
+        return sub
 
     def _coarse_to_fine(self, run: _Run, key: StructureKey, idx: np.ndarray | None,
                         strategy: Strategy) -> PlanResult | None:

@@ -297,6 +297,19 @@ def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_l
     assert plan_violations(problem, r) == []
 
 
+def test_a_path_the_singularity_term_stalls_is_planned_without_it_and_says_so() -> None:
+    # robustness case 081 (a wall raster, today's defaults): every guess spends its
+    # iterations with the singularity term (891 in all), the path without it plans in 152
+    case = Case.load(Path(__file__).parents[2] / "bench" / "cases" / "081-wall_raster.json")
+    problem = case.problem(max_solve_time_s=60.0)
+    assert problem.weights.singularity > 0
+    r = Planner().plan(problem)
+    assert r.success, r.message
+    assert "planned without the singularity term" in r.message
+    assert plan_violations(problem, r) == []
+    assert "near_wrist_singularity" in {d.kind for d in r.diagnostics}
+
+
 def test_a_cyclic_path_whose_guesses_all_fail_is_closed_from_an_open_plan_at_last() -> None:
     # robustness case 132: a wall ellipse 4 m across from a fixed start 0.8 m away; every
     # cyclic guess ends at its iteration budget, the open path solves and its plan closes
