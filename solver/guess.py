@@ -210,11 +210,15 @@ def _eased_reversals(theta: np.ndarray, t: np.ndarray, cyclic: bool,
         return theta
     period = float(t[-1] - t[0])
     t_jump = 0.5 * (t[jumps] + t[jumps + 1])
-    # Each turn within half the time to its neighbouring reversals (and half the path).
-    gaps = np.diff(np.concatenate([[t[0] - (period if cyclic else np.inf)], t_jump,
-                                   [t[-1] + (period if cyclic else np.inf)]]))
-    if cyclic and jumps.size == 1:
-        gaps[:] = period
+    # Each turn within half the time to its neighbouring reversals (a cyclic path's first
+    # and last are neighbours across the wrap) and half the path; an open path's turns end
+    # inside it (a reversal next to an end stays nearly a step, but its size is kept).
+    if cyclic:
+        gaps = np.diff(np.concatenate([[t_jump[-1] - period], t_jump, [t_jump[0] + period]]))
+    else:
+        gaps = np.diff(np.concatenate([[2.0 * t[0] - t_jump[0]], t_jump,
+                                       [2.0 * t[-1] - t_jump[-1]]]))
+        gaps[0], gaps[-1] = 2.0 * gaps[0], 2.0 * gaps[-1]
     out = theta - np.concatenate([[0.0], np.cumsum(np.where(
         np.abs(steps) > _REVERSAL_STEP_RAD, steps, 0.0))])
     for j, k in enumerate(jumps):

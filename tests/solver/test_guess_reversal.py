@@ -3,10 +3,12 @@ changes sides of the path as a turn the arm follows, not in one sample (solver/g
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from robots.frames import laps
+from robots.frames import laps, matrix_to_quat_xyzw
 from robots.model import load_robot
 from solver.clearance import clearance_model, measured_key, worst_shortfall_m
 from solver.guess import _eased_reversals, _seed_along, initial_guess
@@ -82,6 +84,28 @@ def test_a_reversal_near_a_cyclic_paths_end_turns_across_the_wrap() -> None:
     assert np.max(np.abs(np.diff(out))) < 0.05
 
 
+def test_reversals_near_both_ends_of_a_cyclic_path_do_not_overlap_across_the_wrap() -> None:
+    # reversals at 0.5, 5 and 9.5 s of a 10 s loop: the first and the last are 1 s apart
+    # across the wrap, so each of their turns is at most 0.5 s wide (the middle one 2.25 s)
+    t = np.linspace(0.0, 10.0, 2001)
+    t_jump = np.array([0.5, 5.0, 9.5])
+    theta = 0.1 * t - np.pi * np.searchsorted(t_jump, t)
+    out = _eased_reversals(theta, t, True, rate_rad_s=0.2)
+    assert out[-1] - out[0] == pytest.approx(theta[-1] - theta[0], abs=1e-9)
+    d = np.abs((t[:, None] - t_jump[None, :] + 5.0) % 10.0 - 5.0)
+    far = (d[:, [0, 2]].min(axis=1) > 0.3) & (d[:, 1] > 1.2)
+    np.testing.assert_allclose(np.diff(out)[far[:-1] & far[1:]],
+                               np.diff(theta)[far[:-1] & far[1:]], atol=1e-12)
+
+
+def test_a_reversal_next_to_an_open_paths_start_keeps_its_size() -> None:
+    t = np.linspace(0.0, 100.0, 1001)
+    theta = np.where(t < 1.05, 0.0, -np.pi) + 0.01 * t  # the step in the 11th interval
+    out = _eased_reversals(theta, t, False, rate_rad_s=0.2)
+    assert out[0] == theta[0]
+    np.testing.assert_allclose(out[t > 2.2], theta[t > 2.2], atol=1e-12)
+
+
 def test_a_seed_is_turned_along_the_path_only_where_the_wrist_must_turn_far() -> None:
     problem = _long_job(201, False)
     seed = problem.robot.spec.q_nominal_rad
@@ -92,8 +116,13 @@ def test_a_seed_is_turned_along_the_path_only_where_the_wrist_must_turn_far() ->
     np.testing.assert_array_equal(turned[:, :-1], np.tile(seed[:-1], (201, 1)))
     assert abs(abs(turned[-1, -1] - turned[0, -1]) - np.pi) < 1e-6
     assert np.max(np.abs(np.diff(turned[:, -1]))) < 0.02
-    # A tool turning by pi over a base that does not: the seed as given (as before the turns).
-    a = np.linspace(0.0, np.pi, 201)
-    problem.orientations_xyzw = np.column_stack([np.cos(a / 2), np.sin(a / 2),
-                                                 np.zeros(201), np.zeros(201)])
-    np.testing.assert_array_equal(_seed_along(problem, np.zeros(201), seed), still)
+    # A tool that turns with the base (no turn relative to it; a whole turn, the path
+    # cyclic): the seed as given.
+    phi = np.linspace(0.0, 2.0 * np.pi, 201)
+    c, s = np.cos(phi), np.sin(phi)
+    Rz = np.zeros((201, 3, 3))
+    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+    R = Rz @ problem.target_rotations()[0]
+    with_base = dataclasses.replace(problem, orientations_xyzw=np.array(
+        [matrix_to_quat_xyzw(Rk) for Rk in R]))
+    np.testing.assert_array_equal(_seed_along(with_base, phi, seed), still)
