@@ -68,7 +68,8 @@ class WeightsIn(_Strict):
     base_turn_m2: NonNegative | None = Field(
         None, description="how much turning the base costs against driving it (m^2 per rad^2)")
     singularity: NonNegative | None = Field(
-        None, description="keeps the wrist and elbow away from their singularities: |sin q5|, "
+        None, description="keeps the wrist, elbow and shoulder away from their singularities "
+        "(the shoulder: the wrist within 0.1 m of its axis, ten times the weight): |sin q5|, "
         "|sin q3| under 0.15 cost (0.15 - |sin|)^2 / 0.15^2 per s on the side of the "
         "singularity the initial guess is on, more on the other (default 0.01: keeps the seed "
         "triangle's wrist at |sin q5| >= 0.25; 0: off). Where "
@@ -456,7 +457,8 @@ class AttemptInfo(BaseModel):
     """One solve of the planner: which strategy, how it ended, what it cost."""
 
     strategy: str = Field(description="warm, coarse_to_fine, follow, line, park, "
-                          "follow_tool_yaw, last_resort_coarse or last_resort_open")
+                          "follow_tool_yaw, last_resort_coarse, last_resort_open or "
+                          "last_resort_no_singularity")
     status: str
     iterations: int
     seconds: float = Field(description="initial guess and solve (s)")

@@ -82,7 +82,12 @@ class Batched:
     map takes in column-major order, so the points go in and out without a DM (whose
     conversions cost as much as the evaluation: 1.2 ms for 800 states' clearance rows). One
     map of a fixed size, the last chunk padded: a map per point count cost ~4 us a point to
-    build, every new sample count's answer. The numbers are the function's to rounding."""
+    build, every new sample count's answer. The numbers are the function's to rounding.
+
+    Not reentrant: one buffer per instance, filled and evaluated in separate steps, so one
+    thread at a time (a service worker plans one request at a time). Its compiler is the
+    process's (``solver.compiled.default_compiler``, ``$MMPLAN_COMPILE``) unless given: a
+    ``Planner(compiler=...)`` does not reach the clearance and metrics' instances."""
 
     def __init__(self, f: ca.Function, shared: tuple[int, ...] = (),
                  compiler: StageCompiler | None = None, chunk: int = 128) -> None:

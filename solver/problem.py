@@ -82,8 +82,9 @@ class Weights:
     # 0.15: tool level, 0.5-0.9 m above the shoulder), and the plans say so. Stronger weights
     # slow warm re-plans: the push against a wrist that cannot move is held by the
     # orientation rows' multipliers (up to 680 at 0.1, 8 at 0), whose tiny tolerance ball is
-    # highly curved: the ellipse at 81 samples re-planned warm 1 cm higher takes 10
-    # iterations off, 13 at 0.01, 71 at 0.1 (a cold plan 30-38).
+    # highly curved: the ellipse at 81 samples re-planned warm 1 cm higher took 10
+    # iterations off, 13 at 0.01, 71 at 0.1 (a cold plan 30-38; before the shoulder's part,
+    # with it the seed ellipse's 100 samples take 10).
     singularity: float = 0.01
     # The change of the arm's accelerations between successive intervals, per (rad/s^3)^2 s:
     # int ||dqddot/dt||^2 dt with dqddot/dt = (qddot_k+1 - qddot_k) / h. Without it an arm

@@ -120,6 +120,8 @@ class Strategy(str, Enum):
     FOLLOW_TOOL_YAW = "follow_tool_yaw"  # cold, follow with the IK held to the full quaternions
     LAST_RESORT_COARSE = "last_resort_coarse"  # coarse-to-fine from every other sample
     LAST_RESORT_OPEN = "last_resort_open"  # a cyclic path planned open, then its loop closed
+    # the path planned without the singularity term (weights.singularity 0)
+    LAST_RESORT_NO_SINGULARITY = "last_resort_no_singularity"
 
 
 @dataclass(frozen=True)

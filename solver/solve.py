@@ -259,12 +259,13 @@ class Planner:
         shorter path), then the open path closed into a loop (a cyclic path), while the
         guesses' plan fails and time is left."""
         problem, budget = run.problem, run.budget
-        for strategy in (None, Strategy.LAST_RESORT_COARSE, Strategy.LAST_RESORT_OPEN):
+        for strategy in (Strategy.LAST_RESORT_NO_SINGULARITY, Strategy.LAST_RESORT_COARSE,
+                         Strategy.LAST_RESORT_OPEN):
             if (final.success or final.status is Status.TIME_LIMIT
                     or budget.spent_s() >= self.tuning.cold_stop_share * budget.limit_s):
                 break
             last: PlanResult | None = None
-            if strategy is None:
+            if strategy is Strategy.LAST_RESORT_NO_SINGULARITY:
                 last = self._without_singularity_term(run)
             elif strategy is Strategy.LAST_RESORT_COARSE and short_path:
                 idx = coarse_indices(problem, self.tuning.last_resort)
@@ -286,9 +287,14 @@ class Planner:
         problem, budget = run.problem, run.budget
         if problem.weights.singularity == 0.0:
             return None
-        sub = self._sub_plan(run, dataclasses.replace(
+        sub_problem = dataclasses.replace(
             problem, weights=dataclasses.replace(problem.weights, singularity=0.0),
-            max_solve_time_s=budget.share_s(self.tuning.coarse_budget_share)))
+            max_solve_time_s=budget.share_s(self.tuning.coarse_budget_share))
+        sub = self._plan(sub_problem, None, Budget(sub_problem.max_solve_time_s), dense=False)
+        budget.add_build(sub.build_time_s)
+        # Its attempts are this resort's (their guesses' names would read as this plan's).
+        run.attempts.extend(dataclasses.replace(a, strategy=Strategy.LAST_RESORT_NO_SINGULARITY)
+                            for a in sub.attempts)
         if not sub.success:
             return None
         run.notes.append("planned without the singularity term (weights.singularity 0)")

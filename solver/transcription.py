@@ -99,7 +99,8 @@ IPOPT_OPTIONS: dict[str, object] = {
 # The shoulder term's weight against the wrist's and the elbow's: each is normalised to 1 at
 # its singularity, but at the default weight the shoulder's alone moved nothing (the
 # ellipse's wrist stayed 0.04 m from the shoulder's axis); ten times: 0.09 m, and the
-# infinity symbol's arm no longer crosses the axis (0.08 m), warm re-plans unchanged.
+# infinity symbol's arm no longer crosses the axis (0.08 m); warm re-plans 1 cm up 10 / 9
+# iterations (11 / 9 without the shoulder's part).
 SHOULDER_PENALTY_GAIN = 10.0
 
 

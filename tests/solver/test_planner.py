@@ -31,6 +31,7 @@ from solver.coarse import coarse_indices, from_coarse_plan
 from solver.guess import guess_strategies, initial_guess
 from solver.metrics import ee_poses_world
 from solver.problem import Collision, rotation_angle_deg
+from solver.result import Strategy
 from solver.solve import Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
 from solver.tuning import TUNING
@@ -306,6 +307,7 @@ def test_a_path_the_singularity_term_stalls_is_planned_without_it_and_says_so() 
     r = Planner().plan(problem)
     assert r.success, r.message
     assert "planned without the singularity term" in r.message
+    assert r.attempts[-1].strategy is Strategy.LAST_RESORT_NO_SINGULARITY
     assert plan_violations(problem, r) == []
     assert "near_wrist_singularity" in {d.kind for d in r.diagnostics}
 
