@@ -113,9 +113,11 @@ class _Run:
         self.notes: list[str] = []
         self.guess_time_s = 0.0
 
-    def adopt(self, sub: PlanResult) -> None:
-        """Take a sub-plan's attempts (a coarse level, an open path) into this plan's."""
-        self.attempts.extend(sub.attempts)
+    def adopt(self, sub: PlanResult, as_strategy: Strategy | None = None) -> None:
+        """Take a sub-plan's attempts (a coarse level, an open path) into this plan's, as
+        ``as_strategy``'s if given."""
+        self.attempts.extend(sub.attempts if as_strategy is None else (
+            dataclasses.replace(a, strategy=as_strategy) for a in sub.attempts))
 
     def finish(self, result: PlanResult, warm_started: bool = False) -> PlanResult:
         notes = "".join(f" [{n}]" for n in self.notes)
@@ -290,11 +292,8 @@ class Planner:
         sub_problem = dataclasses.replace(
             problem, weights=dataclasses.replace(problem.weights, singularity=0.0),
             max_solve_time_s=budget.share_s(self.tuning.coarse_budget_share))
-        sub = self._plan(sub_problem, None, Budget(sub_problem.max_solve_time_s), dense=False)
-        budget.add_build(sub.build_time_s)
         # Its attempts are this resort's (their guesses' names would read as this plan's).
-        run.attempts.extend(dataclasses.replace(a, strategy=Strategy.LAST_RESORT_NO_SINGULARITY)
-                            for a in sub.attempts)
+        sub = self._sub_plan(run, sub_problem, Strategy.LAST_RESORT_NO_SINGULARITY)
         if not sub.success:
             return None
         run.notes.append("planned without the singularity term (weights.singularity 0)")
@@ -367,12 +366,13 @@ class Planner:
         return result
 
     # ---- the machinery ----------------------------------------------------------------------
-    def _sub_plan(self, run: _Run, sub_problem: PlanningProblem) -> PlanResult:
+    def _sub_plan(self, run: _Run, sub_problem: PlanningProblem,
+                  as_strategy: Strategy | None = None) -> PlanResult:
         """Plan a derived problem on its own share of the budget; its builds and attempts
-        count towards this plan's."""
+        count towards this plan's (the attempts as ``as_strategy``'s if given)."""
         sub = self._plan(sub_problem, None, Budget(sub_problem.max_solve_time_s), dense=False)
         run.budget.add_build(sub.build_time_s)
-        run.adopt(sub)
+        run.adopt(sub, as_strategy)
         return sub
 
     def _get(self, key: StructureKey, run: _Run, start: str) -> _Built:
