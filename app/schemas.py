@@ -90,10 +90,13 @@ class TrackingIn(_Strict):
         "'weighted': the error is a cost term times weights.tracking")
     position_tolerance_m: Positive | None = Field(None, description="per-axis position bound (m)")
     orientation_tolerance_deg: Positive | None = Field(None, description="orientation bound (deg)")
-    between_samples: bool | None = Field(
-        None, description="exact mode: hold twice the tolerances at each interval's midpoint "
-        "too, against the request's own interpolant (linear positions, slerp orientations); "
-        "default false")
+    between_samples: Literal["off", "auto", "on"] | bool | None = Field(
+        None, description="exact mode, between samples: 'on' holds twice the tolerances at "
+        "each interval's midpoint too, against the request's own interpolant (linear "
+        "positions, slerp orientations), except next to corners the tool cannot round (the "
+        "plan names them); 'auto' (default) plans the samples first and, if the plan strays "
+        "beyond twice the tolerances between them, plans again holding the midpoints, keeping "
+        "the first plan if that fails; 'off' the samples only. true / false mean on / off")
 
 
 class LimitsIn(_Strict):
@@ -457,8 +460,8 @@ class AttemptInfo(BaseModel):
     """One solve of the planner: which strategy, how it ended, what it cost."""
 
     strategy: str = Field(description="warm, coarse_to_fine, follow, line, park, "
-                          "follow_tool_yaw, last_resort_coarse, last_resort_open or "
-                          "last_resort_no_singularity")
+                          "follow_tool_yaw, last_resort_coarse, last_resort_open, "
+                          "last_resort_no_singularity or between_samples")
     status: str
     iterations: int
     seconds: float = Field(description="initial guess and solve (s)")

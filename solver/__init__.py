@@ -10,6 +10,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from solver.problem import (
+    BetweenSamples,
     Boundary,
     FixedStart,
     OrientationMode,
@@ -23,6 +24,7 @@ from solver.result import Metrics, PlanResult, Status
 from solver.solve import Planner, plan  # noqa: E402
 
 __all__ = [
+    "BetweenSamples",
     "Boundary",
     "FixedStart",
     "Metrics",

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from solver.corners import sharp_corners, tool_accel_bound_m_s2
 from solver.metrics import DenseMetrics, shoulder_distances_m
 from solver.problem import (
     SHOULDER_MARGIN_M,
     SINGULARITY_MARGIN,
+    BetweenSamples,
     PlanningProblem,
     TrackingMode,
 )
@@ -106,7 +108,7 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
         h = np.diff(t)
         vel = np.diff(p, axis=0) / h[:, None]
         acc = np.linalg.norm(np.diff(vel, axis=0), axis=1) / (0.5 * (h[:-1] + h[1:]))
-        a_cap = _tool_accel_m_s2(problem, arm_factor=2.0)
+        a_cap = tool_accel_bound_m_s2(problem, arm_factor=2.0)
         bad = acc > a_cap
         if np.any(bad):
             k = int(np.argmax(acc))
@@ -141,55 +143,33 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
     return out
 
 
-def _tool_accel_m_s2(problem: PlanningProblem, arm_factor: float = 1.0) -> float:
-    """A rough bound on the tool's acceleration (m/s^2): the base's limit plus the fastest
-    joint's at the arm's reach, that part times ``arm_factor`` (2: generous)."""
-    lim = problem.limits
-    assert lim is not None
-    return float(lim.v_accel_max_m_s2 + problem.robot.reach_bound_m()
-                 * float(np.max(lim.qddot_max_rad_s2)) * arm_factor)
-
-
 def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
     """With tracking between samples: corners of the reference (its chords' velocity jumps at
     a sample; a closed path's first sample too) that the tool cannot round within the
-    position tolerance.
-
-    A velocity change dv made at acceleration a strays from the chords' corner by about
-    dv^2 / (8 a), so staying within the tolerance e takes a >= dv^2 / (8 e). Compared with a
-    rough bound on the tool's acceleration (the base's plus the fastest joint's at the arm's
-    reach): a hint at why a solve failed, not a proof.
-    """
-    t, p = problem.t_s, problem.positions_world_m
+    position tolerance even at the rough bound on its acceleration (see
+    :mod:`solver.corners`): a hint at why a solve failed, not a proof."""
     tracking = problem.tracking
-    if not (tracking.between_samples and tracking.mode is TrackingMode.EXACT) or t.size < 3:
+    if not (tracking.between_samples is BetweenSamples.ON
+            and tracking.mode is TrackingMode.EXACT):
         return None
-    lim = problem.limits
-    assert lim is not None
-    vel = np.diff(p, axis=0) / np.diff(t)[:, None]
-    if problem.cyclic:  # the corner at the first (= last) sample
-        vel = np.vstack([vel[-1:], vel])
-        t_c, tracked = t[:-1], problem.tracked_mask[:-1]
-    else:
-        t_c, tracked = t[1:-1], problem.tracked_mask[1:-1]
-    dv = np.linalg.norm(np.diff(vel, axis=0), axis=1)
-    need = np.where(tracked, dv ** 2 / (8.0 * problem.tracking.position_tolerance_m), 0.0)
-    a_cap = _tool_accel_m_s2(problem)
-    bad = need > a_cap
-    if not np.any(bad):
+    c = sharp_corners(problem, share=1.0)
+    if not c.samples.size:
         return None
-    k = int(np.argmax(need))
-    ts = t_c[bad]
+    k = int(np.argmax(c.need_m_s2))
     return Diagnostic(
         "reference_corner",
-        f"between samples the reference turns too sharply at t = "
-        f"{', '.join(f'{x:.3f}' for x in ts[:5])}{' ...' if ts.size > 5 else ''} s: rounding "
-        f"such a corner within {problem.tracking.position_tolerance_m * 1e3:.1f} mm takes up "
-        f"to {need[k]:.1f} m/s^2 at the tool (t = {t_c[k]:.3f} s), about {a_cap:.1f} m/s^2 "
-        "is what the joint and base acceleration limits give; track the samples only "
-        "(tracking.between_samples false), sample the corners more finely or slow down there",
-        [float(x) for x in ts[:50]], float(need[k]), float(a_cap))
+        f"between samples the reference turns too sharply at t = {_stamps(c.t_s)} s: "
+        f"rounding such a corner within {tracking.position_tolerance_m * 1e3:.1f} mm takes "
+        f"up to {c.need_m_s2[k]:.1f} m/s^2 at the tool (t = {c.t_s[k]:.3f} s), about "
+        f"{c.cap_m_s2:.1f} m/s^2 is what the joint and base acceleration limits give; track "
+        "the samples only (tracking.between_samples 'off' or 'auto'), sample the corners more "
+        "finely or slow down there",
+        [float(x) for x in c.t_s[:50]], float(c.need_m_s2[k]), float(c.cap_m_s2))
 
+
+def _stamps(t_s: np.ndarray) -> str:
+    """The first five time stamps (s), and ' ...' if there are more."""
+    return ", ".join(f"{x:.3f}" for x in t_s[:5]) + (" ..." if t_s.size > 5 else "")
 
 
 def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMetrics
@@ -201,10 +181,13 @@ def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMet
     the tolerance (from the plan's dense evaluation, ``dense``)."""
     out = _singularity_advisories(problem.t_s, q_rad)
     out += _shoulder_advisories(problem, q_rad)
+    tol = problem.tracking
+    held = tol.between_samples is BetweenSamples.ON and tol.mode is TrackingMode.EXACT
+    if held:
+        out += _corner_advisory(problem)
     if dense.beyond_tolerance_count:
-        tol = problem.tracking
-        advice = ("" if tol.between_samples else "; tracking.between_samples holds the "
-                  "tolerance there too where the limits allow")
+        advice = ("; tracking.between_samples 'auto' or 'on' holds twice the tolerance there "
+                  "where the limits allow" if tol.between_samples is BetweenSamples.OFF else "")
         out.append(Diagnostic(
             "beyond_tolerance_between_samples",
             f"between samples the tool strays up to "
@@ -219,6 +202,23 @@ def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMet
     return out
 
 
+def _corner_advisory(problem: PlanningProblem) -> list[Diagnostic]:
+    """The corners a plan tracked between samples leaves to the samples either side."""
+    c = sharp_corners(problem)
+    if not c.samples.size:
+        return []
+    k = int(np.argmax(c.need_m_s2))
+    return [Diagnostic(
+        "reference_corner",
+        f"between samples the reference turns too sharply to be followed at t = "
+        f"{_stamps(c.t_s)} s ({c.samples.size} samples): rounding within "
+        f"{problem.tracking.position_tolerance_m * 1e3:.1f} mm takes up to "
+        f"{c.need_m_s2[k]:.1f} m/s^2 at the tool (t = {c.t_s[k]:.3f} s), against a rough "
+        f"{c.cap_m_s2:.1f} m/s^2 from the limits; there the plan holds the samples, not the "
+        "tolerance between them (sample the corners more finely or slow down there)",
+        [float(x) for x in c.t_s[:50]], float(c.need_m_s2[k]), float(c.cap_m_s2))]
+
+
 def _shoulder_advisories(problem: PlanningProblem, q_rad: np.ndarray) -> list[Diagnostic]:
     margin_m = np.abs(shoulder_distances_m(problem.robot, q_rad))
     near = margin_m < SHOULDER_MARGIN_M
@@ -230,8 +230,9 @@ def _shoulder_advisories(problem: PlanningProblem, q_rad: np.ndarray) -> list[Di
         f"the wrist passes near the shoulder's axis (down to {margin_m.min() * 1e3:.0f} mm "
         f"from it in the arm's plane, under {SHOULDER_MARGIN_M * 1e3:.0f} mm) at {ts.size} "
         f"samples, the first at t = {ts[0]:.3f} s and the last at {ts[-1]:.3f} s: there a "
-        "small tool motion across the arm takes a fast shoulder_pan motion (a base placed "
-        "farther from the path keeps the wrist off that axis)", [float(x) for x in ts[:50]],
+        "small tool motion across the arm takes a fast shoulder_pan motion (the cost term "
+        "weights.singularity keeps plans off that axis where the path allows; a base placed "
+        "farther from the path keeps the wrist off it too)", [float(x) for x in ts[:50]],
         float(margin_m.min()), SHOULDER_MARGIN_M)]
 
 

@@ -39,6 +39,18 @@ class TrackingMode(str, Enum):
     WEIGHTED = "weighted"  # the seed's way: tracking error in the cost, times w3
 
 
+class BetweenSamples(str, Enum):
+    """Exact tracking between samples: at each interval's midpoint too, within twice the
+    tolerances, against the request's own interpolant (linear positions, slerp orientations);
+    next to a corner the tool cannot round (:mod:`solver.corners`) the samples alone hold."""
+
+    OFF = "off"  # the samples only
+    # The samples first; a plan that strays beyond twice the tolerance between them is planned
+    # again from itself holding the midpoints too, and kept if that fails.
+    AUTO = "auto"
+    ON = "on"  # the midpoints too, from the start
+
+
 class Boundary(str, Enum):
     REST = "rest"  # non-cyclic plans start and end with qdot = 0, v = omega = 0
     FREE = "free"  # boundary velocities are free
@@ -111,11 +123,21 @@ class Tracking:
     mode: TrackingMode = TrackingMode.EXACT
     position_tolerance_m: float = 1.0e-3
     orientation_tolerance_deg: float = 0.5
-    # Exact mode: tracking holds at each interval's midpoint too, within twice the tolerances,
-    # against the request's own interpolant there (linear positions, slerp orientations).
-    # Off by default: the seed's triangle, whose corners fall between its 0.2 s samples, then
-    # finds no plan within the joint acceleration limits (measured: 2246 iterations, 60 s).
-    between_samples: bool = False
+    # Exact mode: between samples too (see BetweenSamples). Auto by default: most plans hold
+    # the interpolant between samples without the midpoints' rows (the seed ellipse and
+    # infinity within 1.5 mm at 1 mm), and those rows make every iteration dearer.
+    between_samples: BetweenSamples = BetweenSamples.AUTO
+
+    def __post_init__(self) -> None:
+        # True / False (the library's and the service's earlier boolean) mean on / off.
+        value = self.between_samples
+        if isinstance(value, bool):
+            value = BetweenSamples.ON if value else BetweenSamples.OFF
+        try:
+            object.__setattr__(self, "between_samples", BetweenSamples(value))
+        except ValueError:
+            raise ProblemError("tracking.between_samples",
+                               f"must be 'off', 'auto' or 'on', got {value!r}") from None
 
     def check(self) -> None:
         if not (1e-6 <= self.position_tolerance_m <= 1.0):

@@ -122,6 +122,9 @@ class Strategy(str, Enum):
     LAST_RESORT_OPEN = "last_resort_open"  # a cyclic path planned open, then its loop closed
     # the path planned without the singularity term (weights.singularity 0)
     LAST_RESORT_NO_SINGULARITY = "last_resort_no_singularity"
+    # a plan that strayed between samples planned again from itself holding the midpoints
+    # too (tracking.between_samples auto)
+    BETWEEN_SAMPLES = "between_samples"
 
 
 @dataclass(frozen=True)

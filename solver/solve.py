@@ -9,8 +9,12 @@ build. The strategies, in the order they are tried (see :class:`~solver.result.S
    the planner itself, so a very long path descends several levels), then all samples from
    that plan, resampled exactly;
 3. the cold initial guesses (``follow``, ``line``, ``park``, ``follow_tool_yaw``) in turn;
-4. last resorts when every guess failed: coarse-to-fine from every other sample for a shorter
-   path, and for a cyclic one the open path's plan closed into a loop.
+4. last resorts when every guess failed: the path without the singularity term,
+   coarse-to-fine from every other sample for a shorter path, and for a cyclic one the open
+   path's plan closed into a loop;
+5. ``between_samples`` (``tracking.between_samples`` auto): a plan that strays beyond twice
+   the tolerance between samples planned again from itself holding the midpoints too, kept
+   unless it fails or passes closer to a singularity.
 
 The :class:`~solver.budget.Budget` owns the clock: sub-plans get a share of what is left and
 their NLP builds are not charged to it. The figures behind the caps and shares are in
@@ -52,7 +56,14 @@ from solver.metrics import (
     dense_metrics,
     ee_poses_world,
 )
-from solver.problem import Boundary, PlanningProblem
+from solver.problem import (
+    SHOULDER_MARGIN_M,
+    SINGULARITY_MARGIN,
+    BetweenSamples,
+    Boundary,
+    PlanningProblem,
+    TrackingMode,
+)
 from solver.result import (
     Attempt,
     Diagnostic,
@@ -63,7 +74,11 @@ from solver.result import (
     WarmStart,
     status_from_ipopt,
 )
-from solver.transcription import StructureKey, Transcription
+from solver.transcription import (
+    BETWEEN_SAMPLES_TOLERANCE_FACTOR,
+    StructureKey,
+    Transcription,
+)
 from solver.tuning import TUNING, Tuning
 
 _FAILURE_WHY = {
@@ -105,6 +120,8 @@ class _Run:
     def __init__(self, problem: PlanningProblem, budget: Budget, dense: bool = True,
                  progress: Progress | None = None) -> None:
         self.problem = problem
+        # The problem the plan to return solves: the no-singularity resort's has the term off.
+        self.planned = problem
         self.budget = budget
         self.progress = progress
         self.dense = dense  # the returned plan's dense metrics (not a sub-plan's)
@@ -119,13 +136,19 @@ class _Run:
         self.attempts.extend(sub.attempts if as_strategy is None else (
             dataclasses.replace(a, strategy=as_strategy) for a in sub.attempts))
 
+    def dense_for(self, result: PlanResult) -> _Dense:
+        """``result``'s trajectory with its dense metrics (the last solve's if they are its)."""
+        traj = result.trajectory
+        assert traj is not None
+        if self.dense_done is None or self.dense_done.source is not traj:
+            self.dense_done = _with_dense_metrics(self.problem, traj)
+        return self.dense_done
+
     def finish(self, result: PlanResult, warm_started: bool = False) -> PlanResult:
         notes = "".join(f" [{n}]" for n in self.notes)
         traj, advised = result.trajectory, ()
         if traj is not None and self.dense and result.success:  # a failure's is not shown
-            d = self.dense_done
-            if d is None or d.source is not traj:
-                d = _with_dense_metrics(self.problem, traj)
+            d = self.dense_for(result)
             traj, advised = d.trajectory, d.advised
         return dataclasses.replace(
             result, trajectory=traj, message=result.message + notes,
@@ -182,15 +205,21 @@ class Planner:
         inside = targets_in_obstacles(problem)
         if inside is not None:
             return _no_plan(problem, Status.IN_COLLISION, inside, budget)
-        run = _Run(problem, budget, dense)
+        run = _Run(problem, budget, dense, self._progress)
         key = StructureKey.of(problem)
-        if warm_start is not None and warm_start.key == key:  # another shape cannot seed it
-            warm = self._warm(run, key, warm_start)
+        held = _held_between(problem)
+        # Another shape cannot seed it; a plan of ``auto`` that held the midpoints seeds that.
+        if warm_start is not None and warm_start.key in (key, StructureKey.of(held)):
+            wrun = run if warm_start.key == key else _Run(held, budget, dense, self._progress)
+            warm = self._warm(wrun, warm_start.key, warm_start)
             if warm.success or warm.status is Status.TIME_LIMIT:
-                run.notes.append("warm-started from the given plan")
-                return run.finish(warm, warm_started=True)
+                # A warm re-plan keeps its plan's way of tracking: no second plan (the
+                # triangle's would cost a cold solve at every layer of a print).
+                wrun.notes.append("warm-started from the given plan")
+                return wrun.finish(warm, warm_started=True)
             # A warm start from a plan too different to help: plan cold.
             warm_note = f"the warm start ended {warm.status.value}: planned cold"
+            run.attempts, run.guess_time_s = wrun.attempts, wrun.guess_time_s
         else:
             warm_note = ""
         idx = coarse_indices(problem, self.tuning.refine)
@@ -200,7 +229,46 @@ class Planner:
             result = self._last_resorts(run, key, result, idx is None)
         if warm_note:
             run.notes.append(warm_note)
+        run, result = self._hold_between(run, result)
         return run.finish(result)
+
+    def _hold_between(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
+        """``tracking.between_samples`` auto: a returned plan that strays beyond twice the
+        tolerances between samples planned again from its own optimum with the midpoints
+        held too (:attr:`BetweenSamples.ON`), on what is left of the budget; the run and
+        result to return (the first ones when that plan is not needed or fails)."""
+        problem = run.planned
+        held = _held_between(problem)
+        if held is problem or not (run.dense and result.success):
+            return run, result
+        d = run.dense_for(result)
+        tol = problem.tracking
+        if (d.metrics.position_error_between_max_m
+                <= BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.position_tolerance_m
+                and d.metrics.orientation_error_between_max_deg
+                <= BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.orientation_tolerance_deg):
+            return run, result
+        assert result.warm_start is not None and result.trajectory is not None
+        hrun = _Run(held, run.budget, True, run.progress)
+        hrun.attempts, hrun.guess_time_s = run.attempts, run.guess_time_s
+        hrun.notes = list(run.notes)
+        built = self._get(StructureKey.of(held), hrun, "cold")
+        ws = result.warm_start
+        start = _Start(ws.x, laps(result.trajectory.base_pose_world[:, 2]), ws.q_posture, 0.0)
+        tuning = self.tuning
+        again = self._solve(hrun, built, start, Strategy.BETWEEN_SAMPLES,
+                            min(problem.max_iterations, tuning.between_samples_max_iterations),
+                            run.budget.share_s(tuning.between_samples_budget_share))
+        closer = _closer_to_singularities(problem, result, again) if again.success else ""
+        if again.success and not closer:
+            hrun.notes.append("planned again holding twice the tolerance between samples")
+            return hrun, again
+        run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
+        why = (f"passed closer to {closer} (tracking.between_samples 'on' returns such a plan)"
+               if closer else f"ended {again.status.value}")
+        run.notes.append("planning again holding twice the tolerance between samples " + why
+                         + ": the plan holds the samples")
+        return run, result
 
     def _warm(self, run: _Run, key: StructureKey, ws: WarmStart) -> PlanResult:
         built = self._get(key, run, "warm")
@@ -297,6 +365,7 @@ class Planner:
         if not sub.success:
             return None
         run.notes.append("planned without the singularity term (weights.singularity 0)")
+        run.planned = sub_problem
         return sub
 
     def _coarse_to_fine(self, run: _Run, key: StructureKey, idx: np.ndarray | None,
@@ -394,14 +463,16 @@ class Planner:
         return built
 
     def _solve(self, run: _Run, built: _Built, start: _Start, strategy: Strategy,
-               max_iterations: int | None = None) -> PlanResult:
-        """One Ipopt solve from ``start`` within what is left of the budget, recorded."""
+               max_iterations: int | None = None, time_s: float | None = None) -> PlanResult:
+        """One Ipopt solve from ``start`` within what is left of the budget (and ``time_s``
+        if given), recorded."""
         problem, tr = run.problem, built.tr
         t0 = time.perf_counter()
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding)
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
         result_s = self.tuning.result_s_per_sample * (problem.n_intervals + 1)
-        built.stop.arm(max(run.budget.left_s() - result_s, 1e-3),
+        left_s = run.budget.left_s() if time_s is None else min(run.budget.left_s(), time_s)
+        built.stop.arm(max(left_s - result_s, 1e-3),
                        max_iterations or problem.max_iterations, self._progress, lbg, ubg)
         x0, par = np.clip(start.x0, lbx, ubx), tr.parameters(problem, start.q_posture)
         t_ipopt = time.perf_counter()
@@ -427,6 +498,41 @@ class Planner:
                                     time.perf_counter() - t0 + start.guess_time_s,
                                     problem.n_intervals + 1, ipopt_s))
         return result
+
+
+def _closer_to_singularities(problem: PlanningProblem, first: PlanResult,
+                             again: PlanResult) -> str:
+    """Which singularities ``again`` passes closer to than ``first`` did, where ``first``
+    kept the margin the singularity term asks for (a tenth's slack), as "the wrist
+    singularity (|sin q5| 0.000, was 0.254)"; "" when none, or the term is off.
+
+    The seed triangle held between samples passes the wrist singularity at every sample,
+    from any start and at any weight of the term up to 1: there the samples' plan is kept."""
+    assert first.trajectory is not None and again.trajectory is not None
+    if problem.weights.singularity == 0.0:
+        return ""
+    a, b = first.trajectory.metrics, again.trajectory.metrics
+    out = []
+    for name, was, now, margin, unit in (
+            ("the wrist singularity", a.wrist_singularity_margin_min,
+             b.wrist_singularity_margin_min, SINGULARITY_MARGIN, "|sin q5| {:.3f}"),
+            ("the elbow singularity", a.elbow_singularity_margin_min,
+             b.elbow_singularity_margin_min, SINGULARITY_MARGIN, "|sin q3| {:.3f}"),
+            ("the shoulder's axis", a.shoulder_singularity_margin_min_m,
+             b.shoulder_singularity_margin_min_m, SHOULDER_MARGIN_M, "{:.3f} m")):
+        if now < 0.9 * min(was, margin):
+            out.append(f"{name} ({unit.format(now)}, was {unit.format(was)})")
+    return ", ".join(out)
+
+
+def _held_between(problem: PlanningProblem) -> PlanningProblem:
+    """``problem`` with tracking held between samples if it is ``auto`` (exact mode), else
+    ``problem`` itself."""
+    tol = problem.tracking
+    if tol.between_samples is not BetweenSamples.AUTO or tol.mode is not TrackingMode.EXACT:
+        return problem
+    return dataclasses.replace(problem, tracking=dataclasses.replace(
+        tol, between_samples=BetweenSamples.ON))
 
 
 def _coarse_problem(problem: PlanningProblem, idx: np.ndarray,

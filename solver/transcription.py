@@ -36,9 +36,11 @@ from robots.frames import unicycle_step_sx
 from robots.model import RobotModel
 from solver.clearance import ClearanceKey, ClearanceModel
 from solver.compiled import StageCompiler
+from solver.corners import sharp_corners
 from solver.problem import (
     SHOULDER_MARGIN_M,
     SINGULARITY_MARGIN,
+    BetweenSamples,
     OrientationMode,
     PlanningProblem,
     TrackingMode,
@@ -185,7 +187,8 @@ class StructureKey:
         assert problem.orientation is not None
         return StructureKey(problem.robot.name, problem.n_intervals, problem.orientation,
                             problem.tracking.mode, bool(problem.cyclic),
-                            ClearanceKey.of(problem), bool(problem.tracking.between_samples))
+                            ClearanceKey.of(problem),
+                            problem.tracking.between_samples is BetweenSamples.ON)
 
 
 @dataclass(frozen=True)
@@ -804,8 +807,11 @@ class Transcription:
                                        if self.key.orientation is OrientationMode.FULL
                                        else 1.0 - np.cos(tol))
             mid_free = free[:-1] | free[1:]
-            lbg[self.g_mid_pos[mid_free].ravel()] = -INF
-            ubg[self.g_mid_pos[mid_free].ravel()] = INF
+            # Next to a corner the tool cannot round (solver.corners) the samples alone hold
+            # the position; the orientation is held there as elsewhere.
+            corner = mid_free | sharp_corners(problem).interval_mask(N)
+            lbg[self.g_mid_pos[corner].ravel()] = -INF
+            ubg[self.g_mid_pos[corner].ravel()] = INF
             if self.has_ori:
                 ubg[self.g_mid_ori[mid_free]] = INF
         if self.clearance.n_nlp_rows:

@@ -30,6 +30,12 @@ class Tuning:
     first_guess_max_iterations: int = 400
     # Alternatives get a bounded effort: where they help they converge quickly.
     alternative_max_iterations: int = 250
+    # tracking.between_samples auto: planning again from a plan that strays between samples.
+    # The seed triangle takes 77 iterations; robustness case 081 (planned without the
+    # singularity term) spent 247 and ended at the cap: a bounded effort, the first plan stays.
+    between_samples_max_iterations: int = 150
+    # ... and at most this share of the budget left (the first plan is in hand).
+    between_samples_budget_share: float = 0.5
     # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
     coarse_budget_share: float = 0.5
     # Below this much budget left, a coarse plan cut short by its share seeds the full solve

@@ -397,6 +397,9 @@ def test_422_zero_quaternion_unknown_field_bad_enum_and_missing(client):
     assert ["body", "orientation"] in _locs(_invalid(client, req))
     req = line_request(tracking={"position_tolerance_m": -1})
     assert ["body", "tracking", "position_tolerance_m"] in _locs(_invalid(client, req))
+    req = line_request(tracking={"between_samples": "sometimes"})
+    assert ["body", "tracking", "between_samples"] in [loc[:3] for loc in
+                                                       _locs(_invalid(client, req))]
     req = line_request(cyclic=True)  # an open line cannot be cyclic
     assert ["body", "cyclic"] in _locs(_invalid(client, req))
 

@@ -109,3 +109,17 @@ def test_the_whole_answer_parses_to_what_the_standard_library_writes(planned):
     _, body = result_to_body(plan(problem), problem, plain=False)
     expected = json.loads(json.dumps(_standard_library_plain(body), allow_nan=False))
     assert json.loads(dumps(body)) == expected
+
+
+@pytest.mark.parametrize("given,expected", [(None, "auto"), ("auto", "auto"), ("on", "on"),
+                                            ("off", "off"), (True, "on"), (False, "off")])
+def test_between_samples_reads_off_auto_on_and_the_earlier_booleans(given, expected):
+    from solver.problem import BetweenSamples
+
+    t, p, o = ellipse(n_samples=10)
+    body = {"trajectory": {"times": t.tolist(), "positions": p.tolist()}}
+    if given is not None:
+        body["tracking"] = {"between_samples": given}
+    problem = request_to_problem(PlanRequest.model_validate(body), max_samples=100,
+                                 max_solve_time_s=10)
+    assert problem.tracking.between_samples is BetweenSamples(expected)

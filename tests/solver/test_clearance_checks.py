@@ -21,7 +21,7 @@ from solver.clearance import (
 )
 from solver.compiled import Compilation, CompilerSettings, StageCompiler
 from solver.metrics import Batched, dense_metrics, ee_poses_world
-from solver.problem import Collision, Environment, Obstacle, ObstacleShape
+from solver.problem import Collision, Environment, Obstacle, ObstacleShape, Tracking
 from solver.trajectories import ellipse
 
 OBSTACLES = (
@@ -151,7 +151,8 @@ def test_a_returned_plan_is_checked_by_its_dense_evaluation_alone(monkeypatch):
     monkeypatch.setattr(solve, "clearance_report", no_report)
     monkeypatch.setattr(solve, "dense_metrics", counted)
     t, p, o = ellipse(n_samples=40)
-    problem = PlanningProblem(t, p, o, cyclic=True)
+    # the samples alone (at 0.5 s samples 'auto' plans again between them: a second plan)
+    problem = PlanningProblem(t, p, o, cyclic=True, tracking=Tracking(between_samples="off"))
     r = solve.Planner().plan(problem)
     assert r.success, r.message
     assert evaluated == [problem]  # once: for the checks and for the returned metrics

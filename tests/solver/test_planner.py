@@ -307,7 +307,13 @@ def test_a_path_the_singularity_term_stalls_is_planned_without_it_and_says_so() 
     r = Planner().plan(problem)
     assert r.success, r.message
     assert "planned without the singularity term" in r.message
-    assert r.attempts[-1].strategy is Strategy.LAST_RESORT_NO_SINGULARITY
+    # the plan is that resort's (its samples' plan: the next attempt, if any, holds the
+    # tolerance between samples too and is not needed or fails)
+    strategies = [a.strategy for a in r.attempts]
+    last = max(i for i, s in enumerate(strategies)
+               if s is Strategy.LAST_RESORT_NO_SINGULARITY)
+    assert r.attempts[last].status.value.startswith("solved")
+    assert set(strategies[last + 1:]) <= {Strategy.BETWEEN_SAMPLES}
     assert plan_violations(problem, r) == []
     assert "near_wrist_singularity" in {d.kind for d in r.diagnostics}
 

@@ -1,0 +1,76 @@
+"""Corners of the reference that the tool cannot round within the tolerance between samples.
+
+Between samples the request's reference is its interpolant: straight chords from sample to
+sample. Where the chords' velocity changes by dv at a sample, a tool accelerating at a rounds
+that corner about dv^2 / (8 a) away from it, so holding the tolerance e there takes
+a >= dv^2 / (8 e). Compared with a rough bound on what the tool can do (the base's
+acceleration limit plus the fastest joint's at the arm's full reach, which no posture gives
+at once), a corner that needs a good share of it cannot be held: tracking between samples is
+then left to the samples either side of it, and the plan says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.problem import PlanningProblem
+
+# The share of the tool's acceleration bound a corner may need and still be held between
+# samples. The bound adds the base's limit and the fastest joint's at full reach, which no
+# posture reaches at once: the seed triangle's 113-degree corner (t = 5.455 s) needs 0.55 of
+# it, and no plan holds twice the tolerance at the midpoints beside it (the triangle plans in
+# 128 iterations with all three corners free, fails with that one held).
+CORNER_ACCEL_SHARE = 0.25
+
+
+def tool_accel_bound_m_s2(problem: PlanningProblem, arm_factor: float = 1.0) -> float:
+    """A rough bound on the tool's acceleration (m/s^2): the base's limit plus the fastest
+    joint's at the arm's reach, that part times ``arm_factor`` (2: generous)."""
+    lim = problem.limits
+    assert lim is not None
+    return float(lim.v_accel_max_m_s2 + problem.robot.reach_bound_m()
+                 * float(np.max(lim.qddot_max_rad_s2)) * arm_factor)
+
+
+@dataclass(frozen=True)
+class Corners:
+    """Samples where the reference turns too sharply to be held between samples."""
+
+    samples: np.ndarray  # sample indices (a closed path's first sample stands for its last)
+    t_s: np.ndarray  # their time stamps (s)
+    need_m_s2: np.ndarray  # the tool acceleration each takes within the tolerance (m/s^2)
+    cap_m_s2: float  # the rough bound on the tool's acceleration it is compared with
+
+    def interval_mask(self, n_intervals: int) -> np.ndarray:
+        """(N,) True on the intervals either side of a corner (a closed path's first sample's
+        are its first and last)."""
+        mask = np.zeros(n_intervals, dtype=bool)
+        k = self.samples
+        mask[k[k < n_intervals]] = True
+        mask[(k[k > 0] - 1)] = True
+        if k.size and k[0] == 0 and n_intervals:  # only a closed path has a corner at 0
+            mask[-1] = True
+        return mask
+
+
+def sharp_corners(problem: PlanningProblem, share: float = CORNER_ACCEL_SHARE) -> Corners:
+    """The tracked samples where rounding the chords' corner within the position tolerance
+    takes more than ``share`` of :func:`tool_accel_bound_m_s2` (none for fewer than 3
+    samples); a closed path's first sample is a corner between its last chord and its first."""
+    t, p = problem.t_s, problem.positions_world_m
+    cap = tool_accel_bound_m_s2(problem)
+    if t.size < 3:
+        return Corners(np.zeros(0, dtype=int), np.zeros(0), np.zeros(0), cap)
+    vel = np.diff(p, axis=0) / np.diff(t)[:, None]
+    if problem.cyclic:
+        vel = np.vstack([vel[-1:], vel])
+        samples = np.arange(t.size - 1)
+    else:
+        samples = np.arange(1, t.size - 1)
+    dv = np.linalg.norm(np.diff(vel, axis=0), axis=1)
+    need = np.where(problem.tracked_mask[samples],
+                    dv ** 2 / (8.0 * problem.tracking.position_tolerance_m), 0.0)
+    sharp = need > share * cap
+    return Corners(samples[sharp], t[samples[sharp]], need[sharp], cap)
