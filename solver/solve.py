@@ -198,7 +198,7 @@ class Planner:
 
     # ---- the strategies ---------------------------------------------------------------------
     def _plan(self, problem: PlanningProblem, warm_start: WarmStart | None,
-              budget: Budget, dense: bool = True) -> PlanResult:
+              budget: Budget, dense: bool = True, resorts: bool = True) -> PlanResult:
         unreachable = unreachable_targets(problem)
         if unreachable is not None:
             return _no_plan(problem, Status.UNREACHABLE, unreachable, budget)
@@ -226,7 +226,8 @@ class Planner:
         result = self._coarse_to_fine(run, key, idx, Strategy.COARSE_TO_FINE)
         if result is None:
             result = self._cold(run, key)
-            result = self._last_resorts(run, key, result, idx is None)
+            if resorts:
+                result = self._last_resorts(run, key, result, idx is None)
         if warm_note:
             run.notes.append(warm_note)
         run, result = self._hold_between(run, result)
@@ -360,8 +361,10 @@ class Planner:
         sub_problem = dataclasses.replace(
             problem, weights=dataclasses.replace(problem.weights, singularity=0.0),
             max_solve_time_s=budget.share_s(self.tuning.coarse_budget_share))
-        # Its attempts are this resort's (their guesses' names would read as this plan's).
-        sub = self._sub_plan(run, sub_problem, Strategy.LAST_RESORT_NO_SINGULARITY)
+        # Its attempts are this resort's (their guesses' names would read as this plan's);
+        # the other resorts are this plan's next (run here too, they took 052 19 -> 34 s).
+        sub = self._sub_plan(run, sub_problem, Strategy.LAST_RESORT_NO_SINGULARITY,
+                             resorts=False)
         if not sub.success:
             return None
         run.notes.append("planned without the singularity term (weights.singularity 0)")
@@ -436,10 +439,12 @@ class Planner:
 
     # ---- the machinery ----------------------------------------------------------------------
     def _sub_plan(self, run: _Run, sub_problem: PlanningProblem,
-                  as_strategy: Strategy | None = None) -> PlanResult:
-        """Plan a derived problem on its own share of the budget; its builds and attempts
-        count towards this plan's (the attempts as ``as_strategy``'s if given)."""
-        sub = self._plan(sub_problem, None, Budget(sub_problem.max_solve_time_s), dense=False)
+                  as_strategy: Strategy | None = None, resorts: bool = True) -> PlanResult:
+        """Plan a derived problem on its own share of the budget (with the last resorts if
+        ``resorts``); its builds and attempts count towards this plan's (the attempts as
+        ``as_strategy``'s if given)."""
+        sub = self._plan(sub_problem, None, Budget(sub_problem.max_solve_time_s), dense=False,
+                         resorts=resorts)
         run.budget.add_build(sub.build_time_s)
         run.adopt(sub, as_strategy)
         return sub
