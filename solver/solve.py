@@ -507,9 +507,10 @@ class Planner:
 
 def _closer_to_singularities(problem: PlanningProblem, first: PlanResult,
                              again: PlanResult) -> str:
-    """Which singularities ``again`` passes closer to than ``first`` did, where ``first``
-    kept the margin the singularity term asks for (a tenth's slack), as "the wrist
-    singularity (|sin q5| 0.000, was 0.254)"; "" when none, or the term is off.
+    """Which singularities ``again`` passes closer to than ``first`` did, by more than a
+    tenth of the margin the singularity term asks for (counted up to that margin), as "the
+    wrist singularity (|sin q5| 0.000, was 0.254)"; "" when none, or the term is off. Two
+    plans at the singularity (|sin q5| 6e-9 and 1e-9) are not told apart.
 
     The seed triangle held between samples passes the wrist singularity at every sample,
     from any start and at any weight of the term up to 1: there the samples' plan is kept."""
@@ -525,7 +526,7 @@ def _closer_to_singularities(problem: PlanningProblem, first: PlanResult,
              b.elbow_singularity_margin_min, SINGULARITY_MARGIN, "|sin q3| {:.3f}"),
             ("the shoulder's axis", a.shoulder_singularity_margin_min_m,
              b.shoulder_singularity_margin_min_m, SHOULDER_MARGIN_M, "{:.3f} m")):
-        if now < 0.9 * min(was, margin):
+        if min(was, margin) - now > 0.1 * margin:
             out.append(f"{name} ({unit.format(now)}, was {unit.format(was)})")
     return ", ".join(out)
 
