@@ -193,6 +193,18 @@ def _within_between(row: dict, factor: float) -> bool | None:
                 and b["orientation_error_max_deg"] <= factor * b["orientation_tolerance_deg"])
 
 
+# What tracking.between_samples 'auto' did, read from a plan's message (solver.solve's notes).
+_SECOND_PLAN = (("adopted", "planned again holding twice the tolerance between samples"),
+                ("refused_singularity", "between samples passed closer to"),
+                ("failed", "planning again holding twice the tolerance between samples ended"))
+
+
+def _second_plan(row: dict) -> str:
+    """adopted, refused_singularity, failed or none: auto's second plan, held between samples."""
+    msg = row.get("message") or ""
+    return next((name for name, text in _SECOND_PLAN if text in msg), "none")
+
+
 def summarise_fidelity(rows: list[dict], margin: float = 0.15) -> dict:
     """Issue 12's figures over the returned plans (solved or not by the re-checks, which
     fail a plan under ``margin`` that does not say so): between-sample errors within 2x the
@@ -211,6 +223,11 @@ def summarise_fidelity(rows: list[dict], margin: float = 0.15) -> dict:
         "between_within_2x_tolerance": len(dense) - len(beyond),
         "between_beyond_2x_advised": sum(r["between"]["advised"] for r in beyond),
         "between_beyond_2x_cases": [r["case_id"] for r in beyond],
+        "between_beyond_2x_corners_named": sum(
+            any(d.get("kind") == "reference_corner" for d in r.get("diagnostics") or [])
+            for r in beyond),
+        "between_second_plan": {name: [r["case_id"] for r in solved if _second_plan(r) == name]
+                                for name, _ in _SECOND_PLAN},
         "between_position_error_over_tolerance_median": (
             round(statistics.median(ratios), 3) if ratios else None),
         "between_position_error_over_tolerance_max": round(ratios[-1], 3) if ratios else None,

@@ -305,6 +305,23 @@ def test_the_fidelity_summary_counts_plans_beyond_twice_the_tolerance_and_whethe
     assert s["wrist_margin_at_least"] == 1 and s["wrist_below_advised"] == 1
 
 
+def test_the_fidelity_summary_tells_what_auto_did_with_a_plan_that_strayed_between_samples(
+        ) -> None:
+    rows = [_fidelity_row(c, 1.5, False, 0.5, False) for c in "abcd"]
+    rows[0]["message"] = "planned ... [planned again holding twice the tolerance between samples]"
+    rows[1]["message"] = ("planned ... [planning again holding twice the tolerance between "
+                          "samples passed closer to the wrist singularity (...)]")
+    rows[2]["message"] = ("planned ... [planning again holding twice the tolerance between "
+                          "samples ended max_iterations: the plan holds the samples]")
+    rows[3]["message"] = "planned 40 samples in 12 iterations"
+    rows[1]["between"]["position_error_max_m"] = 3e-3
+    rows[1]["diagnostics"] = [{"kind": "reference_corner"}]
+    s = summarise_fidelity(rows)
+    assert s["between_second_plan"] == {"adopted": ["a"], "refused_singularity": ["b"],
+                                        "failed": ["c"]}
+    assert s["between_beyond_2x_cases"] == ["b"] and s["between_beyond_2x_corners_named"] == 1
+
+
 def test_a_planned_case_reports_its_between_sample_errors_and_singularity_margins() -> None:
     case = generate_case(7, kind="wall_ellipse", n_samples=40, duration_s=10.0)
     row = run_case(case, max_solve_time_s=20.0)
