@@ -505,12 +505,11 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
     ``progress(iteration, inf_pr, seconds_left=...)``: hears of every Ipopt iteration.
     """
     # imported here: workers pay the CasADi import, not the server
-    from solver.solve import plan
-    from solver.transcription import StructureKey
+    from solver.solve import plan, warm_start_fits
 
     ws = pickle.loads(warm_start) if warm_start is not None else None  # noqa: S301 - our own
     notes = [note] if note else []
-    if ws is not None and ws.key != StructureKey.of(problem):
+    if ws is not None and not warm_start_fits(problem, ws):
         notes.append("warm start ignored: that plan has another shape (sample count, modes or "
                      "robot); planned cold")
         ws = None

@@ -42,6 +42,7 @@ from evaluation.clearance import check_plan
 from evaluation.generate import ROBOT, SCENE_KINDS, Case, generate_case, generate_cases
 from evaluation.recheck import plan_violations
 from solver import PlanningProblem, PlanResult, Status, plan
+from solver.solve import HELD_ADOPTED, HELD_FAILED, HELD_REFUSED, HELD_SKIPPED
 
 BUCKETS = ((50, 100), (101, 300), (301, 1000), (1001, 3000))
 
@@ -194,9 +195,8 @@ def _within_between(row: dict, factor: float) -> bool | None:
 
 
 # What tracking.between_samples 'auto' did, read from a plan's message (solver.solve's notes).
-_SECOND_PLAN = (("adopted", "planned again holding twice the tolerance between samples"),
-                ("refused_singularity", "between samples passed closer to"),
-                ("failed", "planning again holding twice the tolerance between samples ended"))
+_SECOND_PLAN = (("adopted", HELD_ADOPTED), ("refused_singularity", HELD_REFUSED),
+                ("failed", HELD_FAILED), ("skipped", HELD_SKIPPED))
 
 
 def _second_plan(row: dict) -> str:

@@ -56,9 +56,10 @@ class Corners:
 
 
 def sharp_corners(problem: PlanningProblem, share: float = CORNER_ACCEL_SHARE) -> Corners:
-    """The tracked samples where rounding the chords' corner within the position tolerance
-    takes more than ``share`` of :func:`tool_accel_bound_m_s2` (none for fewer than 3
-    samples); a closed path's first sample is a corner between its last chord and its first."""
+    """The samples where rounding the chords' corner within the position tolerance takes more
+    than ``share`` of :func:`tool_accel_bound_m_s2`, both chords between followed samples
+    (none for fewer than 3 samples); a closed path's first sample is a corner between its
+    last chord and its first."""
     t, p = problem.t_s, problem.positions_world_m
     cap = tool_accel_bound_m_s2(problem)
     if t.size < 3:
@@ -70,7 +71,11 @@ def sharp_corners(problem: PlanningProblem, share: float = CORNER_ACCEL_SHARE) -
     else:
         samples = np.arange(1, t.size - 1)
     dv = np.linalg.norm(np.diff(vel, axis=0), axis=1)
-    need = np.where(problem.tracked_mask[samples],
-                    dv ** 2 / (8.0 * problem.tracking.position_tolerance_m), 0.0)
+    # Both chords followed: a run-up's or run-out's samples repeat the path's end, and the
+    # chord into it from a sample that is not followed turns nothing that is tracked.
+    tracked = problem.tracked_mask
+    before = np.where(samples == 0, t.size - 2, samples - 1)  # a closed path's wraps
+    followed = tracked[before] & tracked[samples] & tracked[samples + 1]
+    need = np.where(followed, dv ** 2 / (8.0 * problem.tracking.position_tolerance_m), 0.0)
     sharp = need > share * cap
     return Corners(samples[sharp], t[samples[sharp]], need[sharp], cap)

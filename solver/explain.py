@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.corners import sharp_corners, tool_accel_bound_m_s2
+from solver.corners import Corners, sharp_corners, tool_accel_bound_m_s2
 from solver.metrics import DenseMetrics, shoulder_distances_m
 from solver.problem import (
     SHOULDER_MARGIN_M,
@@ -144,26 +144,31 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
 
 
 def _corner_hint(problem: PlanningProblem) -> Diagnostic | None:
-    """With tracking between samples: corners of the reference (its chords' velocity jumps at
-    a sample; a closed path's first sample too) that the tool cannot round within the
-    position tolerance even at the rough bound on its acceleration (see
-    :mod:`solver.corners`): a hint at why a solve failed, not a proof."""
+    """With tracking between samples on: the corners left to the samples (see
+    :mod:`solver.corners`), every other midpoint held; a hint at why a solve failed."""
     tracking = problem.tracking
     if not (tracking.between_samples is BetweenSamples.ON
             and tracking.mode is TrackingMode.EXACT):
         return None
-    c = sharp_corners(problem, share=1.0)
+    c = sharp_corners(problem)
     if not c.samples.size:
         return None
+    return _corner_diagnostic(problem, c, (
+        "only the samples were held there, every other midpoint within twice the tolerance "
+        "(tracking.between_samples 'auto' returns the samples' plan where that fails)"))
+
+
+def _corner_diagnostic(problem: PlanningProblem, c: Corners, then: str) -> Diagnostic:
+    """``reference_corner``: the corners ``c``, the acceleration the sharpest takes, and
+    ``then`` (what the plan did there)."""
     k = int(np.argmax(c.need_m_s2))
     return Diagnostic(
         "reference_corner",
-        f"between samples the reference turns too sharply at t = {_stamps(c.t_s)} s: "
-        f"rounding such a corner within {tracking.position_tolerance_m * 1e3:.1f} mm takes "
-        f"up to {c.need_m_s2[k]:.1f} m/s^2 at the tool (t = {c.t_s[k]:.3f} s), about "
-        f"{c.cap_m_s2:.1f} m/s^2 is what the joint and base acceleration limits give; track "
-        "the samples only (tracking.between_samples 'off' or 'auto'), sample the corners more "
-        "finely or slow down there",
+        f"between samples the reference turns too sharply to be followed at t = "
+        f"{_stamps(c.t_s)} s ({c.samples.size} samples): rounding within "
+        f"{problem.tracking.position_tolerance_m * 1e3:.1f} mm takes up to "
+        f"{c.need_m_s2[k]:.1f} m/s^2 at the tool (t = {c.t_s[k]:.3f} s), against a rough "
+        f"{c.cap_m_s2:.1f} m/s^2 from the limits; {then}",
         [float(x) for x in c.t_s[:50]], float(c.need_m_s2[k]), float(c.cap_m_s2))
 
 
@@ -207,16 +212,9 @@ def _corner_advisory(problem: PlanningProblem) -> list[Diagnostic]:
     c = sharp_corners(problem)
     if not c.samples.size:
         return []
-    k = int(np.argmax(c.need_m_s2))
-    return [Diagnostic(
-        "reference_corner",
-        f"between samples the reference turns too sharply to be followed at t = "
-        f"{_stamps(c.t_s)} s ({c.samples.size} samples): rounding within "
-        f"{problem.tracking.position_tolerance_m * 1e3:.1f} mm takes up to "
-        f"{c.need_m_s2[k]:.1f} m/s^2 at the tool (t = {c.t_s[k]:.3f} s), against a rough "
-        f"{c.cap_m_s2:.1f} m/s^2 from the limits; there the plan holds the samples, not the "
-        "tolerance between them (sample the corners more finely or slow down there)",
-        [float(x) for x in c.t_s[:50]], float(c.need_m_s2[k]), float(c.cap_m_s2))]
+    return [_corner_diagnostic(problem, c, (
+        "there the plan holds the samples, not the tolerance between them (sample the corners "
+        "more finely or slow down there)"))]
 
 
 def _shoulder_advisories(problem: PlanningProblem, q_rad: np.ndarray) -> list[Diagnostic]:

@@ -117,13 +117,11 @@ class _Built:
 class _Run:
     """One plan in progress: its problem, budget, attempts and notes for the message."""
 
-    def __init__(self, problem: PlanningProblem, budget: Budget, dense: bool = True,
-                 progress: Progress | None = None) -> None:
+    def __init__(self, problem: PlanningProblem, budget: Budget, dense: bool = True) -> None:
         self.problem = problem
         # The problem the plan to return solves: the no-singularity resort's has the term off.
         self.planned = problem
         self.budget = budget
-        self.progress = progress
         self.dense = dense  # the returned plan's dense metrics (not a sub-plan's)
         self.dense_done: _Dense | None = None  # the last solve's, when it measured them
         self.attempts: list[Attempt] = []
@@ -205,17 +203,19 @@ class Planner:
         inside = targets_in_obstacles(problem)
         if inside is not None:
             return _no_plan(problem, Status.IN_COLLISION, inside, budget)
-        run = _Run(problem, budget, dense, self._progress)
+        run = _Run(problem, budget, dense)
         key = StructureKey.of(problem)
-        held = _held_between(problem)
-        # Another shape cannot seed it; a plan of ``auto`` that held the midpoints seeds that.
-        if warm_start is not None and warm_start.key in (key, StructureKey.of(held)):
-            wrun = run if warm_start.key == key else _Run(held, budget, dense, self._progress)
+        if warm_start is not None and warm_start_fits(problem, warm_start):
+            wrun = run if warm_start.key == key else _Run(_held_between(problem), budget, dense)
             warm = self._warm(wrun, warm_start.key, warm_start)
             if warm.success or warm.status is Status.TIME_LIMIT:
                 # A warm re-plan keeps its plan's way of tracking: no second plan (the
                 # triangle's would cost a cold solve at every layer of a print).
                 wrun.notes.append("warm-started from the given plan")
+                if (wrun is run and _held_between(problem) is not problem
+                        and _strays_between(run, warm)):
+                    run.notes.append("a warm re-plan is not planned again between samples "
+                                     "(tracking.between_samples 'on' holds them)")
                 return wrun.finish(warm, warm_started=True)
             # A warm start from a plan too different to help: plan cold.
             warm_note = f"the warm start ended {warm.status.value}: planned cold"
@@ -238,37 +238,34 @@ class Planner:
         tolerances between samples planned again from its own optimum with the midpoints
         held too (:attr:`BetweenSamples.ON`), on what is left of the budget; the run and
         result to return (the first ones when that plan is not needed or fails)."""
-        problem = run.planned
+        problem, tuning = run.planned, self.tuning
         held = _held_between(problem)
-        if held is problem or not (run.dense and result.success):
+        if held is problem or not _strays_between(run, result):
             return run, result
-        d = run.dense_for(result)
-        tol = problem.tracking
-        if (d.metrics.position_error_between_max_m
-                <= BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.position_tolerance_m
-                and d.metrics.orientation_error_between_max_deg
-                <= BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.orientation_tolerance_deg):
+        time_s = run.budget.share_s(tuning.between_samples_budget_share)
+        if time_s < tuning.between_samples_min_s:
+            run.notes.append(f"{HELD_SKIPPED}: {time_s:.1f} s of the budget left")
             return run, result
         assert result.warm_start is not None and result.trajectory is not None
-        hrun = _Run(held, run.budget, True, run.progress)
+        hrun = _Run(held, run.budget, True)
         hrun.attempts, hrun.guess_time_s = run.attempts, run.guess_time_s
         hrun.notes = list(run.notes)
         built = self._get(StructureKey.of(held), hrun, "cold")
         ws = result.warm_start
         start = _Start(ws.x, laps(result.trajectory.base_pose_world[:, 2]), ws.q_posture, 0.0)
-        tuning = self.tuning
         again = self._solve(hrun, built, start, Strategy.BETWEEN_SAMPLES,
                             min(problem.max_iterations, tuning.between_samples_max_iterations),
-                            run.budget.share_s(tuning.between_samples_budget_share))
-        closer = _closer_to_singularities(problem, result, again) if again.success else ""
+                            time_s)
+        # The request's weights: a plan made without the term still owes it its margins.
+        closer = (_closer_to_singularities(run.problem, result, again) if again.success
+                  else "")
         if again.success and not closer:
-            hrun.notes.append("planned again holding twice the tolerance between samples")
+            hrun.notes.append(HELD_ADOPTED)
             return hrun, again
         run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
-        why = (f"passed closer to {closer} (tracking.between_samples 'on' returns such a plan)"
-               if closer else f"ended {again.status.value}")
-        run.notes.append("planning again holding twice the tolerance between samples " + why
-                         + ": the plan holds the samples")
+        run.notes.append(
+            f"{HELD_REFUSED} {closer} (tracking.between_samples 'on' returns such a plan)"
+            if closer else f"{HELD_FAILED} {again.status.value}: the plan holds the samples")
         return run, result
 
     def _warm(self, run: _Run, key: StructureKey, ws: WarmStart) -> PlanResult:
@@ -362,7 +359,7 @@ class Planner:
             problem, weights=dataclasses.replace(problem.weights, singularity=0.0),
             max_solve_time_s=budget.share_s(self.tuning.coarse_budget_share))
         # Its attempts are this resort's (their guesses' names would read as this plan's);
-        # the other resorts are this plan's next (run here too, they took 052 19 -> 34 s).
+        # the other resorts are this plan's next (run here too, they ran twice).
         sub = self._sub_plan(run, sub_problem, Strategy.LAST_RESORT_NO_SINGULARITY,
                              resorts=False)
         if not sub.success:
@@ -503,6 +500,32 @@ class Planner:
                                     time.perf_counter() - t0 + start.guess_time_s,
                                     problem.n_intervals + 1, ipopt_s))
         return result
+
+
+# The notes a plan's message carries of what tracking.between_samples auto did with it.
+HELD_ADOPTED = "planned again holding twice the tolerance between samples"
+HELD_REFUSED = "planning again holding twice the tolerance between samples passed closer to"
+HELD_FAILED = "planning again holding twice the tolerance between samples ended"
+HELD_SKIPPED = "no second plan holding twice the tolerance between samples"
+
+
+def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:
+    """Whether ``warm_start`` can seed ``problem``: a plan of its structure, or for
+    ``tracking.between_samples`` auto one that held the midpoints (:func:`_held_between`)."""
+    return warm_start.key in (StructureKey.of(problem),
+                              StructureKey.of(_held_between(problem)))
+
+
+def _strays_between(run: _Run, result: PlanResult) -> bool:
+    """Whether ``result``, a plan ``run`` may return, strays beyond twice the tolerances
+    between samples (from its dense evaluation)."""
+    if not (run.dense and result.success):
+        return False
+    m, tol = run.dense_for(result).metrics, run.problem.tracking
+    return (m.position_error_between_max_m
+            > BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.position_tolerance_m
+            or m.orientation_error_between_max_deg
+            > BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.orientation_tolerance_deg)
 
 
 def _closer_to_singularities(problem: PlanningProblem, first: PlanResult,

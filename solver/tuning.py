@@ -34,8 +34,10 @@ class Tuning:
     # The seed triangle takes 77 iterations; robustness case 081 (planned without the
     # singularity term) spent 247 and ended at the cap: a bounded effort, the first plan stays.
     between_samples_max_iterations: int = 150
-    # ... and at most this share of the budget left (the first plan is in hand).
+    # ... and at most this share of the budget left (the first plan is in hand), not tried
+    # below this many seconds of it (its NLP build alone takes ~1.7 s at 12000 samples).
     between_samples_budget_share: float = 0.5
+    between_samples_min_s: float = 1.0
     # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
     coarse_budget_share: float = 0.5
     # Below this much budget left, a coarse plan cut short by its share seeds the full solve

@@ -123,3 +123,24 @@ def test_between_samples_reads_off_auto_on_and_the_earlier_booleans(given, expec
     problem = request_to_problem(PlanRequest.model_validate(body), max_samples=100,
                                  max_solve_time_s=10)
     assert problem.tracking.between_samples is BetweenSamples(expected)
+
+
+def test_a_plan_held_between_samples_warm_starts_the_next_request_through_plan_job():
+    # 'auto' held the triangle's midpoints (singularity term off: nothing refuses it), so its
+    # warm start has the held structure; the next layer, an 'auto' request, must take it.
+    from solver.trajectories import SEED_TRAJECTORIES
+
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+
+    def problem_at(dz_m: float):
+        req = PlanRequest.model_validate(
+            {"trajectory": {"times": t.tolist(), "positions": (p + [0, 0, dz_m]).tolist(),
+                            "orientations": o.tolist()},
+             "cyclic": True, "weights": {"singularity": 0.0}})
+        return request_to_problem(req, max_samples=20000, max_solve_time_s=120)
+
+    first = plan_job(problem_at(0.0), plan_id="a" * 32, max_warm_start_bytes=2**30)
+    assert "planned again holding" in json.loads(first.body)["message"]
+    again = plan_job(problem_at(0.01), warm_start=first.warm_start)
+    message = json.loads(again.body)["message"]
+    assert again.warm_started and "warm start ignored" not in message

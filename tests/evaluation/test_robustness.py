@@ -39,8 +39,9 @@ from evaluation.generate import (
     generate_cases,
 )
 from evaluation.recheck import plan_violations, world_ee
-from solver import OrientationMode, ProblemError, Status, Tracking, plan
+from solver import OrientationMode, PlanningProblem, ProblemError, Status, Tracking, plan
 from solver.clearance import obstacle_distance_m
+from solver.solve import HELD_ADOPTED, HELD_FAILED, HELD_REFUSED, HELD_SKIPPED
 
 SMALL = settings(max_examples=14, deadline=None, derandomize=True, database=None,
                  suppress_health_check=[HealthCheck.too_slow])
@@ -307,19 +308,28 @@ def test_the_fidelity_summary_counts_plans_beyond_twice_the_tolerance_and_whethe
 
 def test_the_fidelity_summary_tells_what_auto_did_with_a_plan_that_strayed_between_samples(
         ) -> None:
-    rows = [_fidelity_row(c, 1.5, False, 0.5, False) for c in "abcd"]
-    rows[0]["message"] = "planned ... [planned again holding twice the tolerance between samples]"
-    rows[1]["message"] = ("planned ... [planning again holding twice the tolerance between "
-                          "samples passed closer to the wrist singularity (...)]")
-    rows[2]["message"] = ("planned ... [planning again holding twice the tolerance between "
-                          "samples ended max_iterations: the plan holds the samples]")
-    rows[3]["message"] = "planned 40 samples in 12 iterations"
+    rows = [_fidelity_row(c, 1.5, False, 0.5, False) for c in "abcde"]
+    rows[0]["message"] = f"planned 40 samples ... [{HELD_ADOPTED}]"
+    rows[1]["message"] = f"planned 40 samples ... [{HELD_REFUSED} the wrist singularity (...)]"
+    rows[2]["message"] = f"planned 40 samples ... [{HELD_FAILED} max_iterations: ...]"
+    rows[3]["message"] = f"planned 40 samples ... [{HELD_SKIPPED}: 0.2 s of the budget left]"
+    rows[4]["message"] = "planned 40 samples in 12 iterations"
     rows[1]["between"]["position_error_max_m"] = 3e-3
     rows[1]["diagnostics"] = [{"kind": "reference_corner"}]
     s = summarise_fidelity(rows)
     assert s["between_second_plan"] == {"adopted": ["a"], "refused_singularity": ["b"],
-                                        "failed": ["c"]}
+                                        "failed": ["c"], "skipped": ["d"]}
     assert s["between_beyond_2x_cases"] == ["b"] and s["between_beyond_2x_corners_named"] == 1
+
+
+def test_a_real_planners_note_is_read_as_what_auto_did() -> None:
+    from solver.solve import Planner
+    from solver.trajectories import SEED_TRAJECTORIES
+
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+    r = Planner().plan(PlanningProblem(t, p, o, cyclic=True))
+    row = {**_fidelity_row("tri", 7.6, True, 0.5, False), "message": r.message}
+    assert summarise_fidelity([row])["between_second_plan"]["refused_singularity"] == ["tri"]
 
 
 def test_a_planned_case_reports_its_between_sample_errors_and_singularity_margins() -> None:

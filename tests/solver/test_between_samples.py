@@ -14,7 +14,7 @@ from evaluation.recheck import world_ee
 from solver import PlanningProblem, Tracking, Weights
 from solver.corners import sharp_corners
 from solver.result import PlanResult, Strategy
-from solver.solve import Planner
+from solver.solve import HELD_SKIPPED, Planner
 from solver.trajectories import SEED_TRAJECTORIES
 from solver.tuning import TUNING
 
@@ -141,3 +141,20 @@ def test_a_plan_held_between_samples_warm_starts_a_nudged_request_in_its_own_str
     assert r.success and r.warm_started
     assert [a.strategy for a in r.attempts] == [Strategy.WARM]
     assert "reference_corner" in [d.kind for d in r.diagnostics]
+
+
+def test_a_warm_re_plan_of_a_samples_plan_is_not_planned_again_and_says_so(
+        planner: Planner) -> None:
+    first = planner.plan(_seed("triangle"))  # auto refused its second plan (the wrist)
+    r = planner.plan(_seed("triangle", shift_m=0.01), warm_start=first)
+    assert r.success and r.warm_started
+    assert [a.strategy for a in r.attempts] == [Strategy.WARM]
+    assert "a warm re-plan is not planned again between samples" in r.message
+
+
+def test_too_little_budget_left_skips_the_second_plan_and_says_so() -> None:
+    no_time = Planner(tuning=dataclasses.replace(TUNING, between_samples_min_s=1e9))
+    r = no_time.plan(_seed("triangle", singularity=0.0))
+    assert r.success
+    assert Strategy.BETWEEN_SAMPLES not in [a.strategy for a in r.attempts]
+    assert HELD_SKIPPED in r.message

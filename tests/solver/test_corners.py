@@ -7,6 +7,7 @@ import pytest
 
 from solver import PlanningProblem
 from solver.corners import CORNER_ACCEL_SHARE, sharp_corners
+from solver.schedule import Schedule, scheduled
 from solver.trajectories import SEED_TRAJECTORIES
 
 
@@ -46,3 +47,20 @@ def test_a_tighter_share_names_more_corners_and_a_looser_one_fewer() -> None:
     problem = _seed("triangle")
     assert sharp_corners(problem, share=1.0).samples.tolist() == [0, 54]
     assert sharp_corners(problem, share=1e-3).samples.size > 3
+
+
+def test_a_run_up_and_a_run_out_make_no_corner_where_the_followed_path_is_straight() -> None:
+    # The run-up and run-out repeat the path's end samples: the chord into a standing end
+    # turns by the path's whole speed, but only the followed chords count.
+    t = np.linspace(0.0, 4.0, 21)
+    p = np.stack([0.8 + 0.3 * t, 0.3 + 0.0 * t, 1.0 + 0.0 * t], axis=1)  # 0.3 m/s, straight
+    padded = scheduled(PlanningProblem(t, p), Schedule(approach_s=1.0, run_out_s=1.0))
+    assert not padded.tracked_mask.all()
+    assert sharp_corners(padded).samples.size == 0
+    # the same line turning 90 degrees at t = 2 s does have a corner, run-up or not
+    bent = p.copy()
+    bent[11:, 0] = bent[10, 0]
+    bent[11:, 1] = 0.3 + 0.3 * (t[11:] - 2.0)
+    padded = scheduled(PlanningProblem(t, bent), Schedule(approach_s=1.0, run_out_s=1.0))
+    (k,) = sharp_corners(padded).samples
+    assert padded.t_s[k] == pytest.approx(2.0)

@@ -27,12 +27,13 @@ def _seed(name: str, between: bool) -> PlanningProblem:
 def test_the_triangles_sharp_corners_are_named_when_tracked_between_samples() -> None:
     # Constant speed round the polygon: at the samples nearest its two 34-degree corners
     # (t = 0 and 10.9 s) the chords turn so that staying within 1 mm of them takes up to 9.3
-    # m/s^2 at the tool, above the ~5.6 the limits give; the 113-degree corner takes 3.1.
+    # m/s^2 at the tool, above the ~5.6 the limits give; the 113-degree corner takes 3.1:
+    # all three are left to the samples (solver.corners), and a failed plan says so.
     (hint,) = [d for d in failure_hints(_seed("triangle", True), None)
                if d.kind == "reference_corner"]
-    assert hint.t_s == pytest.approx([0.0, 10.909], abs=1e-3)
+    assert hint.t_s == pytest.approx([0.0, 5.455, 10.909], abs=1e-3)
     assert hint.value > hint.limit
-    assert "between_samples" in hint.message
+    assert "between_samples 'auto'" in hint.message
 
 
 @pytest.mark.parametrize("name,between", [("triangle", False), ("ellipse", True),

@@ -32,7 +32,7 @@ from solver.guess import guess_strategies, initial_guess
 from solver.metrics import ee_poses_world
 from solver.problem import Collision, rotation_angle_deg
 from solver.result import Strategy
-from solver.solve import Planner
+from solver.solve import HELD_ADOPTED, Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
 from solver.tuning import TUNING
 
@@ -314,6 +314,7 @@ def test_a_path_the_singularity_term_stalls_is_planned_without_it_and_says_so() 
                if s is Strategy.LAST_RESORT_NO_SINGULARITY)
     assert r.attempts[last].status.value.startswith("solved")
     assert set(strategies[last + 1:]) <= {Strategy.BETWEEN_SAMPLES}
+    assert HELD_ADOPTED not in r.message
     assert plan_violations(problem, r) == []
     assert "near_wrist_singularity" in {d.kind for d in r.diagnostics}
 
