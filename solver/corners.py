@@ -43,6 +43,16 @@ class Corners:
     need_m_s2: np.ndarray  # the tool acceleration each takes within the tolerance (m/s^2)
     cap_m_s2: float  # the rough bound on the tool's acceleration it is compared with
 
+    def strayed(self, ratio_by_interval: np.ndarray, factor: float) -> Corners:
+        """The corners beside which (either interval) ``ratio_by_interval`` (N,), a plan's
+        error between samples over the tolerance, exceeds ``factor``."""
+        n = ratio_by_interval.size
+        k = self.samples
+        after = ratio_by_interval[np.minimum(k, n - 1)]
+        before = ratio_by_interval[(k - 1) % n]  # a closed path's corner at 0: its last one
+        keep = np.maximum(after, before) > factor
+        return Corners(k[keep], self.t_s[keep], self.need_m_s2[keep], self.cap_m_s2)
+
     def interval_mask(self, n_intervals: int) -> np.ndarray:
         """(N,) True on the intervals either side of a corner (a closed path's first sample's
         are its first and last)."""

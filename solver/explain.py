@@ -18,6 +18,7 @@ from solver.problem import (
     TrackingMode,
 )
 from solver.result import Diagnostic
+from solver.transcription import BETWEEN_SAMPLES_TOLERANCE_FACTOR
 
 
 def unreachable_targets(problem: PlanningProblem) -> Diagnostic | None:
@@ -187,9 +188,8 @@ def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMet
     out = _singularity_advisories(problem.t_s, q_rad)
     out += _shoulder_advisories(problem, q_rad)
     tol = problem.tracking
-    held = tol.between_samples is BetweenSamples.ON and tol.mode is TrackingMode.EXACT
-    if held:
-        out += _corner_advisory(problem)
+    if tol.mode is TrackingMode.EXACT and dense.between_ratio_by_interval is not None:
+        out += _corner_advisory(problem, dense.between_ratio_by_interval)
     if dense.beyond_tolerance_count:
         advice = ("; tracking.between_samples 'auto' or 'on' holds twice the tolerance there "
                   "where the limits allow" if tol.between_samples is BetweenSamples.OFF else "")
@@ -207,14 +207,16 @@ def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMet
     return out
 
 
-def _corner_advisory(problem: PlanningProblem) -> list[Diagnostic]:
-    """The corners a plan tracked between samples leaves to the samples either side."""
-    c = sharp_corners(problem)
+def _corner_advisory(problem: PlanningProblem, ratio_by_interval: np.ndarray
+                     ) -> list[Diagnostic]:
+    """The corners the tool cannot round beside which a plan strays beyond twice the
+    tolerance between samples (``ratio_by_interval``: its error over the tolerance)."""
+    c = sharp_corners(problem).strayed(ratio_by_interval, BETWEEN_SAMPLES_TOLERANCE_FACTOR)
     if not c.samples.size:
         return []
     return [_corner_diagnostic(problem, c, (
-        "there the plan holds the samples, not the tolerance between them (sample the corners "
-        "more finely or slow down there)"))]
+        "there the plan holds the samples, not twice the tolerance between them (sample the "
+        "corners more finely or slow down there)"))]
 
 
 def _shoulder_advisories(problem: PlanningProblem, q_rad: np.ndarray) -> list[Diagnostic]:

@@ -353,10 +353,11 @@ def _ee_world_batch(kin: RobotModel, q_rad: np.ndarray, base_pose_world: np.ndar
 
 
 def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states: np.ndarray
-                          ) -> tuple[float, float, np.ndarray]:
+                          ) -> tuple[float, float, np.ndarray, np.ndarray]:
     """Largest position (m) and orientation (deg) error of the end effector at dense states
-    (K, nx) at times ``t_dense``, against the request's interpolant (linear, slerp), and the
-    instants (s) where either is beyond the request's tolerance."""
+    (K, nx) at times ``t_dense``, against the request's interpolant (linear, slerp), the
+    instants (s) where either is beyond the request's tolerance, and per interval (N,) the
+    larger of the two errors over its tolerance (0 where no instant falls)."""
     assert problem.orientation is not None
     n = problem.robot.n_joints
     p_ee, R_ee = _ee_world_batch(problem.robot, states[:, :n], states[:, 2 * n:])
@@ -373,9 +374,12 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
         R_ref = _slerped_targets(problem, t_dense)
         e_ori = np.where(inside, orientation_errors_deg(R_ref, R_ee, problem.orientation), 0.0)
     tol = problem.tracking
-    beyond = (e_pos > BEYOND_TOLERANCE * tol.position_tolerance_m) | (
-        e_ori > BEYOND_TOLERANCE * tol.orientation_tolerance_deg)
-    return float(np.max(e_pos, initial=0.0)), float(np.max(e_ori, initial=0.0)), t_dense[beyond]
+    ratio = np.maximum(e_pos / tol.position_tolerance_m, e_ori / tol.orientation_tolerance_deg)
+    beyond = ratio > BEYOND_TOLERANCE
+    by_interval = np.zeros(t.size - 1)
+    np.maximum.at(by_interval, k, ratio)
+    return (float(np.max(e_pos, initial=0.0)), float(np.max(e_ori, initial=0.0)),
+            t_dense[beyond], by_interval)
 
 
 def _slerped_targets(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:
@@ -432,6 +436,10 @@ class DenseMetrics:
     constrained_clearance_pair: str | None = None
     constrained_clearance_t_s: float | None = None
     clearance_shortfalls: tuple[Diagnostic, ...] = ()
+    # (N,) per interval, the larger of the position and orientation errors between samples
+    # over its tolerance (None: not evaluated; an array: left out of ==).
+    between_ratio_by_interval: np.ndarray | None = dataclasses.field(default=None,
+                                                                     compare=False)
 
 
 def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, bool]:
@@ -462,6 +470,7 @@ def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.nd
     scan = ClearanceScan(problem, DENSE_STEPS)
     pos = ori = 0.0
     count, first, last = 0, [], None  # instants beyond the tolerance
+    ratio = np.zeros(problem.n_intervals)
     for a in range(0, problem.n_intervals, window):
         b = min(a + window, problem.n_intervals)
         sub, tracks = _window(problem, a, b)
@@ -472,11 +481,12 @@ def dense_metrics(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.nd
         t_d, states = t_d[:end], states[:end]
         scan.add(t_d, states, a * DENSE_STEPS)
         if tracks:
-            p, o, t_out = between_sample_errors(sub, t_d, states)
+            p, o, t_out, by_interval = between_sample_errors(sub, t_d, states)
             pos, ori = max(pos, p), max(ori, o)
+            ratio[a:b] = by_interval
             count += t_out.size
             first.extend(float(x) for x in t_out[:max(0, 50 - len(first))])
             last = float(t_out[-1]) if t_out.size else last
     every, checked = scan.report(), scan.report(constrained=True)
     return DenseMetrics(every.min_m, every.pair, every.t_s, pos, ori, count, tuple(first), last,
-                        checked.min_m, checked.pair, checked.t_s, checked.shortfalls)
+                        checked.min_m, checked.pair, checked.t_s, checked.shortfalls, ratio)

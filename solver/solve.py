@@ -42,6 +42,7 @@ from solver.clearance import (
 )
 from solver.coarse import coarse_indices, from_coarse_plan
 from solver.compiled import StageCompiler, default_compiler
+from solver.corners import sharp_corners
 from solver.explain import (
     binding_limits,
     failure_hints,
@@ -518,14 +519,17 @@ def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:
 
 def _strays_between(run: _Run, result: PlanResult) -> bool:
     """Whether ``result``, a plan ``run`` may return, strays beyond twice the tolerances
-    between samples (from its dense evaluation)."""
+    between samples (from its dense evaluation) where holding the midpoints can help: not
+    beside a corner the tool cannot round (:mod:`solver.corners`), which the midpoints leave
+    to the samples. Of 30 robustness plans that strayed, most on sparse samples of curves
+    whose chords turn at every sample, 19 planned again in vain (99 s in all) when corners
+    counted too."""
     if not (run.dense and result.success):
         return False
-    m, tol = run.dense_for(result).metrics, run.problem.tracking
-    return (m.position_error_between_max_m
-            > BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.position_tolerance_m
-            or m.orientation_error_between_max_deg
-            > BETWEEN_SAMPLES_TOLERANCE_FACTOR * tol.orientation_tolerance_deg)
+    ratio = run.dense_for(result).metrics.between_ratio_by_interval
+    assert ratio is not None
+    beside = sharp_corners(run.problem).interval_mask(run.problem.n_intervals)
+    return bool(np.any(ratio[~beside] > BETWEEN_SAMPLES_TOLERANCE_FACTOR))
 
 
 def _closer_to_singularities(problem: PlanningProblem, first: PlanResult,

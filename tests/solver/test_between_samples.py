@@ -37,7 +37,8 @@ def _errors_per_interval(problem: PlanningProblem, r: PlanResult
     tr = r.trajectory
     assert tr is not None
     t, p_ref = problem.t_s, problem.positions_world_m
-    slerp = Slerp(t, Rotation.from_quat(problem.orientations_xyzw))
+    quats = problem.orientations_xyzw
+    slerp = None if quats is None else Slerp(t, Rotation.from_quat(quats))
     pos, ori = np.zeros(t.size - 1), np.zeros(t.size - 1)
     for k in range(t.size - 1):
         for tau in np.linspace(0.0, t[k + 1] - t[k], STEPS + 1)[1:-1]:
@@ -52,8 +53,9 @@ def _errors_per_interval(problem: PlanningProblem, r: PlanResult
             s = tau / (t[k + 1] - t[k])
             pos[k] = max(pos[k], float(np.linalg.norm(p_ee - ((1 - s) * p_ref[k]
                                                                + s * p_ref[k + 1]))))
-            R_ref = slerp([t[k] + tau]).as_matrix()[0]
-            ori[k] = max(ori[k], float(Rotation.from_matrix(R_ref.T @ R_ee).magnitude()))
+            if slerp is not None:  # else the orientation is free
+                R_ref = slerp([t[k] + tau]).as_matrix()[0]
+                ori[k] = max(ori[k], float(Rotation.from_matrix(R_ref.T @ R_ee).magnitude()))
     return pos, np.degrees(ori)
 
 
@@ -130,8 +132,10 @@ def test_auto_keeps_the_samples_plan_when_holding_between_them_fails() -> None:
     assert last.strategy is Strategy.BETWEEN_SAMPLES and not last.status.value.startswith("solved")
     assert "ended max_iterations: the plan holds the samples" in r.message
     assert r.metrics.position_error_between_max_m > 5e-3
-    assert "beyond_tolerance_between_samples" in [d.kind for d in r.diagnostics]
-    assert "reference_corner" not in [d.kind for d in r.diagnostics]
+    kinds = {d.kind: d for d in r.diagnostics}
+    assert "beyond_tolerance_between_samples" in kinds
+    # the samples' plan strays beside all three corners: they are named as the held one's are
+    assert kinds["reference_corner"].t_s == pytest.approx([0.0, 5.455, 10.909], abs=1e-3)
 
 
 def test_a_plan_held_between_samples_warm_starts_a_nudged_request_in_its_own_structure(
@@ -158,3 +162,23 @@ def test_too_little_budget_left_skips_the_second_plan_and_says_so() -> None:
     assert r.success
     assert Strategy.BETWEEN_SAMPLES not in [a.strategy for a in r.attempts]
     assert HELD_SKIPPED in r.message
+
+
+def test_a_plan_straying_only_beside_corners_is_not_planned_again(planner: Planner) -> None:
+    # A 0.4 m square at 0.2 m/s sampled every 0.25 s: its chords turn 90 degrees at the
+    # corners alone, which no midpoint can hold; along the sides the tool follows its chords.
+    side = np.linspace(0.0, 1.0, 9)[:-1]
+    xy = np.concatenate([np.stack([side, 0 * side], 1), np.stack([1 + 0 * side, side], 1),
+                         np.stack([1 - side, 1 + 0 * side], 1), np.stack([0 * side, 1 - side], 1)])
+    xy = np.vstack([xy, xy[:1]])
+    p = np.column_stack([0.6 + 0.4 * xy[:, 0], 0.3 + 0.4 * xy[:, 1], np.full(len(xy), 0.9)])
+    problem = PlanningProblem(np.arange(len(p)) * 0.25, p, cyclic=True)
+    corners = sharp_corners(problem)
+    assert corners.samples.size >= 4
+    r = planner.plan(problem)
+    assert r.success, r.message
+    assert Strategy.BETWEEN_SAMPLES not in [a.strategy for a in r.attempts]
+    pos, _ = _errors_per_interval(problem, r)
+    beside = corners.interval_mask(problem.n_intervals)
+    assert pos[~beside].max() <= 2e-3 < pos[beside].max()
+    assert "reference_corner" in [d.kind for d in r.diagnostics]

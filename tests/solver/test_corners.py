@@ -64,3 +64,13 @@ def test_a_run_up_and_a_run_out_make_no_corner_where_the_followed_path_is_straig
     padded = scheduled(PlanningProblem(t, bent), Schedule(approach_s=1.0, run_out_s=1.0))
     (k,) = sharp_corners(padded).samples
     assert padded.t_s[k] == pytest.approx(2.0)
+
+
+def test_the_corners_a_plan_strays_beside_are_those_with_either_interval_beyond() -> None:
+    c = sharp_corners(_seed("triangle"))  # samples 0, 27, 54 of 99 intervals
+    ratio = np.ones(99)
+    ratio[98] = 3.0  # the interval before the closed path's corner at 0
+    ratio[27] = 2.5  # the one after the corner at 27
+    ratio[40] = 9.0  # beside no corner
+    assert c.strayed(ratio, 2.0).samples.tolist() == [0, 27]
+    assert c.strayed(ratio, 5.0).samples.size == 0

@@ -29,7 +29,13 @@ def planned():
 def test_windowed_dense_metrics_equal_the_whole_plans(planned, window):
     problem, _, rows = planned
     whole = dense_metrics(problem, *rows, window=10**6)
-    assert dense_metrics(problem, *rows, window=window) == whole
+    part = dense_metrics(problem, *rows, window=window)
+    assert part == whole
+    assert np.array_equal(part.between_ratio_by_interval, whole.between_ratio_by_interval)
+    assert whole.between_ratio_by_interval.shape == (problem.n_intervals,)
+    assert whole.between_ratio_by_interval.max() == pytest.approx(max(
+        whole.position_error_between_max_m / problem.tracking.position_tolerance_m,
+        whole.orientation_error_between_max_deg / problem.tracking.orientation_tolerance_deg))
 
 
 def test_returned_plan_carries_the_dense_metrics(planned):
