@@ -156,18 +156,74 @@ def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
                      np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / reach)])
 
 
-def _sparse_sum(n_rows: int, n_cols: int, rows: np.ndarray, cols: np.ndarray,
-                values: ca.MX) -> ca.MX:
-    """The sparse matrix with ``values[i]`` at (``rows[i]``, ``cols[i]``), entries met more
-    than once summed: its nonzeros in column-major order, as CasADi keeps them."""
-    key = cols.astype(np.int64) * n_rows + rows
-    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    sp = ca.Sparsity.triplet(n_rows, n_cols, rows[first].tolist(), cols[first].tolist())
-    if uniq.size == key.size:
-        return ca.MX(sp, values[np.argsort(key, kind="stable").tolist()])
-    S = ca.DM(ca.Sparsity.triplet(int(uniq.size), int(key.size), inverse.tolist(),
-                                  list(range(key.size))), 1.0)
-    return ca.MX(sp, ca.mtimes(S, values))
+@dataclass(frozen=True)
+class _BlockEntries:
+    """A sparse derivative's entries, each a value local to its column's block.
+
+    Block k < N holds the columns of ``(X_k, U_k)``, block N those of ``X_N``. ``vals`` is an
+    SX column of candidate values, a function of one block's ``inputs`` and of ``shared``;
+    entry i sits at (``rows[i]``, ``cols[i]``) with the value ``vals[loc[i]]`` of its column's
+    block. Entries met more than once at one position are summed in the order given here.
+    """
+
+    inputs: list[ca.SX]
+    shared: list[ca.SX]
+    vals: ca.SX
+    rows: np.ndarray
+    cols: np.ndarray
+    loc: np.ndarray
+
+
+class _EntryList:
+    """Collects a derivative's candidate values and its entries (see :class:`_BlockEntries`)."""
+
+    def __init__(self) -> None:
+        self._vals: list[ca.SX] = []
+        self._n_vals = 0
+        self._rows: list[np.ndarray] = []
+        self._cols: list[np.ndarray] = []
+        self._loc: list[np.ndarray] = []
+
+    def values(self, v: ca.SX) -> np.ndarray:
+        """Adds the entries of the SX column ``v`` as candidate values; their indices."""
+        first = self._n_vals
+        self._vals.append(v)
+        self._n_vals += int(v.numel())
+        return np.arange(first, self._n_vals)
+
+    def add(self, rows: np.ndarray, cols: np.ndarray, loc: np.ndarray | int) -> None:
+        """Entries at (rows, cols), ravelled alike, with the values ``loc``: one index for
+        them all, or one per entry (ravelled the same way)."""
+        rows, cols = np.asarray(rows).ravel(), np.asarray(cols).ravel()
+        self._rows.append(rows)
+        self._cols.append(cols)
+        self._loc.append(np.full(rows.size, loc) if np.ndim(loc) == 0
+                         else np.asarray(loc).ravel())
+
+    def build(self, inputs: list[ca.SX], shared: list[ca.SX]) -> _BlockEntries:
+        return _BlockEntries(inputs, shared, ca.vertcat(*self._vals),
+                             np.concatenate(self._rows), np.concatenate(self._cols),
+                             np.concatenate(self._loc))
+
+
+def _mapped(f: ca.Function, n: int, n_shared: int = 0) -> ca.Function:
+    """``f`` over n stages; its last ``n_shared`` inputs are passed once for all of them.
+
+    Given one column to a plain map, they would be repeated n times first: a pattern of n
+    copies, 0.1 s for the Hessian's 52 shared parameters at 12000 samples."""
+    k = f.n_in()
+    return f.map(f"map{n}_{f.name()}", "serial", n, list(range(k - n_shared, k)), [])
+
+
+def _block_values(vals: ca.SX, loc: np.ndarray, nz: np.ndarray) -> ca.SX:
+    """One block's nonzeros: ``vals[loc[i]]`` summed into nonzero ``nz[i]``, in order."""
+    if nz[-1] + 1 == nz.size:  # no position met twice
+        return vals[loc.tolist()]
+    terms: list[ca.SX | None] = [None] * (int(nz[-1]) + 1)
+    for k, i in zip(nz.tolist(), loc.tolist(), strict=True):
+        t = terms[k]
+        terms[k] = vals[i] if t is None else t + vals[i]
+    return ca.vertcat(*terms)
 
 
 @dataclass(frozen=True)
@@ -305,6 +361,24 @@ class Transcription:
         self.compiled = self.compiled and out is not f
         return out
 
+    def _mapped_call(self, name: str, inputs: list[tuple[ca.SX, ca.MX]],
+                     shared: list[tuple[ca.SX, ca.MX]], out: ca.SX, n: int,
+                     compile_: bool = True) -> ca.MX:
+        """``out`` of one stage over n stages (n columns), each SX input of ``inputs`` fed by
+        its MX argument's columns in turn, each of ``shared`` by its argument once.
+
+        Empty inputs (no clearance parameters, no midpoint rows) are left out: an empty
+        argument cost a mapped call 15 ms at 12000 samples.
+        """
+        inputs = [(x, a) for x, a in inputs if x.numel()]
+        shared = [(x, a) for x, a in shared if x.numel()]
+        f = ca.Function(name, [x for x, _ in inputs + shared], [out])
+        if compile_:
+            f = self._stage(f)
+        if n > 1:
+            f = _mapped(f, n, len(shared))
+        return f(*[a for _, a in inputs + shared])
+
     def _layout(self, n: int, N: int) -> None:
         """Sizes and where each stage's states and controls sit in the decision vector."""
         self.n = n
@@ -412,23 +486,22 @@ class Transcription:
         p = ca.vertcat(ca.vec(h), ca.vec(P_ref),
                        ca.vec(R_refs) if self.has_ori else ca.MX(0, 1), wts, ca.vec(node_wt),
                        ori_scale, ca.vec(Q_ref), obs, ca.vec(P_mid), ca.vec(R_mid), jerk_wt)
-        eye = ca.vec(ca.DM.eye(3))
-        if not self.has_ori:
-            R_refs = ca.repmat(eye, 1, N + 1)
-            R_mid = ca.repmat(eye, 1, N)
-        if not self.between:  # unused by any row: placeholders of the mapped shapes
-            P_mid, R_mid = ca.MX.zeros(3, N), ca.repmat(eye, 1, N)
+        # The rotations of a free orientation and the midpoints' references without
+        # between-sample rows are not parameters: no stage function reads them.
         return _NLPSymbols(w, Xs, Us, h, P_ref, R_refs, wts, Q_ref, node_wt, ori_scale, obs,
                            P_mid, R_mid, jerk_wt, p)
 
     def _cost(self, st: _StageSymbols, sym: _NLPSymbols) -> ca.MX:
         N = self.N
-        node_fn = ca.Function("node_cost", [st.xs, st.p_ref, st.R9, st.qref, st.node_wt,
-                                            st.wts, st.ori_scale], [st.node_cost]).map(N + 1)
-        ctrl_fn = ca.Function("ctrl_cost", [st.us, st.hs, st.wts], [st.ctrl_cost]).map(N)
-        cost = (ca.sum2(node_fn(sym.Xs, sym.P_ref, sym.R_refs, sym.Q_ref, sym.node_wt, sym.wts,
-                                sym.ori_scale))
-                + ca.sum2(ctrl_fn(sym.Us, sym.h, sym.wts)))
+        refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
+        node = self._mapped_call(
+            "node_cost", [(st.xs, sym.Xs), *refs, (st.qref, sym.Q_ref),
+                          (st.node_wt, sym.node_wt)],
+            [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)], st.node_cost, N + 1,
+            compile_=False)  # the cost's gradient is CasADi's: no compiled stage
+        ctrl = self._mapped_call("ctrl_cost", [(st.us, sym.Us), (st.hs, sym.h)],
+                                 [(st.wts, sym.wts)], st.ctrl_cost, N, compile_=False)
+        cost = ca.sum2(node) + ca.sum2(ctrl)
         pairs = self._jerk_pairs()
         if pairs.size:
             a = sym.Us[:self.n, :]
@@ -464,9 +537,10 @@ class Transcription:
         n_node = sum(int(t.numel()) for t in st.track)
         self._g_node0 = rows
         if n_node:
-            node_fn = self._stage(ca.Function("node_g", [st.xs, st.p_ref, st.R9, st.obs],
-                                              [ca.vertcat(*st.track)])).map(N + 1)
-            g.append(ca.vec(node_fn(Xs, sym.P_ref, sym.R_refs, sym.obs)))
+            refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
+            g.append(ca.vec(self._mapped_call("node_g", [(st.xs, Xs), *refs],
+                                              [(st.obs, sym.obs)], ca.vertcat(*st.track),
+                                              N + 1)))
             base = rows + np.arange(N + 1)[:, None] * n_node
             n_tr = (4 if self.has_ori else 3) if self.exact else 0
             if self.exact:
@@ -491,10 +565,11 @@ class Transcription:
         self.g_mid_ori = np.zeros(0, dtype=int)
         self.g_mid_clr = np.zeros((N, 0), dtype=int)
         if n_mid:
-            mid_fn = self._stage(ca.Function(
-                "mid_g", [st.xs, st.us, st.hs, st.p_mid, st.R9_mid, st.obs],
-                [st.mid_rows])).map(N)
-            g.append(ca.vec(mid_fn(Xs[:, :N], Us, sym.h, sym.P_mid, sym.R_mid, sym.obs)))
+            refs = ([(st.p_mid, sym.P_mid)]
+                    + ([(st.R9_mid, sym.R_mid)] if self.has_ori else [])) if self.between else []
+            g.append(ca.vec(self._mapped_call(
+                "mid_g", [(st.xs, Xs[:, :N]), (st.us, Us), (st.hs, sym.h), *refs],
+                [(st.obs, sym.obs)], st.mid_rows, N)))
             self.g_mid = rows + np.arange(N)[:, None] * n_mid + np.arange(n_mid)[None, :]
             if self.between:
                 self.g_mid_pos = self.g_mid[:, :3]
@@ -527,13 +602,90 @@ class Transcription:
         The decision vector is ``[z_0, ..., z_{N-1}, X_N]`` with ``z_k = (X_k, U_k)``. Every
         nonlinear term (node and control costs, node rows at node k, the step and the
         midpoint rows of interval k) depends on one ``z_k`` only (the defect is linear in
-        ``X_{k+1}``), so the Hessian is block diagonal: one SX function per block, mapped over
-        the stages, its nonzeros laid side by side. The Jacobian's nonzeros are the mapped
-        stage Jacobians and the constant entries of the linear constraints, permuted into
-        column-major order. Exact, not an approximation: a test compares both with CasADi's
-        own derivatives.
+        ``X_{k+1}``), so the Hessian is block diagonal but for the jerk term's couplings of
+        successive controls, and the Jacobian block banded. Every nonzero of either is a value
+        of its column's block (``_BlockEntries``), computed by SX functions mapped over the
+        blocks in the matrix's own order (``_assemble``). Exact, not an approximation: a test
+        compares both with CasADi's own derivatives.
         """
         return self._hessian(st, sym), self._jacobian(st, sym, g_all)
+
+    def _block_inputs(self, s: _StageSymbols, sym: _NLPSymbols, h_prev: ca.SX,
+                      h_next: ca.SX | None = None) -> list[tuple[ca.SX, ca.MX]]:
+        """A block's SX inputs with their MX arguments (N+1 columns, block k's in column k):
+        state, control, step, ``h_prev`` the step before the block's interval (block 0: the
+        last one, the cyclic wrap's), ``h_next`` the one after (block N-1: the first one), the
+        node's reference and the interval's midpoint references.
+
+        Block N has no control, interval or midpoint: zeros, or the last step (its values
+        read none of them, and nothing divides by zero). References no row reads (rotations
+        of a free orientation, midpoints without between-sample rows) are left out: a
+        constant placeholder passed to a mapped function cost its call 60-75 ms at 12000
+        samples.
+        """
+        N, h = self.N, sym.h
+        last = h[:, N - 1]
+        pairs = [(s.xs, sym.Xs), (s.us, ca.horzcat(sym.Us, ca.MX.zeros(self.nu, 1))),
+                 (s.hs, ca.horzcat(h, last)), (h_prev, ca.horzcat(last, h))]
+        if h_next is not None:
+            pairs.append((h_next, ca.horzcat(h[:, 1:], h[:, 0], last)))
+        pairs.append((s.p_ref, sym.P_ref))
+        if self.has_ori:
+            pairs.append((s.R9, sym.R_refs))
+        if self.between:
+            pairs.append((s.p_mid, ca.horzcat(sym.P_mid, ca.MX.zeros(3, 1))))
+            if self.has_ori:
+                pairs.append((s.R9_mid, ca.horzcat(sym.R_mid, ca.MX.zeros(9, 1))))
+        return pairs
+
+    def _assemble(self, name: str, n_rows: int, e: _BlockEntries, args: list[ca.MX],
+                  shared: list[ca.MX]) -> ca.MX:
+        """The n_rows x n_w matrix of ``e``, its nonzeros computed in CasADi's column-major
+        order; ``args`` (N+1 columns, block k's in column k) and ``shared`` feed ``e.inputs``
+        and ``e.shared``.
+
+        Sorted by column, then row, the entries fall into the blocks in turn. Successive
+        blocks with the same values in the same places (all but the first and the last two,
+        on a long path) share one SX function mapped over them, whose outputs are then the
+        matrix's nonzeros as they stand: CasADi is handed neither a permutation of them nor a
+        pattern to sort (at 12000 samples with collision rows, the permutation and the sort
+        took 0.8 s of a 1.7 s build).
+        """
+        N = self.N
+        key = e.cols.astype(np.int64) * n_rows + e.rows
+        order = np.argsort(key, kind="stable")
+        key, loc = key[order], e.loc[order]
+        new = np.ones(key.size, dtype=bool)
+        new[1:] = key[1:] != key[:-1]
+        out = np.cumsum(new) - 1  # each entry's nonzero
+        nz_key = key[new]
+        sp = ca.Sparsity(n_rows, self.n_w,
+                         np.searchsorted(nz_key // n_rows, np.arange(self.n_w + 1)).tolist(),
+                         (nz_key % n_rows).tolist())
+        block = e.cols[order] // (self.nx + self.nu)
+        starts = np.searchsorted(block, np.arange(N + 2))
+        counts = np.diff(starts)
+        assert counts.all(), "every block has entries (its defect's or its node's)"
+        pos = np.arange(key.size) - starts[block]  # place in its block
+        rel = out - out[starts[block]]  # its nonzero in its block
+        # A block repeats its predecessor when each of its entries matches the one in the same
+        # place there (same value, same nonzero).
+        same_size = np.concatenate([[False], counts[1:] == counts[:-1]])
+        prev = np.minimum(starts[np.maximum(block - 1, 0)] + pos, key.size - 1)
+        same = same_size[block] & (loc == loc[prev]) & (rel == rel[prev])
+        first = np.flatnonzero(~np.logical_and.reduceat(same, starts[:-1]))
+        parts: list[ca.MX] = []
+        ends = [*first[1:].tolist(), N + 1]
+        for i, (b0, b1) in enumerate(zip(first.tolist(), ends, strict=True)):
+            e0, e1 = starts[b0], starts[b0 + 1]
+            values = _block_values(e.vals, loc[e0:e1], rel[e0:e1])
+            cols = slice(b0, b1) if b1 - b0 > 1 else b0
+            v = self._mapped_call(f"{name}_{i}",
+                                  [(x, a[:, cols]) for x, a in zip(e.inputs, args, strict=True)],
+                                  list(zip(e.shared, shared, strict=True)), values, b1 - b0,
+                                  compile_=b1 - b0 > 1)
+            parts.append(ca.sparsity_cast(v, ca.Sparsity.dense(v.numel(), 1)))
+        return ca.sparsity_cast(ca.vertcat(*parts), sp)
 
     def _lambda_blocks(self, lam_g: ca.MX, n_node: int, n_mid: int
                        ) -> tuple[ca.MX, ca.MX, ca.MX]:
@@ -568,7 +720,6 @@ class Transcription:
         lam_tr = ca.SX.sym("lam_tr", n_node)
         lam_dyn = ca.SX.sym("lam_dyn", nx)
         lam_mid = ca.SX.sym("lam_mid", n_mid)
-        node_in = [s.p_ref, s.R9, s.qref, s.node_wt, s.wts, s.ori_scale, s.obs]
         tracked = (ca.dot(lam_tr[:n_curved], node[:n_curved]) if n_curved else ca.SX(0))
         L_stage = sigma * (s.node_cost + s.ctrl_cost) + tracked + ca.dot(lam_dyn, defect)
         if s.n_mid_curved:
@@ -587,90 +738,95 @@ class Transcription:
             H_stage += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], z)
             H_last += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], xs)
         H_stage, H_last = ca.triu(H_stage), ca.triu(H_last)
-        f_stage = self._stage(ca.Function(
-            "hess_stage", [xs, us, hs, *node_in, s.p_mid, s.R9_mid, sigma, lam_tr, lam_dyn,
-                           lam_mid], [H_stage.nz[:]]))
-        f_last = self._stage(ca.Function("hess_last", [xs, *node_in, sigma, lam_tr],
-                                         [H_last.nz[:]]))
 
+        h_prev, h_next = ca.SX.sym("h_prev"), ca.SX.sym("h_next")
+        jerk_wt = ca.SX.sym("jerk_wt")
+        e = _EntryList()
+        # First the jerk term's entries, then the blocks': where they meet (the accelerations'
+        # diagonal) the sum is the blocks' value plus the jerk's, as CasADi's sum of the two
+        # matrices was, to the last bit.
+        self._jerk_entries(e, sigma, jerk_wt, hs, h_prev, h_next)
+        x0 = self._x_start
+        r, c = (np.array(v) for v in H_stage.sparsity().get_triplet())
+        e.add(x0[:N, None] + r[None, :], x0[:N, None] + c[None, :],
+              np.tile(e.values(H_stage.nz[:]), N))
+        r, c = (np.array(v) for v in H_last.sparsity().get_triplet())
+        e.add(x0[N] + r, x0[N] + c, e.values(H_last.nz[:]))
         lam_f = ca.MX.sym("lam_f")
         lam_g = ca.MX.sym("lam_g", self.n_g)
         Lt, Ld, Lm = self._lambda_blocks(lam_g, n_node, n_mid)
-        Xk, Uk, X_N = sym.Xs[:, :N], sym.Us, sym.Xs[:, N]
-        nodes = [sym.P_ref, sym.R_refs, sym.Q_ref, sym.node_wt]
-        first = [a[:, :N] for a in nodes]
-        last = [a[:, N] for a in nodes]
-        shared = [sym.wts, sym.ori_scale, sym.obs]
-        H_nz = ca.vertcat(
-            ca.vec(f_stage.map(N)(Xk, Uk, sym.h, *first, *shared, sym.P_mid, sym.R_mid, lam_f,
-                                  Lt[:, :N], Ld, Lm)),
-            f_last(X_N, *last, *shared, lam_f, Lt[:, N]))
-        sp_H = ca.diagcat(*([H_stage.sparsity()] * N), H_last.sparsity())
-        H = ca.MX(sp_H, H_nz) + self._jerk_hessian(sym, lam_f)
+        inputs = [*self._block_inputs(s, sym, h_prev, h_next), (s.qref, sym.Q_ref),
+                  (s.node_wt, sym.node_wt), (lam_tr, Lt),
+                  (lam_dyn, ca.horzcat(Ld, ca.MX.zeros(nx, 1))),
+                  (lam_mid, ca.horzcat(Lm, ca.MX.zeros(n_mid, 1)))]
+        entries = e.build([x for x, _ in inputs], [s.wts, s.ori_scale, s.obs, sigma, jerk_wt])
+        H = self._assemble("hess", self.n_w, entries, [a for _, a in inputs],
+                           [sym.wts, sym.ori_scale, sym.obs, lam_f, sym.jerk_wt])
         return ca.Function("nlp_hess_l", [sym.w, sym.p, lam_f, lam_g], [H],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
-    def _jerk_hessian(self, sym: _NLPSymbols, lam_f: ca.MX) -> ca.MX:
+    def _jerk_entries(self, e: _EntryList, sigma: ca.SX, jerk_wt: ca.SX, hs: ca.SX,
+                      h_prev: ca.SX, h_next: ca.SX) -> None:
         """Upper triangle of the jerk term's Hessian: it couples successive intervals, so it
-        lies off the stage blocks; it depends on the parameters only (the term is quadratic)."""
+        lies off the stage blocks; it depends on the parameters only (the term is quadratic).
+
+        Pair (a, b) adds c to both accelerations' diagonals and -c between them, with
+        c = 2 sigma jerk_wt / h_mid (``_jerk_scale``): in block a the c of its interval and the
+        next, in block b that of the previous and its own.
+        """
         pairs = self._jerk_pairs()
         if not pairs.size:
-            return ca.MX(self.n_w, self.n_w)
-        c = 2.0 * lam_f * sym.jerk_wt * self._jerk_scale(sym.h, pairs)  # 1 x M
-        C = ca.vec(ca.repmat(c, self.n, 1))  # pair by pair, joint by joint
+            return
+        c_prev = 2.0 * sigma * jerk_wt * (2.0 / (h_prev + hs))
+        c_next = 2.0 * sigma * jerk_wt * (2.0 / (hs + h_next))
+        l_prev, l_next, l_off_prev, l_off_next = e.values(
+            ca.vertcat(c_prev, c_next, -c_prev, -c_next))
         j = np.arange(self.n)[None, :]
-        a0 = (self._u_start[pairs[:, 0]][:, None] + j).ravel()
-        a1 = (self._u_start[pairs[:, 1]][:, None] + j).ravel()
-        r = np.concatenate([a0, a1, np.minimum(a0, a1)])
-        col = np.concatenate([a0, a1, np.maximum(a0, a1)])
-        return _sparse_sum(self.n_w, self.n_w, r, col, ca.vertcat(C, C, -C))
+        a0 = self._u_start[pairs[:, 0]][:, None] + j
+        a1 = self._u_start[pairs[:, 1]][:, None] + j
+        e.add(a0, a0, l_next)
+        e.add(a1, a1, l_prev)
+        # Off the diagonal, in the later control's column: b's (its previous c), except for a
+        # cyclic plan's wrap (N-1, 0), which lies in a's (its next c).
+        wrap = (pairs[:, 1] < pairs[:, 0])[:, None] & np.ones(self.n, dtype=bool)
+        e.add(np.minimum(a0, a1), np.maximum(a0, a1), np.where(wrap, l_off_next, l_off_prev))
 
     def _jacobian(self, s: _StageSymbols, sym: _NLPSymbols, g_all: ca.MX) -> ca.Function:
-        """(row, column, value) per entry, values in one vector, then in column-major order."""
+        """The constraints' Jacobian: the stage Jacobians of the node rows, the defects and the
+        midpoint rows, the defects' 1 / h in the next state and the linear rows' constants."""
         nx, N = self.nx, self.N
         xs, us, hs = s.xs, s.us, s.hs
+        h_prev = ca.SX.sym("h_prev")
         z = ca.vertcat(xs, us)
         node = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
         defect = -s.step(xs, us, hs) / hs
-        Xk, Uk = sym.Xs[:, :N], sym.Us
-        rows: list[np.ndarray] = []
-        cols: list[np.ndarray] = []
-        vals: list[ca.MX] = []
+        x0 = self._x_start
+        e = _EntryList()
         if node.numel():
             J_tr = ca.jacobian(node, xs)
-            f_jtr = self._stage(ca.Function("jac_node", [xs, s.p_ref, s.R9, s.obs],
-                                            [J_tr.nz[:]]))
             r, c = (np.array(v) for v in J_tr.sparsity().get_triplet())
             first_row = self._g_node0 + np.arange(N + 1)[:, None] * int(node.numel())
-            rows.append((first_row + r[None, :]).ravel())  # node k's rows: contiguous
-            cols.append((self._x_start[:, None] + c[None, :]).ravel())
-            vals.append(ca.vec(f_jtr.map(N + 1)(sym.Xs, sym.P_ref, sym.R_refs, sym.obs)))
+            e.add(first_row + r[None, :], x0[:, None] + c[None, :],
+                  np.tile(e.values(J_tr.nz[:]), N + 1))  # node k's rows: contiguous
         J_dyn = ca.jacobian(defect, z)
-        f_jdyn = self._stage(ca.Function("jac_defect", [xs, us, hs], [J_dyn.nz[:]]))
         r, c = (np.array(v) for v in J_dyn.sparsity().get_triplet())
-        rows.append((self.g_dyn[:, :1] + r[None, :]).ravel())
-        cols.append((self._x_start[:N, None] + c[None, :]).ravel())
-        vals.append(ca.vec(f_jdyn.map(N)(Xk, Uk, sym.h)))
-        rows.append(self.g_dyn.ravel())  # d defect_k / d X_{k+1} = I / h_k
-        cols.append((self._x_start[1:, None] + np.arange(nx)[None, :]).ravel())
-        vals.append(ca.vec(ca.repmat(1.0 / sym.h, nx, 1)))
+        e.add(self.g_dyn[:, :1] + r[None, :], x0[:N, None] + c[None, :],
+              np.tile(e.values(J_dyn.nz[:]), N))
+        # d defect_k / d X_{k+1} = I / h_k: in block k+1, whose previous step h_k is.
+        e.add(self.g_dyn, x0[1:, None] + np.arange(nx)[None, :], e.values(1.0 / h_prev)[0])
         if s.mid_rows.numel():
             J_mid = ca.jacobian(s.mid_rows, z)
-            f_jmid = self._stage(ca.Function("jac_mid", [xs, us, hs, s.p_mid, s.R9_mid, s.obs],
-                                             [J_mid.nz[:]]))
             r, c = (np.array(v) for v in J_mid.sparsity().get_triplet())
-            rows.append((self.g_mid[:, :1] + r[None, :]).ravel())
-            cols.append((self._x_start[:N, None] + c[None, :]).ravel())
-            vals.append(ca.vec(f_jmid.map(N)(Xk, Uk, sym.h, sym.P_mid, sym.R_mid, sym.obs)))
+            e.add(self.g_mid[:, :1] + r[None, :], x0[:N, None] + c[None, :],
+                  np.tile(e.values(J_mid.nz[:]), N))
         const_r, const_c, const_v = self._linear_entries()
         if const_r.size:
-            rows.append(const_r)
-            cols.append(const_c)
-            vals.append(ca.MX(ca.DM(const_v)))
-        row = np.concatenate(rows)
-        col = np.concatenate(cols)
-        # With one interval, a cyclic path's U_0 - U_{N-1} meets U_0 twice: summed.
-        J = _sparse_sum(self.n_g, self.n_w, row, col, ca.vertcat(*vals))
+            plus, minus = e.values(ca.SX(ca.DM([1.0, -1.0])))
+            # With one interval, a cyclic path's U_0 - U_{N-1} meets U_0 twice: summed.
+            e.add(const_r, const_c, np.where(const_v > 0, plus, minus))
+        inputs = self._block_inputs(s, sym, h_prev)
+        entries = e.build([x for x, _ in inputs], [s.obs])
+        J = self._assemble("jac", self.n_g, entries, [a for _, a in inputs], [sym.obs])
         return ca.Function("nlp_jac_g", [sym.w, sym.p], [g_all, J],
                            ["x", "p"], ["g", "jac_g_x"])
 
