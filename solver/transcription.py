@@ -26,8 +26,11 @@ cyclic heading), so one built solver serves every request with the same sample c
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import partial
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -48,6 +51,7 @@ from solver.problem import (
 )
 
 INF = float("inf")
+T = TypeVar("T")
 
 # The tracking tolerance at each interval's midpoint, as a multiple of the samples' own.
 BETWEEN_SAMPLES_TOLERANCE_FACTOR = 2.0
@@ -174,22 +178,31 @@ class _BlockEntries:
     loc: np.ndarray
 
 
-class _EntryList:
-    """Collects a derivative's candidate values and its entries (see :class:`_BlockEntries`)."""
+class _Values:
+    """Candidate values of a derivative's entries: SX columns, indexed in the order added."""
 
     def __init__(self) -> None:
-        self._vals: list[ca.SX] = []
-        self._n_vals = 0
+        self._parts: list[ca.SX] = []
+        self._n = 0
+
+    def add(self, v: ca.SX) -> np.ndarray:
+        """Adds the entries of the SX column ``v``; their indices."""
+        first = self._n
+        self._parts.append(v)
+        self._n += int(v.numel())
+        return np.arange(first, self._n)
+
+    def sx(self) -> ca.SX:
+        return ca.vertcat(*self._parts)
+
+
+class _EntryList:
+    """Collects a derivative's entries (see :class:`_BlockEntries`)."""
+
+    def __init__(self) -> None:
         self._rows: list[np.ndarray] = []
         self._cols: list[np.ndarray] = []
         self._loc: list[np.ndarray] = []
-
-    def values(self, v: ca.SX) -> np.ndarray:
-        """Adds the entries of the SX column ``v`` as candidate values; their indices."""
-        first = self._n_vals
-        self._vals.append(v)
-        self._n_vals += int(v.numel())
-        return np.arange(first, self._n_vals)
 
     def add(self, rows: np.ndarray, cols: np.ndarray, loc: np.ndarray | int) -> None:
         """Entries at (rows, cols), ravelled alike, with the values ``loc``: one index for
@@ -200,10 +213,94 @@ class _EntryList:
         self._loc.append(np.full(rows.size, loc) if np.ndim(loc) == 0
                          else np.asarray(loc).ravel())
 
-    def build(self, inputs: list[ca.SX], shared: list[ca.SX]) -> _BlockEntries:
-        return _BlockEntries(inputs, shared, ca.vertcat(*self._vals),
-                             np.concatenate(self._rows), np.concatenate(self._cols),
-                             np.concatenate(self._loc))
+    def build(self, vals: ca.SX, inputs: list[ca.SX], shared: list[ca.SX]) -> _BlockEntries:
+        return _BlockEntries(inputs, shared, vals, np.concatenate(self._rows),
+                             np.concatenate(self._cols), np.concatenate(self._loc))
+
+
+@dataclass(frozen=True)
+class _Local:
+    """Entries of one kind in a stage block: rows from the first row of their kind in the
+    block, columns from the block's first, and their values' indices."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    loc: np.ndarray
+
+    @staticmethod
+    def of(m: ca.SX, values: _Values) -> _Local:
+        """The nonzeros of the SX matrix ``m``, added to ``values``."""
+        r, c = (np.array(v, dtype=np.int64) for v in m.sparsity().get_triplet())
+        return _Local(r, c, values.add(m.nz[:]))
+
+
+@dataclass(frozen=True)
+class _HessianStage:
+    """The Hessian's stage-level part (any sample count): candidate values, the symbols they
+    read besides the stage's, and the entries of a stage block, the last node's and the
+    jerk term's values (c of the previous and next pair, and their negatives)."""
+
+    vals: ca.SX
+    sigma: ca.SX
+    lam_tr: ca.SX
+    lam_dyn: ca.SX
+    lam_mid: ca.SX
+    h_prev: ca.SX
+    h_next: ca.SX
+    jerk_wt: ca.SX
+    stage: _Local
+    last: _Local
+    jerk: tuple[int, int, int, int]
+
+
+@dataclass(frozen=True)
+class _JacobianStage:
+    """The Jacobian's stage-level part (any sample count): candidate values, the step before
+    a block (``h_prev``), the entries of the node rows, defects and midpoint rows in their
+    stage, the index of 1 / h_prev and those of the constants +1 and -1."""
+
+    vals: ca.SX
+    h_prev: ca.SX
+    node: _Local | None
+    dyn: _Local
+    mid: _Local | None
+    inv_h: int
+    plus: int
+    minus: int
+
+
+class _StageCache:
+    """What a transcription builds whatever its sample count (the stage symbols, their
+    derivatives, the stage functions), kept per structure less N and robot, so that a new
+    sample count of a known structure only lays out its indices (the SX work: 0.3 s with
+    collision rows)."""
+
+    SIZE = 16  # structures kept (least recently used dropped)
+    _entries: OrderedDict[tuple[object, ...], _StageCache] = OrderedDict()
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot  # held, so that its id is not reused while this lives
+        self.items: dict[tuple[object, ...], object] = {}
+
+    @classmethod
+    def of(cls, key: StructureKey, robot: RobotModel) -> _StageCache:
+        k = (replace(key, n_intervals=0), id(robot))
+        hit = cls._entries.get(k)
+        if hit is None:
+            hit = cls._entries[k] = cls(robot)
+            while len(cls._entries) > cls.SIZE:
+                cls._entries.popitem(last=False)
+        cls._entries.move_to_end(k)
+        return hit
+
+    @classmethod
+    def clear(cls) -> None:
+        cls._entries.clear()
+
+    def get(self, k: tuple[object, ...], make: Callable[[], T]) -> T:
+        if k not in self.items:
+            self.items[k] = make()
+        return self.items[k]  # type: ignore[return-value]
 
 
 def _mapped(f: ca.Function, n: int, n_shared: int = 0) -> ca.Function:
@@ -323,7 +420,8 @@ class Transcription:
         self.key = key
         self.clearance = ClearanceModel(robot, key.clearance)
         self._layout(robot.model.nq, key.n_intervals)
-        st = self._stage_symbols(robot)
+        self._cache = _StageCache.of(key, robot)
+        st = self._cache.get(("symbols",), lambda: self._stage_symbols(robot))
         sym = self._nlp_symbols()
         cost = self._cost(st, sym)
         g_all = self._constraints(st, sym)
@@ -362,17 +460,19 @@ class Transcription:
         return out
 
     def _mapped_call(self, name: str, inputs: list[tuple[ca.SX, ca.MX]],
-                     shared: list[tuple[ca.SX, ca.MX]], out: ca.SX, n: int,
-                     compile_: bool = True) -> ca.MX:
-        """``out`` of one stage over n stages (n columns), each SX input of ``inputs`` fed by
-        its MX argument's columns in turn, each of ``shared`` by its argument once.
+                     shared: list[tuple[ca.SX, ca.MX]], out: Callable[[], ca.SX], n: int,
+                     compile_: bool = True, signature: bytes = b"") -> ca.MX:
+        """``out()`` of one stage over n stages (n columns), each SX input of ``inputs`` fed
+        by its MX argument's columns in turn, each of ``shared`` by its argument once.
 
-        Empty inputs (no clearance parameters, no midpoint rows) are left out: an empty
-        argument cost a mapped call 15 ms at 12000 samples.
+        The SX function is kept in the stage cache by ``name`` and ``signature`` (what tells
+        functions of one name apart). Empty inputs (no clearance parameters, no midpoint
+        rows) are left out: an empty argument cost a mapped call 15 ms at 12000 samples.
         """
         inputs = [(x, a) for x, a in inputs if x.numel()]
         shared = [(x, a) for x, a in shared if x.numel()]
-        f = ca.Function(name, [x for x, _ in inputs + shared], [out])
+        f = self._cache.get(("function", name, signature), lambda: ca.Function(
+            name, [x for x, _ in inputs + shared], [out()]))
         if compile_:
             f = self._stage(f)
         if n > 1:
@@ -497,10 +597,11 @@ class Transcription:
         node = self._mapped_call(
             "node_cost", [(st.xs, sym.Xs), *refs, (st.qref, sym.Q_ref),
                           (st.node_wt, sym.node_wt)],
-            [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)], st.node_cost, N + 1,
+            [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)], lambda: st.node_cost, N + 1,
             compile_=False)  # the cost's gradient is CasADi's: no compiled stage
         ctrl = self._mapped_call("ctrl_cost", [(st.us, sym.Us), (st.hs, sym.h)],
-                                 [(st.wts, sym.wts)], st.ctrl_cost, N, compile_=False)
+                                 [(st.wts, sym.wts)], lambda: st.ctrl_cost, N,
+                                 compile_=False)
         cost = ca.sum2(node) + ca.sum2(ctrl)
         pairs = self._jerk_pairs()
         if pairs.size:
@@ -535,11 +636,12 @@ class Transcription:
         self.g_ori = np.zeros(N + 1, dtype=int) - 1
         self.g_clr = np.zeros((N + 1, 0), dtype=int)
         n_node = sum(int(t.numel()) for t in st.track)
-        self._g_node0 = rows
+        self._g_node0, self._n_node = rows, n_node
         if n_node:
             refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
             g.append(ca.vec(self._mapped_call("node_g", [(st.xs, Xs), *refs],
-                                              [(st.obs, sym.obs)], ca.vertcat(*st.track),
+                                              [(st.obs, sym.obs)],
+                                              lambda: ca.vertcat(*st.track),
                                               N + 1)))
             base = rows + np.arange(N + 1)[:, None] * n_node
             n_tr = (4 if self.has_ori else 3) if self.exact else 0
@@ -553,10 +655,9 @@ class Transcription:
         # Defects divided by the step length (rates, not increments): with fine time grids the
         # raw increments couple accelerations to positions by h^2 / 2 only, and Ipopt's
         # steps degenerate (650 samples over 14 s took 500+ iterations before this).
-        defect = self._stage(ca.Function(
-            "defect", [st.xs, st.us, st.hs, x_next_s],
-            [(x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs])).map(N)
-        g.append(ca.vec(defect(Xs[:, :N], Us, sym.h, Xs[:, 1:])))
+        g.append(ca.vec(self._mapped_call(
+            "defect", [(st.xs, Xs[:, :N]), (st.us, Us), (st.hs, sym.h), (x_next_s, Xs[:, 1:])],
+            [], lambda: (x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs, N)))
         self.g_dyn = rows + np.arange(N)[:, None] * nx + np.arange(nx)[None, :]
         rows += nx * N
         n_mid = int(st.mid_rows.numel())
@@ -569,7 +670,7 @@ class Transcription:
                     + ([(st.R9_mid, sym.R_mid)] if self.has_ori else [])) if self.between else []
             g.append(ca.vec(self._mapped_call(
                 "mid_g", [(st.xs, Xs[:, :N]), (st.us, Us), (st.hs, sym.h), *refs],
-                [(st.obs, sym.obs)], st.mid_rows, N)))
+                [(st.obs, sym.obs)], lambda: st.mid_rows, N)))
             self.g_mid = rows + np.arange(N)[:, None] * n_mid + np.arange(n_mid)[None, :]
             if self.between:
                 self.g_mid_pos = self.g_mid[:, :3]
@@ -651,39 +752,47 @@ class Transcription:
         pattern to sort (at 12000 samples with collision rows, the permutation and the sort
         took 0.8 s of a 1.7 s build).
         """
-        N = self.N
+        N, stride = self.N, self.nx + self.nu
         key = e.cols.astype(np.int64) * n_rows + e.rows
         order = np.argsort(key, kind="stable")
         key, loc = key[order], e.loc[order]
-        new = np.ones(key.size, dtype=bool)
-        new[1:] = key[1:] != key[:-1]
-        out = np.cumsum(new) - 1  # each entry's nonzero
-        nz_key = key[new]
-        sp = ca.Sparsity(n_rows, self.n_w,
-                         np.searchsorted(nz_key // n_rows, np.arange(self.n_w + 1)).tolist(),
-                         (nz_key % n_rows).tolist())
-        block = e.cols[order] // (self.nx + self.nu)
-        starts = np.searchsorted(block, np.arange(N + 2))
+        starts = np.searchsorted(key, np.arange(N + 2) * stride * n_rows)  # of each block
         counts = np.diff(starts)
         assert counts.all(), "every block has entries (its defect's or its node's)"
-        pos = np.arange(key.size) - starts[block]  # place in its block
-        rel = out - out[starts[block]]  # its nonzero in its block
-        # A block repeats its predecessor when each of its entries matches the one in the same
-        # place there (same value, same nonzero).
-        same_size = np.concatenate([[False], counts[1:] == counts[:-1]])
-        prev = np.minimum(starts[np.maximum(block - 1, 0)] + pos, key.size - 1)
-        same = same_size[block] & (loc == loc[prev]) & (rel == rel[prev])
-        first = np.flatnonzero(~np.logical_and.reduceat(same, starts[:-1]))
+        new = key[1:] != key[:-1]
+        rel: np.ndarray | None = None  # each entry's nonzero in its block, if not its place
+        nz_key = key
+        if not new.all():  # positions met twice (one interval, cyclic): summed
+            first_of = np.concatenate([[True], new])
+            out = np.cumsum(first_of) - 1
+            nz_key = key[first_of]
+            rel = out - np.repeat(out[starts[:-1]], counts)
+        col, row = np.divmod(nz_key, n_rows)
+        sp = ca.Sparsity(n_rows, self.n_w, np.searchsorted(col, np.arange(self.n_w + 1)).tolist(),
+                         row.tolist())
+        # Runs of blocks: of one size, each matching the one before place by place (same
+        # value, same nonzero); sizes compared first, then the entries, a row per block.
+        first: list[int] = []
+        size_change = [0, *(np.flatnonzero(counts[1:] != counts[:-1]) + 1).tolist(), N + 1]
+        for g0, g1 in zip(size_change[:-1], size_change[1:], strict=True):
+            span = slice(starts[g0], starts[g1])
+            blocks = loc[span].reshape(g1 - g0, counts[g0])
+            differ = (blocks[1:] != blocks[:-1]).any(axis=1)
+            if rel is not None:
+                nz = rel[span].reshape(g1 - g0, counts[g0])
+                differ |= (nz[1:] != nz[:-1]).any(axis=1)
+            first += [g0, *(g0 + 1 + np.flatnonzero(differ)).tolist()]
         parts: list[ca.MX] = []
-        ends = [*first[1:].tolist(), N + 1]
-        for i, (b0, b1) in enumerate(zip(first.tolist(), ends, strict=True)):
+        for i, (b0, b1) in enumerate(zip(first, [*first[1:], N + 1], strict=True)):
             e0, e1 = starts[b0], starts[b0 + 1]
-            values = _block_values(e.vals, loc[e0:e1], rel[e0:e1])
+            block_loc = loc[e0:e1]
+            block_nz = np.arange(e1 - e0) if rel is None else rel[e0:e1]
             cols = slice(b0, b1) if b1 - b0 > 1 else b0
-            v = self._mapped_call(f"{name}_{i}",
-                                  [(x, a[:, cols]) for x, a in zip(e.inputs, args, strict=True)],
-                                  list(zip(e.shared, shared, strict=True)), values, b1 - b0,
-                                  compile_=b1 - b0 > 1)
+            v = self._mapped_call(
+                f"{name}_{i}", [(x, a[:, cols]) for x, a in zip(e.inputs, args, strict=True)],
+                list(zip(e.shared, shared, strict=True)),
+                partial(_block_values, e.vals, block_loc, block_nz), b1 - b0,
+                compile_=b1 - b0 > 1, signature=block_loc.tobytes() + block_nz.tobytes())
             parts.append(ca.sparsity_cast(v, ca.Sparsity.dense(v.numel(), 1)))
         return ca.sparsity_cast(ca.vertcat(*parts), sp)
 
@@ -700,7 +809,38 @@ class Transcription:
         return Lt, Ld, Lm
 
     def _hessian(self, s: _StageSymbols, sym: _NLPSymbols) -> ca.Function:
-        """The Lagrangian's Hessian, of the clearance rows only their soft minima's curvature.
+        """The Lagrangian's Hessian: the stage blocks', the last node's and the jerk term's
+        entries (see ``_hessian_stage``, ``_jerk_entries``)."""
+        nx, N = self.nx, self.N
+        hs_ = self._cache.get(("hessian",), lambda: self._hessian_stage(s))
+        e = _EntryList()
+        # First the jerk term's entries, then the blocks': where they meet (the accelerations'
+        # diagonal) the sum is the blocks' value plus the jerk's, as CasADi's sum of the two
+        # matrices was, to the last bit.
+        self._jerk_entries(e, hs_.jerk)
+        x0 = self._x_start
+        st = hs_.stage
+        e.add(x0[:N, None] + st.rows[None, :], x0[:N, None] + st.cols[None, :],
+              np.tile(st.loc, N))
+        e.add(x0[N] + hs_.last.rows, x0[N] + hs_.last.cols, hs_.last.loc)
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", self.n_g)
+        n_node, n_mid = int(hs_.lam_tr.numel()), int(hs_.lam_mid.numel())
+        Lt, Ld, Lm = self._lambda_blocks(lam_g, n_node, n_mid)
+        inputs = [*self._block_inputs(s, sym, hs_.h_prev, hs_.h_next), (s.qref, sym.Q_ref),
+                  (s.node_wt, sym.node_wt), (hs_.lam_tr, Lt),
+                  (hs_.lam_dyn, ca.horzcat(Ld, ca.MX.zeros(nx, 1))),
+                  (hs_.lam_mid, ca.horzcat(Lm, ca.MX.zeros(n_mid, 1)))]
+        entries = e.build(hs_.vals, [x for x, _ in inputs],
+                          [s.wts, s.ori_scale, s.obs, hs_.sigma, hs_.jerk_wt])
+        H = self._assemble("hess", self.n_w, entries, [a for _, a in inputs],
+                           [sym.wts, sym.ori_scale, sym.obs, lam_f, sym.jerk_wt])
+        return ca.Function("nlp_hess_l", [sym.w, sym.p, lam_f, lam_g], [H],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+    def _hessian_stage(self, s: _StageSymbols) -> _HessianStage:
+        """The Hessian's stage blocks, of the clearance rows only their soft minima's
+        curvature.
 
         The rows' own second derivatives through the forward kinematics of every sphere cost
         40x the rest of the Hessian (ellipse, 100 samples: 1.15 s against 0.03 s over 38
@@ -709,7 +849,7 @@ class Transcription:
         evaluation and cut the iterations where rows bind (task06 of bench/collision.py: 118
         -> 36). The tracking rows keep their curvature.
         """
-        nx, N = self.nx, self.N
+        nx = self.nx
         xs, us, hs = s.xs, s.us, s.hs
         z = ca.vertcat(xs, us)
         node = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
@@ -737,50 +877,33 @@ class Transcription:
             c = self.clearance
             H_stage += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], z)
             H_last += c.softmin_curvature(xs, s.obs, lam_tr[n_curved:], xs)
-        H_stage, H_last = ca.triu(H_stage), ca.triu(H_last)
-
         h_prev, h_next = ca.SX.sym("h_prev"), ca.SX.sym("h_next")
         jerk_wt = ca.SX.sym("jerk_wt")
-        e = _EntryList()
-        # First the jerk term's entries, then the blocks': where they meet (the accelerations'
-        # diagonal) the sum is the blocks' value plus the jerk's, as CasADi's sum of the two
-        # matrices was, to the last bit.
-        self._jerk_entries(e, sigma, jerk_wt, hs, h_prev, h_next)
-        x0 = self._x_start
-        r, c = (np.array(v) for v in H_stage.sparsity().get_triplet())
-        e.add(x0[:N, None] + r[None, :], x0[:N, None] + c[None, :],
-              np.tile(e.values(H_stage.nz[:]), N))
-        r, c = (np.array(v) for v in H_last.sparsity().get_triplet())
-        e.add(x0[N] + r, x0[N] + c, e.values(H_last.nz[:]))
-        lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", self.n_g)
-        Lt, Ld, Lm = self._lambda_blocks(lam_g, n_node, n_mid)
-        inputs = [*self._block_inputs(s, sym, h_prev, h_next), (s.qref, sym.Q_ref),
-                  (s.node_wt, sym.node_wt), (lam_tr, Lt),
-                  (lam_dyn, ca.horzcat(Ld, ca.MX.zeros(nx, 1))),
-                  (lam_mid, ca.horzcat(Lm, ca.MX.zeros(n_mid, 1)))]
-        entries = e.build([x for x, _ in inputs], [s.wts, s.ori_scale, s.obs, sigma, jerk_wt])
-        H = self._assemble("hess", self.n_w, entries, [a for _, a in inputs],
-                           [sym.wts, sym.ori_scale, sym.obs, lam_f, sym.jerk_wt])
-        return ca.Function("nlp_hess_l", [sym.w, sym.p, lam_f, lam_g], [H],
-                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        values = _Values()
+        # The jerk term's c of the pair before the block's interval and of the one after
+        # (see _jerk_entries), then their negatives.
+        c_prev = 2.0 * sigma * jerk_wt * (2.0 / (h_prev + hs))
+        c_next = 2.0 * sigma * jerk_wt * (2.0 / (hs + h_next))
+        jerk = values.add(ca.vertcat(c_prev, c_next, -c_prev, -c_next))
+        stage = _Local.of(ca.triu(H_stage), values)
+        last = _Local.of(ca.triu(H_last), values)
+        return _HessianStage(values.sx(), sigma, lam_tr, lam_dyn, lam_mid, h_prev, h_next,
+                             jerk_wt, stage, last, (int(jerk[0]), int(jerk[1]), int(jerk[2]),
+                                                    int(jerk[3])))
 
-    def _jerk_entries(self, e: _EntryList, sigma: ca.SX, jerk_wt: ca.SX, hs: ca.SX,
-                      h_prev: ca.SX, h_next: ca.SX) -> None:
+    def _jerk_entries(self, e: _EntryList, jerk: tuple[int, int, int, int]) -> None:
         """Upper triangle of the jerk term's Hessian: it couples successive intervals, so it
         lies off the stage blocks; it depends on the parameters only (the term is quadratic).
 
         Pair (a, b) adds c to both accelerations' diagonals and -c between them, with
         c = 2 sigma jerk_wt / h_mid (``_jerk_scale``): in block a the c of its interval and the
-        next, in block b that of the previous and its own.
+        next, in block b that of the previous and its own (``jerk``: the indices of c before,
+        c after and their negatives).
         """
         pairs = self._jerk_pairs()
         if not pairs.size:
             return
-        c_prev = 2.0 * sigma * jerk_wt * (2.0 / (h_prev + hs))
-        c_next = 2.0 * sigma * jerk_wt * (2.0 / (hs + h_next))
-        l_prev, l_next, l_off_prev, l_off_next = e.values(
-            ca.vertcat(c_prev, c_next, -c_prev, -c_next))
+        l_prev, l_next, l_off_prev, l_off_next = jerk
         j = np.arange(self.n)[None, :]
         a0 = self._u_start[pairs[:, 0]][:, None] + j
         a1 = self._u_start[pairs[:, 1]][:, None] + j
@@ -795,40 +918,45 @@ class Transcription:
         """The constraints' Jacobian: the stage Jacobians of the node rows, the defects and the
         midpoint rows, the defects' 1 / h in the next state and the linear rows' constants."""
         nx, N = self.nx, self.N
+        js = self._cache.get(("jacobian",), lambda: self._jacobian_stage(s))
+        x0 = self._x_start
+        e = _EntryList()
+        if js.node is not None:
+            first_row = self._g_node0 + np.arange(N + 1)[:, None] * self._n_node
+            e.add(first_row + js.node.rows[None, :], x0[:, None] + js.node.cols[None, :],
+                  np.tile(js.node.loc, N + 1))  # node k's rows: contiguous
+        e.add(self.g_dyn[:, :1] + js.dyn.rows[None, :], x0[:N, None] + js.dyn.cols[None, :],
+              np.tile(js.dyn.loc, N))
+        # d defect_k / d X_{k+1} = I / h_k: in block k+1, whose previous step h_k is.
+        e.add(self.g_dyn, x0[1:, None] + np.arange(nx)[None, :], js.inv_h)
+        if js.mid is not None:
+            e.add(self.g_mid[:, :1] + js.mid.rows[None, :], x0[:N, None] + js.mid.cols[None, :],
+                  np.tile(js.mid.loc, N))
+        const_r, const_c, const_v = self._linear_entries()
+        if const_r.size:
+            # With one interval, a cyclic path's U_0 - U_{N-1} meets U_0 twice: summed.
+            e.add(const_r, const_c, np.where(const_v > 0, js.plus, js.minus))
+        inputs = self._block_inputs(s, sym, js.h_prev)
+        entries = e.build(js.vals, [x for x, _ in inputs], [s.obs])
+        J = self._assemble("jac", self.n_g, entries, [a for _, a in inputs], [sym.obs])
+        return ca.Function("nlp_jac_g", [sym.w, sym.p], [g_all, J],
+                           ["x", "p"], ["g", "jac_g_x"])
+
+    def _jacobian_stage(self, s: _StageSymbols) -> _JacobianStage:
+        """The stage Jacobians of the node rows (in the state), the defects' nonlinear part
+        and the midpoint rows (in the state and control), and the constant entries' values."""
         xs, us, hs = s.xs, s.us, s.hs
         h_prev = ca.SX.sym("h_prev")
         z = ca.vertcat(xs, us)
         node = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
-        defect = -s.step(xs, us, hs) / hs
-        x0 = self._x_start
-        e = _EntryList()
-        if node.numel():
-            J_tr = ca.jacobian(node, xs)
-            r, c = (np.array(v) for v in J_tr.sparsity().get_triplet())
-            first_row = self._g_node0 + np.arange(N + 1)[:, None] * int(node.numel())
-            e.add(first_row + r[None, :], x0[:, None] + c[None, :],
-                  np.tile(e.values(J_tr.nz[:]), N + 1))  # node k's rows: contiguous
-        J_dyn = ca.jacobian(defect, z)
-        r, c = (np.array(v) for v in J_dyn.sparsity().get_triplet())
-        e.add(self.g_dyn[:, :1] + r[None, :], x0[:N, None] + c[None, :],
-              np.tile(e.values(J_dyn.nz[:]), N))
-        # d defect_k / d X_{k+1} = I / h_k: in block k+1, whose previous step h_k is.
-        e.add(self.g_dyn, x0[1:, None] + np.arange(nx)[None, :], e.values(1.0 / h_prev)[0])
-        if s.mid_rows.numel():
-            J_mid = ca.jacobian(s.mid_rows, z)
-            r, c = (np.array(v) for v in J_mid.sparsity().get_triplet())
-            e.add(self.g_mid[:, :1] + r[None, :], x0[:N, None] + c[None, :],
-                  np.tile(e.values(J_mid.nz[:]), N))
-        const_r, const_c, const_v = self._linear_entries()
-        if const_r.size:
-            plus, minus = e.values(ca.SX(ca.DM([1.0, -1.0])))
-            # With one interval, a cyclic path's U_0 - U_{N-1} meets U_0 twice: summed.
-            e.add(const_r, const_c, np.where(const_v > 0, plus, minus))
-        inputs = self._block_inputs(s, sym, h_prev)
-        entries = e.build([x for x, _ in inputs], [s.obs])
-        J = self._assemble("jac", self.n_g, entries, [a for _, a in inputs], [sym.obs])
-        return ca.Function("nlp_jac_g", [sym.w, sym.p], [g_all, J],
-                           ["x", "p"], ["g", "jac_g_x"])
+        values = _Values()
+        j_node = _Local.of(ca.jacobian(node, xs), values) if node.numel() else None
+        j_dyn = _Local.of(ca.jacobian(-s.step(xs, us, hs) / hs, z), values)
+        j_mid = _Local.of(ca.jacobian(s.mid_rows, z), values) if s.mid_rows.numel() else None
+        inv_h = values.add(1.0 / h_prev)
+        plus, minus = values.add(ca.SX(ca.DM([1.0, -1.0])))
+        return _JacobianStage(values.sx(), h_prev, j_node, j_dyn, j_mid, int(inv_h[0]),
+                              int(plus), int(minus))
 
     def _linear_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows, columns and values of the linear constraints' constant Jacobian entries."""
