@@ -13,7 +13,11 @@ cached on disk, and what a build pays for them is loading them, not this assembl
 With ``--ref REV`` the module ``solver/transcription.py`` of that git revision is loaded beside
 the working tree's and both build each case in turn, ``--repeats`` times, in this one process:
 the ratio of their medians is what a loaded machine's absolute times cannot give. Every build is
-dropped (and collected) before the next, so neither reuses the other's sparsity patterns.
+dropped (and collected) before the next, so neither reuses the other's sparsity patterns, and
+each repeat plans a sample count of its own (N, N-1, ...). The working tree's is timed twice:
+``new`` with its stage cache emptied (the first sample count of these modes in a process) and
+``new_cached`` right after a 100-sample build of the same modes (a new sample count of a known
+structure: the long job's fine level after its coarse one, a service worker's next request).
 ``--memory N`` also builds N samples once per variant in a fresh interpreter each and reports its
 peak RSS (``VmHWM``) before and after the build.
 """
@@ -66,8 +70,12 @@ def _reference(rev: str) -> ModuleType:
     return module
 
 
-def _build_s(module: ModuleType, problem: Any) -> tuple[float, int, int]:
-    """One build's wall time (s) and its Jacobian's and Hessian's nonzeros."""
+def _build_s(module: ModuleType, problem: Any, cold: bool = True) -> tuple[float, int, int]:
+    """One build's wall time (s) and its Jacobian's and Hessian's nonzeros; ``cold``: with
+    the module's stage cache (if it has one) emptied first, as for the first structure of
+    its modes in a process."""
+    if cold and hasattr(module, "_StageCache"):
+        module._StageCache.clear()
     key = module.StructureKey.of(problem)
     t0 = time.perf_counter()
     tr = module.Transcription(key, problem.robot)
@@ -125,28 +133,38 @@ def main(argv: list[str] | None = None) -> int:
                            "load_before": os.getloadavg(), "cases": [], "memory": []}
     for module in variants.values():  # warm-up: CasADi's first calls of a process
         _build_s(module, _problem(100, True))
+    # "new": the working tree's, its stage cache emptied first (the first sample count of
+    # these modes in the process); "new_cached": after another sample count of the same modes
+    # (a coarse level, an earlier request), as a new sample count of a known structure is.
+    runs = [(name, module, True) for name, module in variants.items()]
+    runs.append(("new_cached", current, False))
     for coll in args.collision:
         for n in args.samples:
-            problem = _problem(n, coll == "on")
-            times: dict[str, list[float]] = {v: [] for v in variants}
+            times: dict[str, list[float]] = {name: [] for name, _, _ in runs}
             nnz: dict[str, tuple[int, int]] = {}
-            for _ in range(args.repeats):
-                for name, module in variants.items():
-                    elapsed, nnz_j, nnz_h = _build_s(module, problem)
+            for r in range(args.repeats):
+                # A sample count of its own per repeat: nothing of the previous one is reused.
+                problem = _problem(n - r, coll == "on")
+                for name, module, cold in runs:
+                    if not cold:  # another sample count of these modes first
+                        _build_s(module, _problem(100, coll == "on"), cold=True)
+                    elapsed, nnz_j, nnz_h = _build_s(module, problem, cold)
                     times[name].append(elapsed)
                     nnz[name] = (nnz_j, nnz_h)
             row: dict[str, Any] = {"samples": n, "collision": coll == "on",
                                    "jac_nnz": nnz["new"][0], "hess_nnz": nnz["new"][1]}
-            for name in variants:
+            for name in times:
                 row[f"{name}_s"] = times[name]
                 row[f"{name}_median_s"] = statistics.median(times[name])
             if "ref" in variants:
                 row["ratio"] = row["new_median_s"] / row["ref_median_s"]
+                row["ratio_cached"] = row["new_cached_median_s"] / row["ref_median_s"]
                 row["same_nnz"] = nnz["ref"] == nnz["new"]
             out["cases"].append(row)
             print(f"{n:>6} collision={coll:<3} " + "  ".join(
-                f"{name} {row[f'{name}_median_s']:.3f} s" for name in variants)
-                + (f"  ratio {row['ratio']:.2f}" if "ratio" in row else ""), flush=True)
+                f"{name} {row[f'{name}_median_s']:.3f} s" for name in times)
+                + (f"  ratios {row['ratio']:.2f} / {row['ratio_cached']:.2f}"
+                   if "ratio" in row else ""), flush=True)
     for n in args.memory:
         for coll in args.collision:
             for name in variants:
