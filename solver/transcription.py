@@ -13,10 +13,14 @@ first state reproduces every returned state (to the equality tolerance of the so
   heading ``phi + omega h / 2``. The nonholonomic constraint holds by construction.
 
 The Hessian of the Lagrangian is block diagonal over the stages and the constraint Jacobian
-block banded; both are assembled from per-stage SX derivatives (``_stage_derivatives``), which
-build in 0.03-0.4 s at any N and evaluate as fast as an expanded SX graph (CasADi's own
-derivatives of the whole NLP took 0.6 s to build at N = 100, and above 600 intervals, where the
-graph had to stay MX, evaluated 3-10x slower).
+block banded; both are assembled from per-stage SX derivatives (``_stage_derivatives``) mapped
+over the stages, whose outputs are the matrices' nonzeros in CasADi's own order, and evaluate as
+fast as an expanded SX graph (CasADi's own derivatives of the whole NLP took 0.6 s to build at
+N = 100, and above 600 intervals, where the graph had to stay MX, evaluated 3-10x slower). What
+does not depend on N (the stage symbols, their derivatives, the stage functions) is built once
+per structure in a process (``_StageCache``): a new sample count lays out indices and maps
+(bench/builds.py: 12000 samples with collision rows 0.9 s on a loaded machine, 100 samples
+0.013 s).
 
 Everything that varies between requests of one structure is a parameter (step lengths,
 reference poses, weights) or a bound (limits, tolerances, a fixed start, the winding number of a

@@ -26,6 +26,7 @@ from solver.transcription import (
     Transcription,
     _singularity_penalty,
 )
+from solver.transcription import _StageCache as StageCache
 
 
 def _problem(n_intervals: int, cyclic: bool, orientation: str, tracking: str,
@@ -82,6 +83,36 @@ def test_block_hessian_and_jacobian_equal_casadis_own_derivatives(
         assert float(ca.norm_inf(ca.densify(J_block - J_auto))) <= 1e-12 * (
             1.0 + float(ca.norm_inf(J_auto)))
         assert float(ca.norm_inf(g_block - g_auto)) <= 1e-12
+
+
+def _derivatives(tr: Transcription, problem: PlanningProblem) -> list[np.ndarray]:
+    """The Jacobian's and the Hessian's nonzeros at one random point and multipliers."""
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal(tr.n_w)
+    par = tr.parameters(problem, rng.standard_normal((problem.n_intervals + 1, 6)))
+    lam_g = rng.standard_normal(tr.n_g)
+    _, J = tr.solver.get_function("nlp_jac_g")(x, par)
+    H = tr.solver.get_function("nlp_hess_l")(x, par, 0.7, lam_g)
+    return [np.array(ca.DM(J).nonzeros()), np.array(ca.DM(H).nonzeros())]
+
+
+def test_a_sample_count_built_from_the_stage_cache_has_the_cold_builds_derivatives() -> None:
+    # The second sample count of a structure reuses the first one's stage functions and
+    # runs of equal blocks: to the last bit what a build with nothing cached gives.
+    def problem(n: int) -> PlanningProblem:
+        return _problem(n, True, "full", "exact", seed=3, between_samples=True,
+                        weights=Weights(jerk=0.7), environment=Environment(obstacles=(
+                            Obstacle(ObstacleShape.CYLINDER, (1.2, -0.4, 0.0), radius_m=0.3,
+                                     height_m=1.0),)))
+    StageCache.clear()
+    first = problem(4)
+    Transcription(StructureKey.of(first), first.robot)
+    later = problem(9)
+    cached = Transcription(StructureKey.of(later), later.robot)
+    StageCache.clear()
+    cold = Transcription(StructureKey.of(later), later.robot)
+    for a, b in zip(_derivatives(cached, later), _derivatives(cold, later), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_a_two_sample_cyclic_request_plans_without_raising() -> None:
