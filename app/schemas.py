@@ -94,9 +94,10 @@ class TrackingIn(_Strict):
         None, description="exact mode, between samples: 'on' holds twice the tolerances at "
         "each interval's midpoint too, against the request's own interpolant (linear "
         "positions, slerp orientations), except next to corners the tool cannot round (the "
-        "plan names them); 'auto' (default) plans the samples first and, if the plan strays "
-        "beyond twice the tolerances between them, plans again holding the midpoints, keeping "
-        "the first plan if that fails; 'off' the samples only. true / false mean on / off")
+        "plan names them); 'auto' plans the samples first and, if the plan strays beyond twice "
+        "the tolerances between them away from such corners, plans again holding the "
+        "midpoints, keeping the first plan if that fails or passes closer to a singularity; "
+        "'off' (default) the samples only. true / false mean on / off")
 
 
 class LimitsIn(_Strict):

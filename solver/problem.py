@@ -123,10 +123,13 @@ class Tracking:
     mode: TrackingMode = TrackingMode.EXACT
     position_tolerance_m: float = 1.0e-3
     orientation_tolerance_deg: float = 0.5
-    # Exact mode: between samples too (see BetweenSamples). Auto by default: most plans hold
-    # the interpolant between samples without the midpoints' rows (the seed ellipse and
-    # infinity within 1.5 mm at 1 mm), and those rows make every iteration dearer.
-    between_samples: BetweenSamples = BetweenSamples.AUTO
+    # Exact mode: between samples too (see BetweenSamples). Off by default, measured (bench/
+    # ROBUSTNESS.md): with auto, 29 of 183 robustness plans strayed beyond twice the tolerance
+    # away from corners; 8 were planned again (2 then within it everywhere, the others still
+    # beyond it beside corners or between midpoints), 19 not within 150 iterations, and the
+    # suite took 1154 s of plan time instead of 752; the seed triangle's second plan passes
+    # the wrist singularity.
+    between_samples: BetweenSamples = BetweenSamples.OFF
 
     def __post_init__(self) -> None:
         # True / False (the library's and the service's earlier boolean) mean on / off.

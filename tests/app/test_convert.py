@@ -111,7 +111,7 @@ def test_the_whole_answer_parses_to_what_the_standard_library_writes(planned):
     assert json.loads(dumps(body)) == expected
 
 
-@pytest.mark.parametrize("given,expected", [(None, "auto"), ("auto", "auto"), ("on", "on"),
+@pytest.mark.parametrize("given,expected", [(None, "off"), ("auto", "auto"), ("on", "on"),
                                             ("off", "off"), (True, "on"), (False, "off")])
 def test_between_samples_reads_off_auto_on_and_the_earlier_booleans(given, expected):
     from solver.problem import BetweenSamples
@@ -136,7 +136,8 @@ def test_a_plan_held_between_samples_warm_starts_the_next_request_through_plan_j
         req = PlanRequest.model_validate(
             {"trajectory": {"times": t.tolist(), "positions": (p + [0, 0, dz_m]).tolist(),
                             "orientations": o.tolist()},
-             "cyclic": True, "weights": {"singularity": 0.0}})
+             "cyclic": True, "weights": {"singularity": 0.0},
+             "tracking": {"between_samples": "auto"}})
         return request_to_problem(req, max_samples=20000, max_solve_time_s=120)
 
     first = plan_job(problem_at(0.0), plan_id="a" * 32, max_warm_start_bytes=2**30)

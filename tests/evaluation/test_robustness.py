@@ -327,7 +327,8 @@ def test_a_real_planners_note_is_read_as_what_auto_did() -> None:
     from solver.trajectories import SEED_TRAJECTORIES
 
     t, p, o = SEED_TRAJECTORIES["triangle"]()
-    r = Planner().plan(PlanningProblem(t, p, o, cyclic=True))
+    r = Planner().plan(PlanningProblem(t, p, o, cyclic=True,
+                                       tracking=Tracking(between_samples="auto")))
     row = {**_fidelity_row("tri", 7.6, True, 0.5, False), "message": r.message}
     assert summarise_fidelity([row])["between_second_plan"]["refused_singularity"] == ["tri"]
 

@@ -172,7 +172,8 @@ def test_a_plan_straying_only_beside_corners_is_not_planned_again(planner: Plann
                          np.stack([1 - side, 1 + 0 * side], 1), np.stack([0 * side, 1 - side], 1)])
     xy = np.vstack([xy, xy[:1]])
     p = np.column_stack([0.6 + 0.4 * xy[:, 0], 0.3 + 0.4 * xy[:, 1], np.full(len(xy), 0.9)])
-    problem = PlanningProblem(np.arange(len(p)) * 0.25, p, cyclic=True)
+    problem = PlanningProblem(np.arange(len(p)) * 0.25, p, cyclic=True,
+                              tracking=Tracking(between_samples="auto"))
     corners = sharp_corners(problem)
     assert corners.samples.size >= 4
     r = planner.plan(problem)
@@ -182,3 +183,12 @@ def test_a_plan_straying_only_beside_corners_is_not_planned_again(planner: Plann
     beside = corners.interval_mask(problem.n_intervals)
     assert pos[~beside].max() <= 2e-3 < pos[beside].max()
     assert "reference_corner" in [d.kind for d in r.diagnostics]
+
+
+def test_off_by_default_a_straying_plan_is_not_planned_again(planner: Planner) -> None:
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+    r = planner.plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0)))
+    assert r.success
+    assert Strategy.BETWEEN_SAMPLES not in [a.strategy for a in r.attempts]
+    kinds = [d.kind for d in r.diagnostics]
+    assert "beyond_tolerance_between_samples" in kinds and "reference_corner" in kinds
