@@ -279,7 +279,9 @@ class _StageCache:
     sample count of a known structure only lays out its indices (the SX work: 0.3 s with
     collision rows)."""
 
-    SIZE = 16  # structures kept (least recently used dropped)
+    # Structures kept (least recently used dropped), as many as a Planner keeps NLPs; one
+    # takes 5-7 MiB (measured with collision rows, an obstacle and between-sample rows).
+    SIZE = 16
     _entries: OrderedDict[tuple[object, ...], _StageCache] = OrderedDict()
 
     def __init__(self, robot: RobotModel) -> None:
