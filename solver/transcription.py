@@ -794,11 +794,13 @@ class Transcription:
             block_loc = loc[e0:e1]
             block_nz = np.arange(e1 - e0) if rel is None else rel[e0:e1]
             cols = slice(b0, b1) if b1 - b0 > 1 else b0
+            # Single blocks compiled too: left to CasADi's SX machine, the first and last ones
+            # took a cold ellipse's Jacobian / Hessian evaluations from 36 / 20 to 45 / 28 ms.
             v = self._mapped_call(
                 f"{name}_{i}", [(x, a[:, cols]) for x, a in zip(e.inputs, args, strict=True)],
                 list(zip(e.shared, shared, strict=True)),
                 partial(_block_values, e.vals, block_loc, block_nz), b1 - b0,
-                compile_=b1 - b0 > 1, signature=block_loc.tobytes() + block_nz.tobytes())
+                signature=block_loc.tobytes() + block_nz.tobytes())
             parts.append(ca.sparsity_cast(v, ca.Sparsity.dense(v.numel(), 1)))
         return ca.sparsity_cast(ca.vertcat(*parts), sp)
 
