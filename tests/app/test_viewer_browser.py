@@ -199,6 +199,11 @@ def test_service_viewer_opens_plan_and_request_from_the_file_picker(driver, view
     driver.get_log("browser")
     driver.get(viewer_service + "/viewer")
     picker = _wait(driver, 30, "the file picker", lambda: driver.find_element("id", "file"))
+    # A clean-clone CI run once timed out below with the picker untouched and no console
+    # error (cause not found; alone it passes): this rules out picking before the page's
+    # script listens.
+    _wait(driver, 30, "the picker's handler", lambda: driver.execute_script(
+        "return document.body.dataset.picker === 'ready'"))
     picker.send_keys(f"{Path(planned['plan_path'])}\n{Path(planned['request_path'])}")
     _wait(driver, 60, "the picked plan", lambda: driver.execute_script(
         "return window.mmplanViewer && window.mmplanViewer.ready"))

@@ -820,6 +820,7 @@ async function open(plan, request) {
 function servicePage() {
   const input = $('file');
   input.addEventListener('change', () => loadFiles(input.files));
+  document.body.dataset.picker = 'ready'; // for tests: files picked from now on are read
   const zone = document.body;
   zone.addEventListener('dragover', (e) => { e.preventDefault(); document.body.classList.add('drag'); });
   zone.addEventListener('dragleave', () => document.body.classList.remove('drag'));
