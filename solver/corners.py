@@ -43,25 +43,25 @@ class Corners:
     need_m_s2: np.ndarray  # the tool acceleration each takes within the tolerance (m/s^2)
     cap_m_s2: float  # the rough bound on the tool's acceleration it is compared with
 
+    def _sides(self, n_intervals: int) -> tuple[np.ndarray, np.ndarray]:
+        """Each corner's intervals before and after it: a corner is a sample 1 .. N-1, or a
+        closed path's first, whose interval before is its last."""
+        k = self.samples
+        return (k - 1) % n_intervals, k
+
     def strayed(self, ratio_by_interval: np.ndarray, factor: float) -> Corners:
         """The corners beside which (either interval) ``ratio_by_interval`` (N,), a plan's
         error between samples over the tolerance, exceeds ``factor``."""
-        n = ratio_by_interval.size
-        k = self.samples
-        after = ratio_by_interval[np.minimum(k, n - 1)]
-        before = ratio_by_interval[(k - 1) % n]  # a closed path's corner at 0: its last one
-        keep = np.maximum(after, before) > factor
-        return Corners(k[keep], self.t_s[keep], self.need_m_s2[keep], self.cap_m_s2)
+        before, after = self._sides(ratio_by_interval.size)
+        keep = np.maximum(ratio_by_interval[before], ratio_by_interval[after]) > factor
+        return Corners(self.samples[keep], self.t_s[keep], self.need_m_s2[keep], self.cap_m_s2)
 
     def interval_mask(self, n_intervals: int) -> np.ndarray:
         """(N,) True on the intervals either side of a corner (a closed path's first sample's
         are its first and last)."""
         mask = np.zeros(n_intervals, dtype=bool)
-        k = self.samples
-        mask[k[k < n_intervals]] = True
-        mask[(k[k > 0] - 1)] = True
-        if k.size and k[0] == 0 and n_intervals:  # only a closed path has a corner at 0
-            mask[-1] = True
+        for side in self._sides(n_intervals):
+            mask[side] = True
         return mask
 
 
