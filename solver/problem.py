@@ -45,8 +45,9 @@ class BetweenSamples(str, Enum):
     next to a corner the tool cannot round (:mod:`solver.corners`) the samples alone hold."""
 
     OFF = "off"  # the samples only
-    # The samples first; a plan that strays beyond twice the tolerance between them is planned
-    # again from itself holding the midpoints too, and kept if that fails.
+    # The samples first; a plan that strays beyond twice the tolerance between them, away
+    # from such corners, is planned again from itself holding the midpoints too; the first
+    # plan stays if that fails or passes closer to a singularity.
     AUTO = "auto"
     ON = "on"  # the midpoints too, from the start
 
