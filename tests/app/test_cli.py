@@ -34,11 +34,16 @@ def request_file(tmp_path) -> Path:
 
 
 class StubService:
-    """A tiny HTTP server answering POST /plan from a script of (status, headers, body, delay)."""
+    """A tiny HTTP server answering POST /plan from a script of (status, headers, body, delay).
+
+    Leaving the ``with`` block wakes a delayed answer, which then writes nothing, and waits for
+    every request thread: a thread that outlived its test once wrote to a client that had given
+    up and printed a BrokenPipeError traceback into a later test's stderr."""
 
     def __init__(self, answers: list[tuple[int, dict, object, float]]) -> None:
         self.answers = answers
         self.posts = 0
+        self.closing = threading.Event()
         stub = self
 
         class Handler(BaseHTTPRequestHandler):
@@ -47,7 +52,8 @@ class StubService:
                 status, headers, body, delay_s = stub.answers[min(stub.posts,
                                                                   len(stub.answers) - 1)]
                 stub.posts += 1
-                time.sleep(delay_s)
+                if stub.closing.wait(delay_s):
+                    return  # the test is over; its client gave up on this answer
                 data = body.encode() if isinstance(body, str) else json.dumps(body).encode()
                 self.send_response(status)
                 for key, value in headers.items():
@@ -60,6 +66,7 @@ class StubService:
                 pass
 
         self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.server.daemon_threads = False  # server_close() joins the request threads
         self.url = f"http://127.0.0.1:{self.server.server_address[1]}"
         self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
 
@@ -68,6 +75,7 @@ class StubService:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self.closing.set()
         self.server.shutdown()
         self.server.server_close()
 
