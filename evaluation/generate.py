@@ -868,6 +868,11 @@ def start_clear(robot: str, base_pose_world: np.ndarray, q_rad: np.ndarray) -> b
         for v in res.violations)
 
 
+# The fixed starts' IK seeds besides the nominal posture: the planner's own seeds when the
+# suite was drawn, kept here so that the tasks stay the same when the planner's seeds change.
+_START_IK_SEEDS_RAD = ((1.5, -1.6, 0.3, 0.3, 0.3, 0.0), (1.5, -1.6, 0.3, 0.3, -0.3, 0.0))
+
+
 def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.ndarray,
                  mode: OrientationMode, tangent_rad: float, tries: int = 40
                  ) -> tuple[FixedStart | None, dict]:
@@ -878,7 +883,7 @@ def _fixed_start(rng: np.random.Generator, robot: str, p0: np.ndarray, R0: np.nd
     (``tangent_rad``), so the base must turn or manoeuvre while the arm holds the tool."""
     across = bool(rng.random() < FIXED_START_ACROSS)
     model, data, fid, spec = pin_model(robot)
-    seeds = [np.array(spec.q_nominal_rad)] + [np.array(s) for s in spec.ik_seeds_rad]
+    seeds = [np.array(spec.q_nominal_rad)] + [np.array(s) for s in _START_IK_SEEDS_RAD]
     q_nom = np.array(spec.q_nominal_rad)
     pin.framesForwardKinematics(model, data, q_nom)
     reach_xy = data.oMf[fid].translation[:2].copy()  # where the nominal posture holds the tool

@@ -1023,7 +1023,7 @@ def findings(report: dict) -> list[str]:
         if mm["min_manipulability"] is not None and mm["min_manipulability"] < 1e-3:
             out.append(f"{name}, mmplan: min manipulability {mm['min_manipulability']:.1e}: "
                        "the top of the seed's path (z 1.8 m) needs the arm almost stretched, "
-                       "next to the elbow singularity, and the plan keeps wrist 2 near 0.")
+                       "next to the elbow singularity.")
     return out
 
 

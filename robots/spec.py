@@ -87,6 +87,9 @@ class RobotSpec:
     ik_seeds_rad: tuple[tuple[float, ...], ...]
     mount_xyz_m: tuple[float, float, float]
     mount_rpy_rad: tuple[float, float, float]
+    # Seeds tried only when the first usable guess has its wrist or elbow near a singularity
+    # at a tenth of its samples or more (solver/guess.py); the one with fewer is kept.
+    clear_wrist_seeds_rad: tuple[tuple[float, ...], ...] = ()
     description: str = ""
 
     @property
@@ -117,9 +120,16 @@ _UR_LIMITS = Limits(
     qddot_max_rad_s2=(math.pi,) * 6,
 )
 _Q_NOMINAL = (math.pi / 2, -2.2, 1.9, 0.3, math.pi / 2, 0.0)
-# Near the top of the UR's reach with a horizontal tool only wrist_2 ~ 0 postures exist, which
-# the nominal posture (wrist_2 = pi/2) cannot reach by local IK steps.
+# Near the top of the UR's reach with a horizontal tool the nominal posture (wrist_2 = pi/2)
+# cannot reach the targets by local IK steps; these two (wrist_2 ~ +-0.3) do, but keep the
+# wrist near its singularity (the seed ellipse and infinity symbol: |sin q5| < 0.05 at every
+# sample).
 _UR_SEEDS = ((1.5, -1.6, 0.3, 0.3, 0.3, 0.0), (1.5, -1.6, 0.3, 0.3, -0.3, 0.0))
+# Up with the upper arm raised, the forearm bent back and wrist_2 at -1.23 (|sin q5| 0.94,
+# |sin q3| 0.54), the tool horizontal 0.95 m above the arm's base: those paths plan from it
+# with |sin q5| >= 0.75. Not among the seeds above: as one of them it changed the guess of
+# paths that no seed reaches clear of the body (robustness case 103: 52 -> 1300+ iterations).
+_UR_CLEAR_WRIST_SEEDS = ((1.91, -0.8, -0.57, -1.78, -1.23, -3.11),)
 
 REGISTRY: dict[str, RobotSpec] = {
     spec.name: spec
@@ -132,6 +142,7 @@ REGISTRY: dict[str, RobotSpec] = {
             limits=_UR_LIMITS,
             q_nominal_rad=_Q_NOMINAL,
             ik_seeds_rad=_UR_SEEDS,
+            clear_wrist_seeds_rad=_UR_CLEAR_WRIST_SEEDS,
             mount_xyz_m=MIR100_MOUNT_XYZ_M,
             mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
             description="UR5e on a MiR100 (the seed's robot); end effector tool0 (DH frame 6)",
@@ -144,6 +155,7 @@ REGISTRY: dict[str, RobotSpec] = {
             limits=_UR_LIMITS,
             q_nominal_rad=_Q_NOMINAL,
             ik_seeds_rad=_UR_SEEDS,
+            clear_wrist_seeds_rad=_UR_CLEAR_WRIST_SEEDS,
             mount_xyz_m=MIR100_MOUNT_XYZ_M,
             mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
             description="UR5e on a MiR100 with a 0.15 m tool along tool0 z (a nozzle or brush)",
@@ -156,6 +168,7 @@ REGISTRY: dict[str, RobotSpec] = {
             limits=replace(_UR_LIMITS, qdot_max_rad_s=(2 * math.pi / 3,) * 2 + (math.pi,) * 4),
             q_nominal_rad=_Q_NOMINAL,
             ik_seeds_rad=_UR_SEEDS,
+            clear_wrist_seeds_rad=_UR_CLEAR_WRIST_SEEDS,
             mount_xyz_m=MIR100_MOUNT_XYZ_M,
             mount_rpy_rad=MIR100_MOUNT_RPY_RAD,
             description="UR10e on a MiR100 (same mount); base and shoulder joints 120 deg/s",

@@ -35,10 +35,13 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    first, orientation ramped in, priors fading, each sample pulled towards its neighbours so
    one arm branch holds along the path; with obstacles every step pushes the base poses out of
    them (the arm makes up the rest). Seeds: the spec's nominal posture, then its other IK
-   seeds and two tool-down postures while targets are missed (UR: wrist_2 near 0 for the top
-   of the reach) or, with collision avoidance, while the arm falls more than
-   ``tuning.guess_collision_m`` short of the clearance (into the top module, into itself):
-   the clearest seed that reaches every target is kept.
+   seeds (UR: the wrist bent for a horizontal tool at the top of the reach, then wrist_2 near
+   0) and two tool-down postures while targets are missed or, with collision avoidance, while
+   the arm falls more than ``tuning.guess_collision_m`` short of the clearance (into the top
+   module, into itself); where the first seed that reaches every target clear of the body
+   has its wrist or elbow near a singularity at a tenth of the samples or more, the spec's
+   clear-wrist seeds too, one kept if it has fewer (``_PoseRank``: the NLP's singularity term
+   is local and keeps a plan on its guess's side of a singular posture).
 6. Velocities and commands by finite differences, clipped to the limits.
 Long trajectories (300 intervals and more) are not guessed this way but planned on a coarser
 grid first (``solver.coarse``). A shorter path whose guesses all fail gets the same treatment
@@ -60,7 +63,13 @@ from robots.frames import laps, rotate_xy
 from robots.geometry import robot_geometry
 from robots.model import RobotModel
 from solver.clearance import clearance_model, measured_key, worst_shortfall_m
-from solver.problem import Obstacle, ObstacleShape, OrientationMode, PlanningProblem
+from solver.problem import (
+    SINGULARITY_MARGIN,
+    Obstacle,
+    ObstacleShape,
+    OrientationMode,
+    PlanningProblem,
+)
 from solver.result import Strategy
 from solver.tuning import TUNING
 
@@ -577,7 +586,7 @@ def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW
         phi_s, xy_s = _base_path(problem, strategy, start_first=True)
         if not np.allclose(phi_s, phi):
             Zs, err_s = _poses_from(problem, phi_s, xy_s, iterations, deadline)
-            if _pose_rank(problem, Zs, err_s) < _pose_rank(problem, Z, pos_err):
+            if _pose_rank(problem, Zs, err_s).better_than(_pose_rank(problem, Z, pos_err)):
                 Z, pos_err = Zs, err_s
     if problem.cyclic:
         # Close the loop exactly, keeping the laps the heading winds over the path.
@@ -597,13 +606,71 @@ def _poses_from(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarray,
     return _whole_body_ik(problem, phi, base_xy, iterations, deadline)
 
 
-def _pose_rank(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray
-               ) -> tuple[bool, float]:
-    """Sort key of IK poses Z (N+1, 3 + n), lower is better: poses that reach every target
-    (within ``_IK_GOOD_M``) first, ranked by their clearance shortfall (m); the others by
-    their largest miss (m)."""
+@dataclass(frozen=True)
+class _PoseRank:
+    """How good IK poses are as a guess; ``a.better_than(b)`` orders them.
+
+    Poses that reach every target (within ``_IK_GOOD_M``) come first; of those, the ones that
+    leave a fixed start's joints without a jump (a seed of another arm branch reaches the
+    later samples on its own branch, but sample 0 is held on the start's); then the ones
+    clear of the required clearance to within ``tuning.guess_collision_m`` (the NLP makes up
+    the rest); of those, the ones with fewer tenths of their samples near a wrist or elbow
+    singularity (the NLP's singularity term is local: it keeps a plan on its guess's side of
+    a singular posture, so a guess through one leaves the plan there: the seed ellipse's first
+    reaching seed put the wrist at |sin q5| < 0.05 on every sample, a clear-wrist seed
+    reaches it with the wrist at 0.75); then the smaller shortfall (m), an earlier seed kept
+    on a tie. Tenths, not samples: another arm branch is worth its risk (a different NLP from
+    the one the robustness suite measured) only for a clear difference. Poses that miss are
+    ranked by their largest miss (m)."""
+
+    missed: bool
+    start_jump: bool  # a joint steps more than _JOINT_JUMP_RAD from a fixed start's joints
+    clear: bool
+    singular_tenths: int  # tenths of the samples with |sin q5| or |sin q3| under the margin
+    shortfall_m: float  # the clearance shortfall if every target is reached, else the miss
+
+    def better_than(self, other: _PoseRank) -> bool:
+        if self.missed != other.missed:
+            return not self.missed
+        if self.missed:
+            return self.shortfall_m < other.shortfall_m - _SEED_TIE_M
+        if self.start_jump != other.start_jump:
+            return not self.start_jump
+        if self.clear != other.clear:
+            return self.clear
+        if self.clear and self.singular_tenths != other.singular_tenths:
+            return self.singular_tenths < other.singular_tenths
+        return self.shortfall_m < other.shortfall_m - _SEED_TIE_M
+
+    @property
+    def usable(self) -> bool:
+        """Every target reached, from a fixed start without a jump, clear of the body."""
+        return not self.missed and not self.start_jump and self.clear
+
+    @property
+    def final(self) -> bool:
+        """Usable with under a tenth of its samples near a singularity: no other is tried."""
+        return self.usable and self.singular_tenths == 0
+
+
+def _pose_rank(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray) -> _PoseRank:
+    """The rank of IK poses Z (N+1, 3 + n) = (x, y, phi, q) with position errors (N+1,) m."""
     miss = float(np.max(pos_err))
-    return (miss >= _IK_GOOD_M, _arm_shortfall_m(problem, Z) if miss < _IK_GOOD_M else miss)
+    if miss >= _IK_GOOD_M:
+        return _PoseRank(True, False, False, 10, miss)
+    start = problem.start
+    jump = bool(start is not None and start.q_rad is not None
+                and np.max(np.abs(Z[1, 3:] - Z[0, 3:])) > _JOINT_JUMP_RAD)
+    shortfall = _arm_shortfall_m(problem, Z)
+    tenths = int(10 * _singular_samples(Z[:, 3:]) / Z.shape[0])
+    return _PoseRank(False, jump, shortfall <= TUNING.guess_collision_m, tenths, shortfall)
+
+
+def _singular_samples(q_rad: np.ndarray) -> int:
+    """How many of the postures q (K, n) rad have |sin q5| or |sin q3| under the singularity
+    margin (UR arms: the wrist and the elbow; every robot in robots/spec.py is one)."""
+    near = np.minimum(np.abs(np.sin(q_rad[:, 4])), np.abs(np.sin(q_rad[:, 2])))
+    return int(np.sum(near < SINGULARITY_MARGIN))
 
 
 def _base_path(problem: PlanningProblem, strategy: Strategy, start_first: bool = False
@@ -749,23 +816,21 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
     if start is not None and start.base_pose_world is not None:
         Z0[0, :3] = start.base_pose_world
         fixed[0, :3] = True
-    best: tuple[tuple[bool, float], np.ndarray, np.ndarray] | None = None
+    if start is not None and start.q_rad is not None:
+        fixed[0, 3:] = True
+    best: tuple[_PoseRank, np.ndarray, np.ndarray] | None = None
     for seed in _ik_seeds(problem):
-        Zs = Z0.copy()
-        Zs[:, 3:] = _seed_along(problem, Z0[:, 2], seed)
-        if start is not None and start.q_rad is not None:
-            Zs[0, 3:] = start.q_rad
-            fixed[0, 3:] = True
-        Zs, err = _batched_ik(problem, Zs, fixed, iterations, deadline)
-        # A seed that reaches every target is ranked by how far it falls short of clearance
-        # (its arm in the top module, folded into itself), one that misses by its miss.
-        key = _pose_rank(problem, Zs, err)
-        if best is None or key[0] < best[0][0] or (
-                key[0] == best[0][0] and key[1] < best[0][1] - _SEED_TIE_M):
-            best = (key, Zs, err)
-        if (not best[0][0] and best[0][1] <= TUNING.guess_collision_m) \
-                or time.perf_counter() > deadline:
+        best = _tried(problem, Z0, fixed, seed, best, iterations, deadline)
+        if best[0].usable or time.perf_counter() > deadline:
             break
+    assert best is not None
+    if best[0].usable and not best[0].final:
+        # The first usable guess has its wrist or elbow near a singularity, where the NLP's
+        # singularity term would keep it: seeds that keep the wrist clear, if one does better.
+        for seed in _clear_wrist_seeds(problem):
+            if time.perf_counter() > deadline:
+                break
+            best = _tried(problem, Z0, fixed, seed, best, iterations, deadline)
     assert best is not None
     _, Z, pos_err = best
     if fixed[0, 0] and not fixed[0, 3] and pos_err[0] > _IK_GOOD_M \
@@ -790,6 +855,26 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
         held[:, :3] = True
         Z, pos_err = _batched_ik(problem, Zr, held, iterations, deadline)
     return Z, pos_err
+
+
+def _tried(problem: PlanningProblem, Z0: np.ndarray, fixed: np.ndarray,
+           seed: tuple[float, ...], best: tuple[_PoseRank, np.ndarray, np.ndarray] | None,
+           iterations: int, deadline: float) -> tuple[_PoseRank, np.ndarray, np.ndarray]:
+    """``best`` (rank, poses Z (N+1, 3 + n), position errors (N+1,) m), or the batched IK's
+    poses from the arm posture ``seed`` (rad) where they rank better (see ``_PoseRank``)."""
+    Zs = Z0.copy()
+    Zs[:, 3:] = _seed_along(problem, Z0[:, 2], seed)
+    start = problem.start
+    if start is not None and start.q_rad is not None:
+        Zs[0, 3:] = start.q_rad
+    Zs, err = _batched_ik(problem, Zs, fixed, iterations, deadline)
+    key = _pose_rank(problem, Zs, err)
+    return (key, Zs, err) if best is None or key.better_than(best[0]) else best
+
+
+def _clear_wrist_seeds(problem: PlanningProblem) -> tuple[tuple[float, ...], ...]:
+    """The robot's seeds for a guess whose wrist or elbow is near a singularity (rad)."""
+    return problem.robot.spec.clear_wrist_seeds_rad
 
 
 def _seed_along(problem: PlanningProblem, phi: np.ndarray, seed: tuple[float, ...]

@@ -16,10 +16,14 @@ from solver.trajectories import SEED_TRAJECTORIES
 
 @pytest.fixture(scope="module")
 def ellipse() -> tuple[PlanningProblem, PlanResult]:
-    # The ellipse's top (z = 1.8 m, 0.8 m above the shoulder) is at the arm's reach: the
-    # wrist passes near its singularity there whatever the weights.
+    # The ellipse with wrist_2 held within +-0.08 rad by the request's limits: the wrist
+    # passes near its singularity at every sample whatever the weights.
     t, p, o = SEED_TRAJECTORIES["ellipse"]()
-    problem = PlanningProblem(t, p, o, cyclic=True)
+    limits = PlanningProblem(t, p, o, cyclic=True).limits
+    lo, hi = list(limits.q_min_rad), list(limits.q_max_rad)
+    lo[4], hi[4] = -0.08, 0.08
+    problem = PlanningProblem(t, p, o, cyclic=True, limits=dataclasses.replace(
+        limits, q_min_rad=tuple(lo), q_max_rad=tuple(hi)))
     r = plan(problem)
     assert r.success
     return problem, r

@@ -14,7 +14,7 @@ from evaluation.recheck import world_ee
 from solver import PlanningProblem, Tracking, Weights
 from solver.corners import sharp_corners
 from solver.result import PlanResult, Strategy
-from solver.solve import HELD_SKIPPED, Planner
+from solver.solve import HELD_ADOPTED, HELD_SKIPPED, Planner
 from solver.trajectories import SEED_TRAJECTORIES
 from solver.tuning import TUNING
 
@@ -111,6 +111,22 @@ def test_on_holds_the_midpoints_and_says_where_it_passes_the_wrist_singularity(
     assert pos[~sharp_corners(problem).interval_mask(problem.n_intervals)].max() <= 2.05e-3
     kinds = [d.kind for d in r.diagnostics]
     assert "reference_corner" in kinds and "near_wrist_singularity" in kinds
+
+
+def test_auto_holds_the_ellipse_within_twice_the_seeds_tolerance_between_samples(
+        planner: Planner) -> None:
+    # At the seed's 0.1 mm the ellipse's samples' plan strays 0.29 mm between them (measured);
+    # planned again, it holds 0.2 mm there, the wrist and the elbow still off their margins.
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    problem = PlanningProblem(t, p, o, cyclic=True, tracking=Tracking(
+        position_tolerance_m=1e-4, between_samples="auto"))
+    r = planner.plan(problem)
+    assert r.success
+    assert r.attempts[-1].strategy is Strategy.BETWEEN_SAMPLES and HELD_ADOPTED in r.message
+    pos, ori = _errors_per_interval(problem, r)
+    assert pos.max() <= 2.05e-4 and ori.max() <= 2.05 * 0.5
+    assert min(r.metrics.wrist_singularity_margin_min,
+               r.metrics.elbow_singularity_margin_min) >= 0.15
 
 
 def test_auto_leaves_a_plan_within_twice_the_tolerance_between_samples_as_it_is(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -55,10 +57,13 @@ def test_the_triangles_plan_says_where_it_strays_between_samples() -> None:
 
 
 def test_a_path_forced_through_the_wrist_singularity_says_where_with_time_stamps() -> None:
-    # The ellipse's top (z = 1.8 m at t = 5 s) is 0.8 m above the shoulder with the tool
-    # horizontal: no posture there keeps |sin q5| at 0.15 (whole-body IK from 10 starts), so
-    # the default weight cannot keep the wrist away and the plan must say so.
-    problem = _seed("ellipse", False)
+    # The ellipse with wrist_2 held within +-0.08 rad by the request's limits: no posture
+    # keeps |sin q5| at 0.15, so the plan must say where it passes closer.
+    seed = _seed("ellipse", False)
+    lo, hi = list(seed.limits.q_min_rad), list(seed.limits.q_max_rad)
+    lo[4], hi[4] = -0.08, 0.08
+    problem = dataclasses.replace(seed, limits=dataclasses.replace(
+        seed.limits, q_min_rad=tuple(lo), q_max_rad=tuple(hi)))
     r = plan(problem)
     assert r.success
     (near,) = [d for d in r.diagnostics if d.kind == "near_wrist_singularity"]

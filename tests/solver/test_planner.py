@@ -30,7 +30,7 @@ from solver.budget import StopCallback
 from solver.coarse import coarse_indices, from_coarse_plan
 from solver.guess import guess_strategies, initial_guess
 from solver.metrics import ee_poses_world
-from solver.problem import Collision, rotation_angle_deg
+from solver.problem import SINGULARITY_MARGIN, Collision, rotation_angle_deg
 from solver.result import Strategy
 from solver.solve import HELD_ADOPTED, Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line
@@ -456,3 +456,18 @@ def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> N
     assert acceleration_sign_flip_run(plain.trajectory.qddot_rad_s2) <= 6
     assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 6
     assert _flips(calm.trajectory.qddot_rad_s2) <= 0.65 * _flips(plain.trajectory.qddot_rad_s2)
+
+
+@pytest.mark.parametrize("name", ["ellipse", "infinity"])
+def test_the_seed_paths_keep_the_wrist_and_the_elbow_off_their_singularities(name) -> None:
+    # Their tool points horizontally at the top of the arm's reach; postures with the wrist
+    # bent (|sin q5| ~ 0.75) reach every sample, and the guess's seeds find them (the plans
+    # passed |sin q5| < 0.05 at every sample before).
+    t, p, o = SEED_TRAJECTORIES[name]()
+    r = plan(PlanningProblem(t, p, o, cyclic=True))
+    assert r.success
+    assert r.metrics.wrist_singularity_margin_min >= SINGULARITY_MARGIN
+    assert r.metrics.elbow_singularity_margin_min >= SINGULARITY_MARGIN
+    kinds = {d.kind for d in r.diagnostics}
+    assert not kinds & {"near_wrist_singularity", "near_elbow_singularity"}
+    assert plan_violations(PlanningProblem(t, p, o, cyclic=True), r) == []

@@ -32,6 +32,7 @@ from solver.problem import (
     Weights,
 )
 from solver.trajectories import SEED_TRAJECTORIES
+from solver.transcription import StructureKey
 
 TOOL_DOWN = matrix_to_quat_xyzw(np.diag([1.0, -1.0, -1.0]))
 TABLE = Obstacle(ObstacleShape.BOX, (1.2, 0.0, 0.35), size_m=(1.2, 0.8, 0.7))
@@ -129,16 +130,18 @@ def test_a_plan_in_collision_names_the_pair_and_when() -> None:
     assert t_s.size and np.all((t_s > 3.0) & (t_s < 17.0)) and np.any(abs(t_s - 10.0) <= 2.5)
 
 
-def test_collision_off_plans_as_before_and_still_reports_its_clearance() -> None:
+def test_collision_off_builds_no_clearance_rows_and_still_reports_its_clearance() -> None:
     # With the earlier defaults (the thesis' +-pi, no bound on the base command steps, no
-    # singularity margins) the plan takes the 38 iterations it took before the clearance
-    # rows existed.
+    # singularity margins): the NLP has no clearance rows, the plan still measures its
+    # clearance.
     t, p, o = SEED_TRAJECTORIES["ellipse"]()
     lim = load_robot("ur5e_mir100").limits.override(q_min_rad=-np.pi, q_max_rad=np.pi,
                                                     base_ramp_error_m=float("inf"))
-    r = plan(PlanningProblem(t, p, o, cyclic=True, collision=Collision(enabled=False),
-                             limits=lim, weights=Weights(singularity=0.0)))
-    assert r.success and r.iterations == 38
+    problem = PlanningProblem(t, p, o, cyclic=True, collision=Collision(enabled=False),
+                              limits=lim, weights=Weights(singularity=0.0))
+    assert StructureKey.of(problem).clearance == ClearanceKey()
+    r = plan(problem)
+    assert r.success
     assert r.metrics.clearance_min_m is not None and r.metrics.clearance_pair
 
 
