@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import solver.guess as guess
 from solver import PlanningProblem, explain
 from solver.metrics import shoulder_distances_m
 from solver.problem import (
@@ -176,9 +177,12 @@ def test_the_default_singularity_weight_keeps_the_triangles_wrist_off_its_singul
 
 
 def test_the_default_singularity_weight_keeps_the_infinity_symbols_wrist_off_the_shoulder_axis(
-) -> None:
-    # Without the term the plan's wrist passes within 0.03 m of the shoulder's axis (its
-    # guess keeps 0.03-0.57 m on one side); with it 0.08 m.
+        monkeypatch) -> None:
+    # From the wrist_2 ~ -0.3 guess (the robot's clear-wrist seeds left out: from those the
+    # wrist keeps 0.39 m from the axis without the term) the plan's wrist passes within 0.03 m
+    # of the shoulder's axis without the term (its guess keeps 0.03-0.57 m on one side); with
+    # it 0.08 m.
+    monkeypatch.setattr(guess, "_clear_wrist_seeds", lambda problem: ())
     t, p, o = infinity()
     problem = PlanningProblem(t, p, o, cyclic=True)
     off = plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0)))
