@@ -250,7 +250,8 @@ def _singularity_advisories(t_s: np.ndarray, q_rad: np.ndarray) -> list[Diagnost
                 f"first at t = {ts[0]:.3f} s and the last at {ts[-1]:.3f} s: there a small "
                 "tool motion takes a fast joint motion (the cost term weights.singularity "
                 "keeps plans away where the path allows; a larger weight may keep this one "
-                "farther, at the cost of smoothness)", [float(x) for x in ts[:50]],
+                "farther, at the cost of smoothness, but on the side of the singularity its "
+                "initial guess took)", [float(x) for x in ts[:50]],
                 float(margin.min()),
                 SINGULARITY_MARGIN))
     return out
