@@ -35,8 +35,8 @@ Strategy (the NLP has local minima, so the guess decides which one Ipopt finds):
    first, orientation ramped in, priors fading, each sample pulled towards its neighbours so
    one arm branch holds along the path; with obstacles every step pushes the base poses out of
    them (the arm makes up the rest). Seeds: the spec's nominal posture, then its other IK
-   seeds (UR: the wrist bent for a horizontal tool at the top of the reach, then wrist_2 near
-   0) and two tool-down postures while targets are missed or, with collision avoidance, while
+   seeds (UR: wrist_2 near 0 for the top of the reach) and two tool-down postures while
+   targets are missed or, with collision avoidance, while
    the arm falls more than ``tuning.guess_collision_m`` short of the clearance (into the top
    module, into itself); where the first seed that reaches every target clear of the body
    has its wrist or elbow near a singularity at a tenth of the samples or more, the spec's
@@ -831,7 +831,6 @@ def _whole_body_ik(problem: PlanningProblem, phi: np.ndarray, base_xy: np.ndarra
             if time.perf_counter() > deadline:
                 break
             best = _tried(problem, Z0, fixed, seed, best, iterations, deadline)
-    assert best is not None
     _, Z, pos_err = best
     if fixed[0, 0] and not fixed[0, 3] and pos_err[0] > _IK_GOOD_M \
             and time.perf_counter() < deadline:
