@@ -24,6 +24,8 @@ def coarse_indices(problem: PlanningProblem, grid: CoarseGrid) -> np.ndarray | N
     path stays closed and a fixed start stays first), spreading the others evenly, about every
     m-th sample for the largest factor m in ``grid.factors`` whose coarse step (s) stays within
     ``grid.max_step_s`` (so the coarse plan is a fair copy); None below ``grid.min_intervals``.
+    A run-up's or run-out's edges (the first and last tracked samples) are kept too, so the
+    coarse plan meets the path at its first time stamp and always tracks something.
     """
     n_intervals = problem.n_intervals
     if n_intervals < grid.min_intervals:
@@ -32,7 +34,9 @@ def coarse_indices(problem: PlanningProblem, grid: CoarseGrid) -> np.ndarray | N
     for m in grid.factors:
         if m * h_s <= grid.max_step_s:
             n_coarse = int(np.ceil(n_intervals / m))
-            return np.unique(np.round(np.linspace(0, n_intervals, n_coarse + 1)).astype(int))
+            idx = np.round(np.linspace(0, n_intervals, n_coarse + 1)).astype(int)
+            tracked = np.flatnonzero(problem.tracked_mask)
+            return np.unique(np.concatenate([idx, tracked[[0, -1]]]))
     return None
 
 

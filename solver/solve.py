@@ -573,9 +573,12 @@ def _coarse_problem(problem: PlanningProblem, idx: np.ndarray,
     """``problem`` on the samples ``idx`` alone, with a budget of ``budget_s``."""
     orientations = (None if problem.orientations_xyzw is None
                     else problem.orientations_xyzw[idx])
+    # A run-up's or run-out's samples stay untracked on the coarse grid too.
+    tracked = None if problem.tracked is None else problem.tracked_mask[idx]
     return dataclasses.replace(problem, t_s=problem.t_s[idx],
                                positions_world_m=problem.positions_world_m[idx],
-                               orientations_xyzw=orientations, max_solve_time_s=budget_s)
+                               orientations_xyzw=orientations, tracked=tracked,
+                               max_solve_time_s=budget_s)
 
 
 def _no_plan(problem: PlanningProblem, status: Status, why: Diagnostic,

@@ -7,8 +7,10 @@ import pytest
 
 from app.convert import result_to_body
 from solver import FixedStart, PlanningProblem, ProblemError, plan
+from solver.coarse import coarse_indices
 from solver.schedule import Schedule, scheduled
 from solver.trajectories import SEED_TRAJECTORIES
+from solver.tuning import TUNING
 
 
 def _ellipse(**kw: object) -> PlanningProblem:
@@ -52,6 +54,25 @@ def test_the_plan_begins_at_the_robots_own_state_and_reaches_the_path_in_time() 
     assert np.allclose(r.q_rad[0], start.q_rad, atol=1e-9)
     k0 = int(np.argmax(problem.tracked_mask))  # the path's first sample, reached in time
     assert np.linalg.norm(r.ee_position_world_m[k0] - problem.positions_world_m[k0]) <= 1e-3
+
+
+def test_a_run_up_long_enough_for_coarse_to_fine_plans_on_the_coarse_grid_too() -> None:
+    # Two laps of 170 samples and a run-up: 365 samples, so the path is planned on every
+    # other sample first. That grid keeps the run-up untracked (its flags once broke the
+    # coarse problem) and the path's first time stamp, where the run-up must meet the path.
+    t, p, o = SEED_TRAJECTORIES["ellipse"](n_samples=170)
+    problem = scheduled(PlanningProblem(t, p, o, cyclic=True),
+                        Schedule(laps=2, approach_s=3.0))
+    idx = coarse_indices(problem, TUNING.refine)
+    assert idx is not None and idx.size < 0.6 * problem.t_s.size
+    first = int(np.flatnonzero(problem.tracked_mask)[0])
+    assert first in idx
+    r = plan(problem)
+    assert r.success, r.message
+    assert "refined from a plan of" in r.message
+    err = np.linalg.norm(r.ee_position_world_m - problem.positions_world_m, axis=1)
+    assert err[problem.tracked_mask].max() <= 1e-3 + 1e-6
+    assert err[:first].max() > 1e-2  # the run-up is free, not tracked to the first sample
 
 
 def test_laps_need_a_closed_path_and_a_sane_count() -> None:
