@@ -87,9 +87,33 @@ def _read_json(path: str, what: str = "file") -> Any:
         text = sys.stdin.read() if path == "-" else Path(path).read_text()
         return json.loads(text)
     except (OSError, UnicodeDecodeError) as exc:
-        raise CliError(f"cannot read {what} {path}: {exc.strerror or exc}", EXIT_INVALID) from exc
+        # A UnicodeDecodeError has no strerror: its own text says where the bytes are bad.
+        reason = getattr(exc, "strerror", None) or exc
+        raise CliError(f"cannot read {what} {path}: {reason}", EXIT_INVALID) from exc
     except ValueError as exc:
         raise CliError(f"{what} {path} is not JSON: {exc}", EXIT_INVALID) from exc
+
+
+def _positive_float(text: str) -> float:
+    """An argparse type: a finite number above 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    """An argparse type: a whole number >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -416,7 +440,7 @@ def _example(args: argparse.Namespace) -> int:
         return 2
     text = json.dumps(req, indent=1)
     if args.output:
-        Path(args.output).write_text(text + "\n")
+        _write_text(Path(args.output), text + "\n")
     else:
         print(text)
     return 0
@@ -478,9 +502,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "only when a plan is made")
     p.add_argument("--url", help="a running service (e.g. http://127.0.0.1:8000) instead of "
                    "planning in this process")
-    p.add_argument("--timeout", type=float, default=600.0, metavar="S",
+    p.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S",
                    help="--url: seconds to wait for the answer (default 600)")
-    p.add_argument("--retries", type=int, default=DEFAULT_RETRIES, metavar="N",
+    p.add_argument("--retries", type=_non_negative_int, default=DEFAULT_RETRIES, metavar="N",
                    help=f"--url: retries of a busy service (503), each after its Retry-After "
                         f"(at most {MAX_RETRY_WAIT_S:g} s; default {DEFAULT_RETRIES})")
     p.add_argument("-q", "--quiet", action="store_true",

@@ -131,11 +131,15 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
         max_solve_time_s=float(budget),
         **extra,
     )
-    out = scheduled(problem, _schedule(req))
-    if out.t_s.size > max_samples:
-        raise ProblemError("laps", f"the laps, run-up and run-out make {out.t_s.size} samples "
+    schedule = _schedule(req)
+    schedule.check(problem)
+    n_run = schedule.n_samples(problem)
+    if n_run > max_samples:  # counted before any is built (600 s of run-up on 0.1 ms steps)
+        field = "laps" if schedule.laps > 1 else (
+            "approach_s" if schedule.approach_s >= schedule.run_out_s else "run_out_s")
+        raise ProblemError(field, f"the laps, run-up and run-out make {n_run} samples "
                            f"> {max_samples} (the server's max_samples)")
-    return out
+    return scheduled(problem, schedule)
 
 
 def _schedule(req: PlanRequest) -> Schedule:
@@ -144,6 +148,10 @@ def _schedule(req: PlanRequest) -> Schedule:
     run_out = req.run_out_s
     if run_out is None:
         run_out = DEFAULT_RUN_OUT_S if (req.cyclic and req.end_at_rest) else 0.0
+    elif run_out == 0.0 and req.cyclic and req.end_at_rest:
+        # Not silently dropped: a closed path comes to rest only on a run-out.
+        raise ProblemError("run_out_s", "end_at_rest on a cyclic path needs a run-out: give "
+                           "run_out_s > 0 (or leave it out for the default) or end_at_rest false")
     return Schedule(laps=req.laps, approach_s=req.approach_s or 0.0, run_out_s=run_out)
 
 
@@ -386,7 +394,8 @@ def ros_messages(result: PlanResult, joint_names: list[str], frame_id: str,
 
     ``frame_id`` is the base frame (cmd_vel's), ``options`` the request's naming, ``spec`` the
     robot (for the arm's mount), ``limits`` the plan's (the base ramps; default the robot's).
-    Every time is measured from the request's first time stamp: ``time_from_start``
+    Every time is measured from the plan's first point (the request's first time stamp, or a
+    run-up's first sample before it): ``time_from_start``
     (Duration) and the stamps (Time) of the stamped commands and the paths; a publisher adds
     its start instant T0. The base commands (Twist and TwistStamped) are the plan's commands
     as a stream on the 50 Hz grid from T0 (:func:`base_command_stream`): an entry where the

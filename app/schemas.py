@@ -23,6 +23,7 @@ BIG_TIME_S = 1e10
 Finite = Annotated[float, Field(allow_inf_nan=False, ge=-BIG, le=BIG)]
 NonNegative = Annotated[float, Field(allow_inf_nan=False, ge=0, le=BIG)]
 Positive = Annotated[float, Field(allow_inf_nan=False, gt=0, le=BIG)]
+BaseAccel = Annotated[float, Field(allow_inf_nan=False, ge=1e-3, le=BIG)]  # solver.problem
 TimeStamp = Annotated[float, Field(allow_inf_nan=False, ge=-BIG_TIME_S, le=BIG_TIME_S)]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 Quat = Annotated[list[Finite], Field(min_length=4, max_length=4)]
@@ -111,8 +112,10 @@ class LimitsIn(_Strict):
     v_forward_max_m_s: NonNegative | None = None
     v_backward_max_m_s: NonNegative | None = None
     omega_max_rad_s: NonNegative | None = None
-    v_accel_max_m_s2: NonNegative | None = None
-    omega_accel_max_rad_s2: NonNegative | None = None
+    # The base's commands ramp at these: a zero would never let a command change, and the
+    # answer's 50 Hz ramps need them to take a bounded time.
+    v_accel_max_m_s2: BaseAccel | None = None
+    omega_accel_max_rad_s2: BaseAccel | None = None
     base_ramp_error_m: Positive | None = Field(
         None, description="the lag (m) a base driver ramping at the acceleration limits may add "
         "to the path; bounds the step between successive base commands (default 0.001)")

@@ -86,7 +86,10 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
     R_des = (_quat_xyzw_to_matrix(problem.orientations_xyzw)
              if problem.orientations_xyzw is not None else None)
     worst_p, worst_o = 0.0, 0.0
+    tracked = problem.tracked_mask
     for k in range(t.size):
+        if not tracked[k]:
+            continue  # a run-up's or run-out's sample: nothing to follow there
         p, R = world_ee(problem.robot.name, q[k], base[k])
         worst_p = max(worst_p, float(np.linalg.norm(p - problem.positions_world_m[k])))
         if R_des is not None and problem.orientation is OrientationMode.FULL:

@@ -362,7 +362,8 @@ class ClearanceModel:
 
     def task_contacts(self, problem: PlanningProblem) -> np.ndarray:
         """(N+1, n_rows) True where a tool row is waived: the requested tool point is itself
-        within the tool sphere's reach of that obstacle or the floor."""
+        within the tool sphere's reach of that obstacle or the floor. Never at an untracked
+        sample (a run-up's, a run-out's): its target is a placeholder, not a contact."""
         out = np.zeros((problem.t_s.size, self.n_rows), dtype=bool)
         g = self.geometry
         if g is None:
@@ -378,6 +379,7 @@ class ClearanceModel:
             else:
                 dist = obstacle_distance_m(problem.environment.obstacles[row.b], target)
             out[:, i] = dist < reach[row.a] + margin
+        out[~problem.tracked_mask] = False
         return out
 
     def _tool_reach_m(self) -> dict[int, float]:
@@ -676,3 +678,33 @@ def targets_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
                 f"({ts.size} samples), deeper than the tool reaches ({reach:.3f} m): the arm "
                 "would be inside it", [float(x) for x in ts[:50]], float(depth.max()), reach)
     return None
+
+
+def start_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
+    """A fixed start (``start.base``, with ``start.joints`` if given) whose base or arm is
+    inside an obstacle, with which and how deep: no plan can leave from there (and without
+    this check its solve failed on the limits, never naming the start)."""
+    start = problem.start
+    if not (problem.collision.enabled and problem.environment.obstacles and start is not None
+            and start.base_pose_world is not None):
+        return None
+    model = clearance_model(problem.robot, ClearanceKey.of(problem))
+    if model.geometry is None:
+        return None
+    n = problem.robot.n_joints
+    arm = start.q_rad is not None
+    q = np.asarray(start.q_rad if arm else problem.robot.spec.q_nominal_rad, dtype=float)
+    state = np.concatenate([q, np.zeros(n), np.asarray(start.base_pose_world, dtype=float)])
+    dist = model.distances_m(problem, state[None, :])[0]
+    kinds = (RowKind.BASE_OBSTACLE, RowKind.OBSTACLE) if arm else (RowKind.BASE_OBSTACLE,)
+    inside = [(float(dist[i]), i) for i, r in enumerate(model.rows) if r.kind in kinds
+              and dist[i] < 0.0]
+    if not inside:
+        return None
+    depth, i = min(inside)
+    row = model.rows[i]
+    field = "start.base" if row.kind is RowKind.BASE_OBSTACLE else "start.joints"
+    return Diagnostic(
+        "in_collision", f"the fixed start is inside obstacle {row.b} ({field}: "
+        f"{row.name(model.geometry)} {-depth:.3f} m deep): no plan can leave from there",
+        [float(problem.t_s[0])], -depth, 0.0)

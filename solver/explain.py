@@ -127,6 +127,8 @@ def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[D
             "time_limit", "the time budget ran out while the initial guess was built",
             [], None, None))
     elif ik_err is not None:
+        # A run-up's or run-out's target is a placeholder: only tracked samples can be missed.
+        ik_err = np.where(problem.tracked_mask, ik_err, 0.0)
         miss = ik_err > 0.02
         if np.any(miss):
             ts = t[miss]

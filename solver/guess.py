@@ -399,7 +399,8 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
                 deadline: float = float("inf")) -> tuple[np.ndarray, np.ndarray]:
     """Damped Gauss-Newton on z = (x, y, phi, q) for every sample at once.
 
-    Returns the poses (N+1, 3+n) and each sample's remaining position error (m).
+    Returns the poses (N+1, 3+n) and each sample's remaining position error (m; 0 at an
+    untracked sample, whose target, the path's first or last, only draws the tool near it).
     """
     lim = problem.limits
     assert lim is not None and problem.orientation is not None
@@ -418,12 +419,13 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
     m = 3 + n
     reg = np.concatenate([lam_base, lam_q]) ** 2
     pos_err = np.full(N + 1, np.inf)
+    tracked = problem.tracked_mask
     project = problem.collision.enabled and bool(problem.environment.obstacles)
     for it in range(iterations):
         if time.perf_counter() > deadline:
             break  # out of time: the solve will report the budget
         r, J = ik(Z)  # (N+1, nr), (N+1, nr, m)
-        pos_err = np.linalg.norm(r[:, :3], axis=1)
+        pos_err = np.where(tracked, np.linalg.norm(r[:, :3], axis=1), 0.0)
         # Continuation: reach the positions first, then bring the orientation in; straight
         # from the nominal posture the least squares stalls in local minima near the
         # workspace boundary (the seed's 1.8 m high targets).
@@ -557,7 +559,7 @@ def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
         r1, _ = ik(z)
         err[k] = float(np.linalg.norm(r1[0, :3]))
         out[k] = z
-    return out, err
+    return out, np.where(problem.tracked_mask, err, 0.0)  # as _batched_ik's
 
 
 def initial_guess(problem: PlanningProblem, strategy: Strategy = Strategy.FOLLOW,

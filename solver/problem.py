@@ -65,6 +65,8 @@ SINGULARITY_MARGIN = 0.15
 # RobotModel.shoulder_distance_sx): at 0.1 m from it a tool crossing the arm's plane at
 # 0.3 m/s takes shoulder_pan to about 3 rad/s, its speed limit.
 SHOULDER_MARGIN_M = 0.10
+# The least base acceleration limit (m/s^2, rad/s^2) a request may set.
+MIN_BASE_ACCEL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -142,6 +144,11 @@ class Tracking:
         except ValueError:
             raise ProblemError("tracking.between_samples",
                                f"must be 'off', 'auto' or 'on', got {value!r}") from None
+        try:  # the library's callers may name the mode as the service does
+            object.__setattr__(self, "mode", TrackingMode(self.mode))
+        except ValueError:
+            raise ProblemError("tracking.mode",
+                               f"must be 'exact' or 'weighted', got {self.mode!r}") from None
 
     def check(self) -> None:
         if not (1e-6 <= self.position_tolerance_m <= 1.0):
@@ -292,8 +299,10 @@ class PlanningProblem:
             k = int(np.argmax(dt <= 0))
             raise ProblemError("trajectory.times",
                                f"must be strictly increasing (times[{k + 1}] <= times[{k}])")
-        if np.min(dt) < 1e-4:
-            raise ProblemError("trajectory.times", "samples closer than 0.1 ms apart")
+        if np.min(dt) < 1e-4 * (1.0 - 1e-6):  # 0.1 ms apart at t ~ 3000 s rounds below it
+            k = int(np.argmin(dt))
+            raise ProblemError("trajectory.times", f"samples closer than 0.1 ms apart (t = "
+                               f"{t[k]:.6f} and {t[k + 1]:.6f} s)")
         self.t_s = t
         p = np.asarray(self.positions_world_m, dtype=float)
         if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] != t.size:
@@ -349,6 +358,10 @@ class PlanningProblem:
             mask = np.asarray(self.tracked, dtype=bool).ravel()
             if mask.shape != t.shape or not mask.any():
                 raise ProblemError("tracked", f"needs {t.size} flags, at least one true")
+            if not mask.all() and self.tracking.mode is TrackingMode.WEIGHTED:
+                # The weighted cost follows every sample's target: it would pull the tool
+                # to an untracked sample's placeholder.
+                raise ProblemError("tracked", "untracked samples need tracking.mode 'exact'")
             self.tracked = mask
         if not (0 < self.max_solve_time_s <= 3600):
             raise ProblemError("max_solve_time_s", "must be in (0, 3600] s")
@@ -365,11 +378,16 @@ class PlanningProblem:
         for name in ("qdot_max_rad_s", "qddot_max_rad_s2"):
             if np.any(np.asarray(getattr(lim, name)) <= 0):
                 raise ProblemError(f"limits.{name}", "must be > 0")
-        for name in ("v_forward_max_m_s", "v_backward_max_m_s", "omega_max_rad_s",
-                     "v_accel_max_m_s2", "omega_accel_max_rad_s2"):
+        for name in ("v_forward_max_m_s", "v_backward_max_m_s", "omega_max_rad_s"):
             value = float(getattr(lim, name))
             if not math.isfinite(value) or value < 0:
                 raise ProblemError(f"limits.{name}", "must be finite and >= 0")
+        # The base's commands ramp at these: a zero would never let a command change, and
+        # the answer's 50 Hz ramps (solver.base_commands) need them to take a bounded time.
+        for name in ("v_accel_max_m_s2", "omega_accel_max_rad_s2"):
+            value = float(getattr(lim, name))
+            if not math.isfinite(value) or value < MIN_BASE_ACCEL:
+                raise ProblemError(f"limits.{name}", f"must be finite and >= {MIN_BASE_ACCEL:g}")
         if not float(lim.base_ramp_error_m) > 0:  # inf: no bound on the command steps
             raise ProblemError("limits.base_ramp_error_m", "must be > 0 (inf: no bound)")
 

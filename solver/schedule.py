@@ -16,9 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.problem import Boundary, PlanningProblem, ProblemError
+from solver.problem import Boundary, PlanningProblem, ProblemError, TrackingMode
 
 MAX_LAPS = 100
+MIN_PADDING_S = 1e-3  # a run-up or run-out shorter than this is refused (0: none)
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,26 @@ class Schedule:
             value = getattr(self, name)
             if not (np.isfinite(value) and 0.0 <= value <= 600.0):
                 raise ProblemError(name, f"must be in [0, 600] s, got {value}")
+            if 0.0 < value < MIN_PADDING_S:
+                # Shorter, its one sample would sit closer to the path's than samples may.
+                raise ProblemError(name, f"must be 0 or at least {MIN_PADDING_S * 1e3:g} ms, "
+                                   f"got {value:g} s")
+        padded = "approach_s" if self.approach_s > 0 else "run_out_s" if self.run_out_s > 0 \
+            else ""
+        if padded and problem.tracking.mode is TrackingMode.WEIGHTED:
+            raise ProblemError(padded, "a run-up or run-out needs tracking.mode 'exact' (the "
+                               "weighted cost would pull the tool to the path's end there)")
+        if padded and problem.boundary is Boundary.FREE \
+                and not problem.cyclic:
+            # Not silently changed to rest: the user asked for moving ends.
+            raise ProblemError("boundary", "a run-up or run-out plans from rest to rest: "
+                               "'free' cannot be combined with approach_s or run_out_s")
+
+    def n_samples(self, problem: PlanningProblem) -> int:
+        """How many samples the scheduled problem has (counted, not built)."""
+        step = _step_s(problem)
+        return (self.laps * (problem.t_s.size - 1) + 1 + _padding_count(self.approach_s, step)
+                + _padding_count(self.run_out_s, step))
 
     @property
     def is_plain(self) -> bool:
@@ -57,12 +78,20 @@ def _laps(problem: PlanningProblem, laps: int) -> tuple[np.ndarray, np.ndarray,
     return np.concatenate(ts), np.concatenate(ps), os_
 
 
+def _step_s(problem: PlanningProblem) -> float:
+    """The spacing (s) of a run-up's and a run-out's samples: the path's median step."""
+    return float(np.median(np.diff(problem.t_s)))
+
+
+def _padding_count(duration_s: float, step_s: float) -> int:
+    """How many untracked samples cover ``duration_s`` at about ``step_s``."""
+    return 0 if duration_s <= 0 else max(1, int(np.ceil(duration_s / step_s)))
+
+
 def _padding(duration_s: float, step_s: float) -> np.ndarray:
     """Offsets (s) of untracked samples covering ``duration_s`` at about ``step_s``."""
-    if duration_s <= 0:
-        return np.zeros(0)
-    n = max(1, int(np.ceil(duration_s / step_s)))
-    return np.linspace(duration_s / n, duration_s, n)
+    n = _padding_count(duration_s, step_s)
+    return np.linspace(duration_s / n, duration_s, n) if n else np.zeros(0)
 
 
 def scheduled(problem: PlanningProblem, schedule: Schedule) -> PlanningProblem:
@@ -71,7 +100,7 @@ def scheduled(problem: PlanningProblem, schedule: Schedule) -> PlanningProblem:
     if schedule.is_plain:
         return problem
     t, p, o = _laps(problem, schedule.laps)
-    step = float(np.median(np.diff(problem.t_s)))
+    step = _step_s(problem)
     before = t[0] - _padding(schedule.approach_s, step)[::-1]
     after = t[-1] + _padding(schedule.run_out_s, step)
     n_b, n_a = before.size, after.size
@@ -79,7 +108,9 @@ def scheduled(problem: PlanningProblem, schedule: Schedule) -> PlanningProblem:
     positions = np.concatenate([np.repeat(p[:1], n_b, 0), p, np.repeat(p[-1:], n_a, 0)])
     orientations = None if o is None else np.concatenate(
         [np.repeat(o[:1], n_b, 0), o, np.repeat(o[-1:], n_a, 0)])
-    tracked = np.concatenate([np.zeros(n_b, bool), np.ones(t.size, bool), np.zeros(n_a, bool)])
+    mask = problem.tracked_mask  # a lap keeps the path's own untracked samples
+    laps_mask = np.concatenate([mask] + [mask[1:]] * (schedule.laps - 1))
+    tracked = np.concatenate([np.zeros(n_b, bool), laps_mask, np.zeros(n_a, bool)])
     # A run-up or run-out makes the plan an open one from rest to rest; laps alone stay cyclic.
     cyclic = problem.cyclic and n_b == 0 and n_a == 0
     return dataclasses.replace(

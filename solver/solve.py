@@ -37,6 +37,7 @@ from solver.budget import Budget, Progress, StopCallback
 from solver.clearance import (
     binding_clearance,
     clearance_report,
+    start_in_obstacles,
     targets_in_obstacles,
     worst_shortfall_m,
 )
@@ -201,7 +202,7 @@ class Planner:
         unreachable = unreachable_targets(problem)
         if unreachable is not None:
             return _no_plan(problem, Status.UNREACHABLE, unreachable, budget)
-        inside = targets_in_obstacles(problem)
+        inside = targets_in_obstacles(problem) or start_in_obstacles(problem)
         if inside is not None:
             return _no_plan(problem, Status.IN_COLLISION, inside, budget)
         run = _Run(problem, budget, dense)
@@ -471,7 +472,9 @@ class Planner:
         if given), recorded."""
         problem, tr = run.problem, built.tr
         t0 = time.perf_counter()
-        lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding)
+        X0, _ = tr.unpack(start.x0)
+        q_side = X0[:, :tr.n] if problem.weights.singularity > 0 else None
+        lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding, q_side)
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
         result_s = self.tuning.result_s_per_sample * (problem.n_intervals + 1)
         left_s = run.budget.left_s() if time_s is None else min(run.budget.left_s(), time_s)

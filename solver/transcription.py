@@ -164,6 +164,50 @@ def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
                      np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / reach)])
 
 
+# The joints a solve's start holds off their singularity by bounds: the elbow (q3), not the
+# wrist (q5). Measured on the robustness suite (bench/ROBUSTNESS.md): the elbow's bounds
+# 186 / 190 plans, the elbow at the margin on 183, 2 % more iterations than without; the
+# wrist's too, 186 / 190, the wrist at the margin on 180 plans instead of 176, but 15 % more
+# iterations (833 s of plan time against 708 s), and where a guess's wrist is clear but the
+# path wants it singular (the infinity symbol from its wrist_2 ~ -0.3 guess) its solve failed.
+# The wrist is the guess's to keep clear (the clear-wrist seeds) and the cost term's.
+MARGIN_BOUND_JOINTS = (2,)
+
+
+def singularity_margin_bounds(q_side_rad: np.ndarray, q_lo_rad: np.ndarray,
+                              q_hi_rad: np.ndarray, joints: tuple[int, ...] = MARGIN_BOUND_JOINTS
+                              ) -> tuple[np.ndarray, np.ndarray]:
+    """Joint bounds (N+1, n) rad that keep ``joints`` (a UR arm's elbow 2, wrist 4, whose
+    sines vanish at its singularities) at least the margin off their singularities
+    (|sin q| >= SINGULARITY_MARGIN) on the side the posture ``q_side_rad`` (N+1, n), the
+    solve's start, takes at each sample where it is that clear: the interval
+    [k pi + a, (k + 1) pi - a], a = asin(margin), holding it, within the limits.
+
+    Why bounds besides the cost term: the term is bounded (1 a sample at the singularity), so
+    a plan may cross a singularity its start keeps clear of, for little cost: the seed
+    triangle's elbow went through sin q3 = 0 twice, from a guess at |sin q3| >= 0.75, for 1 %
+    of the cost (9.653 against 9.744 held off it). Samples where the start is within the
+    margin (a guess stretched to a far target) keep only the term, and so does a joint whose
+    start crosses its singularity (clear samples on both sides: bounds would pin where the
+    plan crosses); ``weights.singularity`` 0 drops both (the last resort without the term)."""
+    a = float(np.arcsin(SINGULARITY_MARGIN))
+    lo, hi = q_lo_rad.copy(), q_hi_rad.copy()
+    for j in joints:
+        q = q_side_rad[:, j]
+        s = np.sin(q)
+        clear = np.abs(s) >= SINGULARITY_MARGIN
+        if np.any(s[clear] > 0) and np.any(s[clear] < 0):
+            continue
+        k = np.floor(q / np.pi)
+        # Never past the start itself (rounding at the margin) nor beyond the limits; a start
+        # outside the limits (a warm plan of wider ones) whose interval misses them: none.
+        new_lo = np.maximum(lo[:, j], np.minimum(k * np.pi + a, q))
+        new_hi = np.minimum(hi[:, j], np.maximum((k + 1) * np.pi - a, q))
+        held = clear & (new_lo <= new_hi)
+        lo[held, j], hi[held, j] = new_lo[held], new_hi[held]
+    return lo, hi
+
+
 @dataclass(frozen=True)
 class _BlockEntries:
     """A sparse derivative's entries, each a value local to its column's block.
@@ -190,9 +234,11 @@ class _Values:
         self._n = 0
 
     def add(self, v: ca.SX) -> np.ndarray:
-        """Adds the entries of the SX column ``v``; their indices."""
+        """Adds the entries of the SX vector ``v`` (a row is taken as a column: the nonzeros
+        of a single-row block, one clearance group's midpoint row, come as one); their
+        indices."""
         first = self._n
-        self._parts.append(v)
+        self._parts.append(ca.vec(v))
         self._n += int(v.numel())
         return np.arange(first, self._n)
 
@@ -1035,9 +1081,12 @@ class Transcription:
         parts.append(np.array([wt.jerk]))
         return np.concatenate(parts)
 
-    def bounds(self, problem: PlanningProblem, winding: int
+    def bounds(self, problem: PlanningProblem, winding: int,
+               q_side_rad: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """lbx, ubx, lbg, ubg for one request (limits, tolerances, start, boundary, winding)."""
+        """lbx, ubx, lbg, ubg for one request (limits, tolerances, start, boundary, winding);
+        with ``q_side_rad`` (N+1, n), the elbow held off its singularity on that posture's
+        side where it is clear of it (:func:`singularity_margin_bounds`)."""
         n, N = self.n, self.N
         lim = problem.limits
         assert lim is not None
@@ -1049,6 +1098,9 @@ class Transcription:
         u_hi = np.concatenate([lim.qddot_max_rad_s2, [lim.v_forward_max_m_s, lim.omega_max_rad_s]])
         X_lo = np.tile(x_lo, (N + 1, 1))
         X_hi = np.tile(x_hi, (N + 1, 1))
+        if q_side_rad is not None:
+            X_lo[:, :n], X_hi[:, :n] = singularity_margin_bounds(q_side_rad, X_lo[:, :n],
+                                                                 X_hi[:, :n])
         U_lo = np.tile(u_lo, (N, 1))
         U_hi = np.tile(u_hi, (N, 1))
         if not problem.cyclic and problem.boundary.value == "rest":

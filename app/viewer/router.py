@@ -44,6 +44,6 @@ def viewer_scene(body: SceneRequest) -> JSONResponse:
     except UnknownRobotError as exc:
         return JSONResponse({"status": "unknown_robot", "message": str(exc),
                              "known_robots": exc.known}, status_code=404)
-    except (PlanDataError, KeyError, TypeError, ValueError, IndexError) as exc:
+    except (PlanDataError, KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
         return JSONResponse({"status": "invalid_plan",
                              "message": f"cannot draw this plan: {exc}"}, status_code=422)

@@ -548,3 +548,22 @@ def test_laps_on_an_open_path_get_a_422_naming_laps(client):
     r = client.post("/plan", json=line_request(laps=2))
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "laps"]
+
+
+def test_a_vanishing_base_acceleration_limit_gets_a_422_naming_it(client):
+    # A base that may not accelerate can never change its command; one that barely may asked
+    # the answer's 50 Hz command ramps for gigabytes: refused, not a 500.
+    for field in ("v_accel_max_m_s2", "omega_accel_max_rad_s2"):
+        for value in (0.0, 1e-300, 1e-4):
+            r = client.post("/plan", json=line_request(limits={field: value}))
+            assert r.status_code == 422
+            assert r.json()["detail"][0]["loc"] == ["body", "limits", field]
+
+
+def test_end_at_rest_with_no_run_out_gets_a_422_naming_run_out_s(client):
+    # A closed path comes to rest only on a run-out: asked for both rest and none, the
+    # service says so instead of returning a plan whose last point moves.
+    req = {**long_request(), "end_at_rest": True, "run_out_s": 0.0}
+    r = client.post("/plan", json=req)
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "run_out_s"]

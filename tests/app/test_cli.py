@@ -169,6 +169,19 @@ def test_unreadable_request_is_exit_2_in_one_line(tmp_path, capsys):
     (tmp_path / "bad.json").write_text("{not json")
     code, err = _run(capsys, ["plan", str(tmp_path / "bad.json")])
     assert code == cli.EXIT_INVALID and "not JSON" in err
+    (tmp_path / "binary.json").write_bytes(b"\xff\xfe\x00")  # not UTF-8: no strerror
+    code, err = _run(capsys, ["plan", str(tmp_path / "binary.json")])
+    assert code == cli.EXIT_INVALID and "cannot read" in err and err.count("\n") == 1
+
+
+def test_odd_arguments_are_one_line_errors_not_tracebacks(tmp_path, capsys):
+    code, err = _run(capsys, ["example", "ellipse", "-o", str(tmp_path / "no" / "x.json")])
+    assert code == cli.EXIT_INVALID and "cannot write" in err and err.count("\n") == 1
+    for flag, value in (("--retries", "-5"), ("--timeout", "0"), ("--timeout", "nan")):
+        with pytest.raises(SystemExit) as exc:
+            cli.main(["plan", str(tmp_path / "x.json"), "--url", "http://127.0.0.1:1",
+                      flag, value])
+        assert exc.value.code == 2 and flag in capsys.readouterr().err
 
 
 def test_retry_after_reads_seconds_and_dates_within_bounds():

@@ -235,6 +235,10 @@ def test_service_scene_route_draws_a_posted_plan(client, planned):
     assert res.status_code == 422 and "infeasible" in res.json()["message"]
     res = client.post("/viewer/scene", json={"plan": {**plan, "robot": "r2d2"}})
     assert res.status_code == 404 and "ur5e_mir100" in res.json()["known_robots"]
+    # Valid JSON of the wrong shapes: a 422 saying it cannot be drawn, never a 500.
+    for odd in ({"trajectory": [1]}, {"environment": "x"}, {"collision": "x"}):
+        res = client.post("/viewer/scene", json={"plan": plan, "request": {**request, **odd}})
+        assert res.status_code == 422 and "cannot draw" in res.json()["message"]
 
 
 def test_stick_figure_for_pictures_ends_at_the_tool(planned):

@@ -15,13 +15,15 @@ from app.convert import result_to_body
 from evaluation.clearance import check_plan
 from robots.frames import matrix_to_quat_xyzw
 from robots.model import load_robot
-from solver import PlanningProblem, Status, plan
+from solver import FixedStart, PlanningProblem, Status, plan
 from solver.clearance import (
     SOFTMIN_BETA,
     ClearanceKey,
     ClearanceModel,
+    clearance_model,
     obstacle_distance_m,
     obstacle_parameters,
+    start_in_obstacles,
 )
 from solver.problem import (
     Collision,
@@ -111,6 +113,20 @@ def test_a_path_inside_an_obstacle_fails_at_once_naming_the_obstacle_and_times()
     assert r.solve_time_s < 1.0
 
 
+def test_a_fixed_start_inside_an_obstacle_fails_at_once_naming_the_start() -> None:
+    # Its solve used to end infeasible on the limits and the drift, never naming the start.
+    crate = Obstacle(ObstacleShape.BOX, (-1.0, 1.0, 0.5), size_m=(1.0, 1.0, 1.0))
+    problem = dataclasses.replace(_edge_print(Environment(obstacles=(TABLE, crate))),
+                                  start=FixedStart(base_pose_world=(-0.8, 1.0, 0.0)))
+    r = plan(problem)
+    assert r.status is Status.IN_COLLISION and not r.has_trajectory
+    (why,) = r.diagnostics
+    assert "start.base" in why.message and "obstacle 1" in why.message
+    assert why.value > 0.1 and r.solve_time_s < 1.0
+    clear = dataclasses.replace(problem, start=FixedStart(base_pose_world=(-1.0, -1.0, 0.0)))
+    assert start_in_obstacles(clear) is None
+
+
 def test_a_plan_in_collision_names_the_pair_and_when() -> None:
     # A ball (r 8 cm) hung 25 cm above the stroke's middle (x = 1.2 m, t = 10 s): with the
     # 150 mm nozzle held vertical the wrist passes where the ball is, whatever the base does.
@@ -143,6 +159,17 @@ def test_collision_off_builds_no_clearance_rows_and_still_reports_its_clearance(
     r = plan(problem)
     assert r.success
     assert r.metrics.clearance_min_m is not None and r.metrics.clearance_pair
+
+
+def test_a_single_clearance_group_plans_with_the_floor_off() -> None:
+    # The floor off and no obstacles leave one group (the robot's own body): its midpoint
+    # rows' nonzeros came as a row, and building the Jacobian raised (a 500 over HTTP).
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    problem = PlanningProblem(t, p, o, cyclic=True, environment=Environment(floor=False))
+    assert len(clearance_model(problem.robot, ClearanceKey.of(problem)).groups()) == 1
+    r = plan(problem)
+    assert r.success, r.message
+    assert r.metrics.clearance_min_m >= 0.0  # its own links: the self margin, 0
 
 
 @pytest.mark.parametrize("shape, kwargs, point, expected", [

@@ -5,9 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.convert import result_to_body
-from solver import FixedStart, PlanningProblem, ProblemError, plan
+from app.convert import request_to_problem, result_to_body
+from app.examples import example
+from app.schemas import PlanRequest
+from solver import FixedStart, PlanningProblem, ProblemError, Tracking, plan
+from solver.clearance import ClearanceKey, clearance_model
 from solver.coarse import coarse_indices
+from solver.explain import failure_hints
+from solver.guess import initial_guess
+from solver.problem import Boundary
 from solver.schedule import Schedule, scheduled
 from solver.trajectories import SEED_TRAJECTORIES
 from solver.tuning import TUNING
@@ -85,3 +91,63 @@ def test_laps_need_a_closed_path_and_a_sane_count() -> None:
         scheduled(_ellipse(), Schedule(approach_s=-1.0))
     assert exc.value.field == "approach_s"
     assert scheduled(_ellipse(), Schedule()) is not None
+
+
+def test_a_run_up_and_a_run_out_refuse_what_they_cannot_honour() -> None:
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    cases = [  # (problem, schedule, the field named)
+        (_ellipse(), Schedule(approach_s=5e-5), "approach_s"),  # closer than samples may be
+        (PlanningProblem(t, p, o, boundary=Boundary.FREE), Schedule(run_out_s=1.0),
+         "boundary"),  # moving ends were asked for: not silently made rest
+        (_ellipse(tracking=Tracking(mode="weighted")), Schedule(approach_s=1.0),
+         "approach_s"),  # the weighted cost would pull the tool to the path's first sample
+    ]
+    for problem, schedule, field in cases:
+        with pytest.raises(ProblemError) as exc:
+            scheduled(problem, schedule)
+        assert exc.value.field == field
+    with pytest.raises(ProblemError) as exc:
+        _ellipse(tracking=Tracking(mode="weighted"), tracked=np.arange(t.size) > 0)
+    assert exc.value.field == "tracked"
+
+
+def test_laps_keep_the_paths_own_untracked_samples_and_the_count_is_known_before() -> None:
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    own = np.ones(t.size, bool)
+    own[10:15] = False
+    schedule = Schedule(laps=3, approach_s=2.0, run_out_s=1.0)
+    problem = scheduled(PlanningProblem(t, p, o, cyclic=True, tracked=own), schedule)
+    assert problem.t_s.size == schedule.n_samples(PlanningProblem(t, p, o, cyclic=True))
+    n_up = int(np.argmax(problem.tracked_mask))
+    assert n_up == 10  # 2 s at the path's 0.2 s step
+    laps = problem.tracked_mask[n_up:n_up + 3 * (t.size - 1) + 1]
+    np.testing.assert_array_equal(laps[:t.size], own)
+    assert (~problem.tracked_mask).sum() == n_up + 3 * 5 + 5  # run-up, laps' own, run-out
+
+
+def test_a_run_up_waives_no_tool_contact_and_its_samples_are_not_missed_targets() -> None:
+    # The table example's tool touches the table along the path: its rows are waived there,
+    # never at a run-up's sample (its target is a placeholder, the path's first).
+    req = example("table")
+    req["approach_s"], req["run_out_s"] = 3.0, 3.0
+    problem = request_to_problem(PlanRequest(**req), max_samples=20000, max_solve_time_s=60)
+    free = ~problem.tracked_mask
+    model = clearance_model(problem.robot, ClearanceKey.of(problem))
+    contacts = model.task_contacts(problem)
+    assert contacts[~free].any() and not contacts[free].any()
+    # A fixed start 1.2 m from the path: the guess's misses are counted on the path alone.
+    start = FixedStart(base_pose_world=(-1.2, -1.2, 0.0))
+    t, p, o = SEED_TRAJECTORIES["ellipse"]()
+    far = scheduled(_ellipse(start=start), Schedule(approach_s=4.0))
+    g = initial_guess(far)
+    assert np.all(g.ik_error_m[~far.tracked_mask] == 0.0)
+    hints = failure_hints(far, g.ik_error_m)
+    assert all(min(d.t_s, default=0.0) >= t[0] for d in hints if d.kind == "hard_to_reach")
+
+
+def test_a_too_long_schedule_is_refused_before_its_samples_are_built() -> None:
+    req = {"trajectory": {"times": [0.0, 1e-3], "positions": [[0.5, 0.3, 1.0]] * 2},
+           "approach_s": 600.0}
+    with pytest.raises(ProblemError) as exc:
+        request_to_problem(PlanRequest(**req), max_samples=20000, max_solve_time_s=60)
+    assert exc.value.field == "approach_s" and "600002 samples" in str(exc.value)  # 2 + 600 s/ms

@@ -26,6 +26,7 @@ from solver.transcription import (
     StructureKey,
     Transcription,
     _singularity_penalty,
+    singularity_margin_bounds,
 )
 from solver.transcription import _StageCache as StageCache
 
@@ -157,6 +158,40 @@ def test_the_singularity_penalty_pushes_each_sample_to_its_guess_side_of_the_sin
     assert at(1.2, 1.2, d_m=0.0) == pytest.approx(gain)
     assert at(1.2, 1.2, d_m=-big_m) == pytest.approx(4.0 * gain)
     assert at(1.2, 1.2, d_m=-big_m, d_side_m=-0.02) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_margin_bounds_hold_each_clear_joint_on_its_own_side_within_the_limits() -> None:
+    a = np.arcsin(SINGULARITY_MARGIN)
+    lo, hi = np.full((4, 6), -2 * np.pi), np.full((4, 6), 2 * np.pi)
+    lo[:, 2], hi[:, 2] = -np.pi, np.pi  # the elbow's limits
+    q = np.zeros((4, 6))
+    q[:, 2] = [1.2, 2.5, 0.5 * a, a]  # elbow: + side twice, within the margin, at it
+    q[:, 4] = [-1.2, 4.0, np.pi + 0.5 * a, -2.0]  # wrist: - side, beyond pi, within, - side
+    b_lo, b_hi = singularity_margin_bounds(q, lo, hi, joints=(2, 4))
+    np.testing.assert_allclose(b_lo[:, 2], [a, a, -np.pi, a])
+    np.testing.assert_allclose(b_hi[:, 2], [np.pi - a, np.pi - a, np.pi, np.pi - a])
+    np.testing.assert_allclose(b_lo[:, 4], [-np.pi + a, np.pi + a, -2 * np.pi, -np.pi + a])
+    np.testing.assert_allclose(b_hi[:, 4], [-a, 2 * np.pi - a, 2 * np.pi, -a])
+    # The other joints keep their limits; every start posture stays inside its bounds.
+    np.testing.assert_array_equal(b_lo[:, [0, 1, 3, 5]], lo[:, [0, 1, 3, 5]])
+    assert np.all(b_lo <= q) and np.all(q <= b_hi)
+    assert np.all(np.abs(np.sin(b_lo[[0, 1, 3], 2])) >= SINGULARITY_MARGIN - 1e-12)
+    # A start outside the limits (a warm plan of wider ones) keeps the limits where its
+    # interval misses them, never an empty box; a start crossing a singularity, none at all.
+    narrow_lo, narrow_hi = lo.copy(), hi.copy()
+    narrow_lo[:, 4], narrow_hi[:, 4] = 3.0, 4.0
+    b_lo, b_hi = singularity_margin_bounds(q, narrow_lo, narrow_hi, joints=(2, 4))
+    assert np.all(b_lo <= b_hi)
+    assert b_lo[0, 4] == 3.0 and b_hi[0, 4] == 4.0  # q5 -1.2's interval misses [3, 4]
+    assert b_lo[1, 4] == pytest.approx(np.pi + a) and b_hi[1, 4] == 4.0  # 4.0's meets it
+    crossing = q.copy()
+    crossing[:, 2] = [1.2, -1.2, 0.5, 0.6]
+    b_lo, b_hi = singularity_margin_bounds(crossing, lo, hi, joints=(2, 4))
+    np.testing.assert_array_equal(b_lo[:, 2], lo[:, 2])
+    # By default the elbow alone (MARGIN_BOUND_JOINTS): the wrist keeps its limits.
+    b_lo, b_hi = singularity_margin_bounds(q, lo, hi)
+    np.testing.assert_array_equal(b_lo[:, 4], lo[:, 4])
+    assert b_lo[0, 2] == pytest.approx(a)
 
 
 def test_the_cost_keeps_the_margin_the_advisories_name() -> None:
