@@ -147,9 +147,11 @@ def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float,
     if steps.size == 0:
         return np.zeros(1)
     du, t_k = du[steps], t_rel_s[steps + 1]
-    # The NLP bounds each step to what the limit ramps within its samples; the cap keeps a
-    # solver's rounding on a tiny limit from asking for ramps longer than the plan.
-    half_s = np.minimum(np.abs(du) / (2.0 * accel), 0.5 * float(t_rel_s[-1]) + dt)
+    # The NLP bounds each step to what the limit ramps within the intervals beside it; the
+    # cap keeps a solver's rounding on a tiny limit from asking for longer ramps (and arrays).
+    h = np.diff(t_rel_s)
+    beside_s = np.maximum(h[steps], h[np.minimum(steps + 1, h.size - 1)])
+    half_s = np.minimum(np.abs(du) / (2.0 * accel), 0.5 * beside_s + dt)
     width = int(math.ceil(2.0 * half_s.max() / dt)) + 5  # ramp, hats and a shift <= dt
     first = np.floor((t_k - half_s - dt) / dt).astype(int) - 1
     cols = first[:, None] + np.arange(width)[None, :]  # (K, W) tick indices of each step

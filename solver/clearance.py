@@ -682,8 +682,10 @@ def targets_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
 
 def start_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
     """A fixed start (``start.base``, with ``start.joints`` if given) whose base or arm is
-    inside an obstacle, with which and how deep: no plan can leave from there (and without
-    this check its solve failed on the limits, never naming the start)."""
+    inside an obstacle or closer to it than the clearance its rows keep, with which and how
+    far: sample 0 is held there, so no plan can leave from it (without this check its solve
+    failed on the limits, never naming the start). The tool's rows that the task waives at
+    sample 0 (a print starting on a table) are left out, as the NLP leaves them."""
     start = problem.start
     if not (problem.collision.enabled and problem.environment.obstacles and start is not None
             and start.base_pose_world is not None):
@@ -695,16 +697,19 @@ def start_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
     arm = start.q_rad is not None
     q = np.asarray(start.q_rad if arm else problem.robot.spec.q_nominal_rad, dtype=float)
     state = np.concatenate([q, np.zeros(n), np.asarray(start.base_pose_world, dtype=float)])
-    dist = model.distances_m(problem, state[None, :])[0]
+    short = model.margins_m(problem) - model.distances_m(problem, state[None, :])[0]
     kinds = (RowKind.BASE_OBSTACLE, RowKind.OBSTACLE) if arm else (RowKind.BASE_OBSTACLE,)
-    inside = [(float(dist[i]), i) for i, r in enumerate(model.rows) if r.kind in kinds
-              and dist[i] < 0.0]
-    if not inside:
+    waived = model.task_contacts(problem)[0]
+    bad = [(float(short[i]), i) for i, r in enumerate(model.rows)
+           if r.kind in kinds and not waived[i] and short[i] > 1e-6]
+    if not bad:
         return None
-    depth, i = min(inside)
-    row = model.rows[i]
+    depth, i = max(bad)
+    row, margin = model.rows[i], float(model.margins_m(problem)[i])
     field = "start.base" if row.kind is RowKind.BASE_OBSTACLE else "start.joints"
-    return Diagnostic(
-        "in_collision", f"the fixed start is inside obstacle {row.b} ({field}: "
-        f"{row.name(model.geometry)} {-depth:.3f} m deep): no plan can leave from there",
-        [float(problem.t_s[0])], -depth, 0.0)
+    where = (f"inside obstacle {row.b} ({field}: {row.name(model.geometry)} "
+             f"{depth - margin:.3f} m deep)" if depth > margin else
+             f"{margin - depth:.3f} m from obstacle {row.b}, closer than its {margin:.3f} m "
+             f"of clearance ({field}: {row.name(model.geometry)})")
+    return Diagnostic("in_collision", f"the fixed start is {where}: no plan can leave from "
+                      "there", [float(problem.t_s[0])], depth, 0.0)

@@ -67,6 +67,8 @@ SINGULARITY_MARGIN = 0.15
 SHOULDER_MARGIN_M = 0.10
 # The least base acceleration limit (m/s^2, rad/s^2) a request may set.
 MIN_BASE_ACCEL = 1e-3
+# Samples may be no closer than this (s).
+MIN_SAMPLE_SPACING_S = 1e-4
 
 
 @dataclass(frozen=True)
@@ -299,7 +301,8 @@ class PlanningProblem:
             k = int(np.argmax(dt <= 0))
             raise ProblemError("trajectory.times",
                                f"must be strictly increasing (times[{k + 1}] <= times[{k}])")
-        if np.min(dt) < 1e-4 * (1.0 - 1e-6):  # 0.1 ms apart at t ~ 3000 s rounds below it
+        # 0.1 ms apart at t ~ 3000 s rounds below it: a relative tolerance.
+        if np.min(dt) < MIN_SAMPLE_SPACING_S * (1.0 - 1e-6):
             k = int(np.argmin(dt))
             raise ProblemError("trajectory.times", f"samples closer than 0.1 ms apart (t = "
                                f"{t[k]:.6f} and {t[k + 1]:.6f} s)")

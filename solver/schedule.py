@@ -16,7 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.problem import Boundary, PlanningProblem, ProblemError, TrackingMode
+from solver.problem import (
+    MIN_SAMPLE_SPACING_S,
+    Boundary,
+    PlanningProblem,
+    ProblemError,
+    TrackingMode,
+)
 
 MAX_LAPS = 100
 MIN_PADDING_S = 1e-3  # a run-up or run-out shorter than this is refused (0: none)
@@ -84,8 +90,12 @@ def _step_s(problem: PlanningProblem) -> float:
 
 
 def _padding_count(duration_s: float, step_s: float) -> int:
-    """How many untracked samples cover ``duration_s`` at about ``step_s``."""
-    return 0 if duration_s <= 0 else max(1, int(np.ceil(duration_s / step_s)))
+    """How many untracked samples cover ``duration_s`` at about ``step_s``, never closer than
+    samples may be (a path on 0.1 ms steps)."""
+    if duration_s <= 0:
+        return 0
+    return max(1, min(int(np.ceil(duration_s / step_s)),
+                      int(np.floor(duration_s / MIN_SAMPLE_SPACING_S))))
 
 
 def _padding(duration_s: float, step_s: float) -> np.ndarray:

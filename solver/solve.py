@@ -474,6 +474,8 @@ class Planner:
         t0 = time.perf_counter()
         X0, _ = tr.unpack(start.x0)
         q_side = X0[:, :tr.n] if problem.weights.singularity > 0 else None
+        if q_side is not None and problem.start is not None and problem.start.q_rad is not None:
+            q_side[0] = problem.start.q_rad  # sample 0 is held there (a warm plan's may differ)
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding, q_side)
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
         result_s = self.tuning.result_s_per_sample * (problem.n_intervals + 1)

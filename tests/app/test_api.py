@@ -560,10 +560,14 @@ def test_a_vanishing_base_acceleration_limit_gets_a_422_naming_it(client):
             assert r.json()["detail"][0]["loc"] == ["body", "limits", field]
 
 
-def test_end_at_rest_with_no_run_out_gets_a_422_naming_run_out_s(client):
+def test_end_at_rest_that_cannot_be_honoured_gets_a_422_naming_the_field(client):
     # A closed path comes to rest only on a run-out: asked for both rest and none, the
     # service says so instead of returning a plan whose last point moves.
     req = {**long_request(), "end_at_rest": True, "run_out_s": 0.0}
     r = client.post("/plan", json=req)
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "run_out_s"]
+    # An open path asked to end moving (boundary free) and at rest: the same.
+    r = client.post("/plan", json=line_request(boundary="free", end_at_rest=True))
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "end_at_rest"]

@@ -117,11 +117,9 @@ def test_tool_axis_plans_try_the_requests_own_tool_turn_last() -> None:
 
 
 def test_raising_the_base_weight_shortens_the_base_path() -> None:
-    # Not w2 = 10: there every guess's plan takes ~450 iterations into a local minimum with
-    # the wrist singular (base path 2.09 m with the singularity term, 0.82 m without it).
     t, p, o = ellipse()
     lengths = []
-    for w2 in (0.1, 1.0, 100.0):
+    for w2 in (0.1, 1.0, 10.0, 100.0):
         problem = PlanningProblem(t, p, o, cyclic=True, weights=Weights(base_motion=w2),
                                   tracking=Tracking(mode=TrackingMode.WEIGHTED))
         r = plan(problem)

@@ -125,6 +125,29 @@ def test_a_fixed_start_inside_an_obstacle_fails_at_once_naming_the_start() -> No
     assert why.value > 0.1 and r.solve_time_s < 1.0
     clear = dataclasses.replace(problem, start=FixedStart(base_pose_world=(-1.0, -1.0, 0.0)))
     assert start_in_obstacles(clear) is None
+    # Driven towards the crate 2 mm at a time, the base is first refused while still clear
+    # of it, inside the 2 cm its rows keep: such a start cannot be left either.
+    def at(x: float):
+        return start_in_obstacles(
+            dataclasses.replace(problem, start=FixedStart(base_pose_world=(x, 1.0, 0.0))))
+    gap = next(d for d in map(at, np.arange(-2.4, -1.5, 0.002)) if d is not None)
+    assert "closer than its 0.020 m of clearance" in gap.message and gap.value <= 0.02
+    # A plan's own first state (joints too): its tool on the table is the task, not a
+    # collision, as in the NLP.
+    table_print = _edge_print(Environment(obstacles=(TABLE,)))
+    table_print = dataclasses.replace(  # 2.5 cm lower: the nozzle starts 5 mm into the top
+        table_print, positions_world_m=table_print.positions_world_m - [0.0, 0.0, 0.025])
+    first = plan(table_print)
+    assert first.success
+    own = dataclasses.replace(table_print, start=FixedStart(
+        base_pose_world=tuple(first.base_pose_world[0]), q_rad=tuple(first.q_rad[0])))
+    assert model_waives_start(own) and start_in_obstacles(own) is None
+
+
+def model_waives_start(problem: PlanningProblem) -> bool:
+    """Whether the task waives a tool row at sample 0 (the tool at its work)."""
+    return bool(clearance_model(problem.robot, ClearanceKey.of(problem))
+                .task_contacts(problem)[0].any())
 
 
 def test_a_plan_in_collision_names_the_pair_and_when() -> None:

@@ -111,6 +111,17 @@ def test_a_run_up_and_a_run_out_refuse_what_they_cannot_honour() -> None:
     assert exc.value.field == "tracked"
 
 
+def test_a_run_up_on_a_path_of_tenth_millisecond_steps_keeps_its_samples_that_far_apart(
+        ) -> None:
+    # ceil(1.05 ms / 0.1 ms) samples would sit 0.095 ms apart: refused as trajectory.times.
+    t = np.arange(21) * 1e-4
+    p = np.column_stack([0.6 + 0.01 * t, np.full(t.size, 0.3), np.full(t.size, 0.9)])
+    schedule = Schedule(approach_s=1.05e-3)
+    problem = scheduled(PlanningProblem(t, p), schedule)
+    assert np.diff(problem.t_s).min() >= 1e-4 * (1 - 1e-9)
+    assert problem.t_s.size == schedule.n_samples(PlanningProblem(t, p)) == 21 + 10
+
+
 def test_laps_keep_the_paths_own_untracked_samples_and_the_count_is_known_before() -> None:
     t, p, o = SEED_TRAJECTORIES["ellipse"]()
     own = np.ones(t.size, bool)
