@@ -465,7 +465,8 @@ class AttemptInfo(BaseModel):
 
     strategy: str = Field(description="warm, coarse_to_fine, follow, line, park, "
                           "follow_tool_yaw, last_resort_coarse, last_resort_open, "
-                          "last_resort_no_singularity or between_samples")
+                          "last_resort_no_singularity, between_samples or "
+                          "singularity_margins")
     status: str
     iterations: int
     seconds: float = Field(description="initial guess and solve (s)")

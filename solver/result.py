@@ -125,6 +125,9 @@ class Strategy(str, Enum):
     # a plan that strayed between samples planned again from itself holding the midpoints
     # too (tracking.between_samples auto)
     BETWEEN_SAMPLES = "between_samples"
+    # a plan whose elbow came within the singularity margin where its start kept it clear,
+    # planned again from that start with the margin as bounds there
+    SINGULARITY_MARGINS = "singularity_margins"
 
 
 @dataclass(frozen=True)

@@ -80,6 +80,7 @@ from solver.transcription import (
     BETWEEN_SAMPLES_TOLERANCE_FACTOR,
     StructureKey,
     Transcription,
+    elbow_enters_margin,
 )
 from solver.tuning import TUNING, Tuning
 
@@ -129,6 +130,8 @@ class _Run:
         self.attempts: list[Attempt] = []
         self.notes: list[str] = []
         self.guess_time_s = 0.0
+        # Each solve's result (by id) -> its NLP, start and strategy, for a second plan.
+        self.started: dict[int, tuple[_Built, _Start, Strategy]] = {}
 
     def adopt(self, sub: PlanResult, as_strategy: Strategy | None = None) -> None:
         """Take a sub-plan's attempts (a coarse level, an open path) into this plan's, as
@@ -232,8 +235,38 @@ class Planner:
                 result = self._last_resorts(run, key, result, idx is None)
         if warm_note:
             run.notes.append(warm_note)
+        result = self._hold_margins(run, result)
         run, result = self._hold_between(run, result)
         return run.finish(result)
+
+    def _hold_margins(self, run: _Run, result: PlanResult) -> PlanResult:
+        """A plan whose elbow comes within the singularity margin at samples where its
+        solve's start kept it clear, planned again from that start with the margin as bounds
+        there (:func:`~solver.transcription.singularity_margin_bounds`); that plan if it
+        succeeds, else the first (whose advisories say where it passes close).
+
+        Why a second plan and not bounds on every solve: the cost term is bounded, so a plan
+        may cross a singularity for little cost (the seed triangle's elbow went through
+        sin q3 = 0 twice from a guess at |sin q3| >= 0.75, for 1 % of the cost); but bounds
+        on every cold solve change the interior point's path even where they never bind
+        (at the seed's 0.1 mm the ellipse took 48 iterations instead of 29, the infinity
+        symbol 62 instead of 31, with the same margins)."""
+        problem = run.planned
+        entry = run.started.get(id(result))
+        if not result.success or problem.weights.singularity == 0 or entry is None:
+            return result
+        built, start, strategy = entry
+        X0, _ = built.tr.unpack(start.x0)
+        if not elbow_enters_margin(X0[:, :built.tr.n], result.q_rad):
+            return result
+        again = self._solve(run, built, start, Strategy.SINGULARITY_MARGINS,
+                            min(problem.max_iterations, self.tuning.margins_max_iterations),
+                            run.budget.share_s(self.tuning.margins_budget_share), margins=True)
+        if again.success:
+            run.notes.append(MARGINS_ADOPTED)
+            return again
+        run.notes.append(f"{MARGINS_FAILED} {again.status.value}: the plan passes closer")
+        return result
 
     def _hold_between(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
         """``tracking.between_samples`` auto: a returned plan that strays beyond twice the
@@ -467,13 +500,15 @@ class Planner:
         return built
 
     def _solve(self, run: _Run, built: _Built, start: _Start, strategy: Strategy,
-               max_iterations: int | None = None, time_s: float | None = None) -> PlanResult:
+               max_iterations: int | None = None, time_s: float | None = None,
+               margins: bool = False) -> PlanResult:
         """One Ipopt solve from ``start`` within what is left of the budget (and ``time_s``
-        if given), recorded."""
+        if given), recorded; with ``margins`` (and the singularity term on) the elbow held
+        off its singularity where the start keeps it clear (``singularity_margin_bounds``)."""
         problem, tr = run.problem, built.tr
         t0 = time.perf_counter()
         X0, _ = tr.unpack(start.x0)
-        q_side = X0[:, :tr.n] if problem.weights.singularity > 0 else None
+        q_side = X0[:, :tr.n] if margins and problem.weights.singularity > 0 else None
         if q_side is not None and problem.start is not None and problem.start.q_rad is not None:
             q_side[0] = problem.start.q_rad  # sample 0 is held there (a warm plan's may differ)
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding, q_side)
@@ -505,8 +540,13 @@ class Planner:
         run.attempts.append(Attempt(strategy, result.status, iterations,
                                     time.perf_counter() - t0 + start.guess_time_s,
                                     problem.n_intervals + 1, ipopt_s))
+        run.started[id(result)] = (built, start, strategy)
         return result
 
+
+# The notes a plan's message carries of what its second plan for the elbow's margin did.
+MARGINS_ADOPTED = "planned again holding the elbow off its singularity where its start was"
+MARGINS_FAILED = "planning again holding the elbow off its singularity ended"
 
 # The notes a plan's message carries of what tracking.between_samples auto did with it.
 HELD_ADOPTED = "planned again holding twice the tolerance between samples"

@@ -164,12 +164,11 @@ def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
                      np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / reach)])
 
 
-# The joints a solve's start holds off their singularity by bounds: the elbow (q3), not the
-# wrist (q5). Measured on the robustness suite (bench/ROBUSTNESS.md): the elbow's bounds
-# 186 / 190 plans, the elbow at the margin on 183, 2 % more iterations than without; the
-# wrist's too, 186 / 190, the wrist at the margin on 180 plans instead of 176, but 15 % more
-# iterations (833 s of plan time against 708 s), and where a guess's wrist is clear but the
-# path wants it singular (the infinity symbol from its wrist_2 ~ -0.3 guess) its solve failed.
+# The joints a second plan holds off their singularity by bounds (solver.solve's
+# _hold_margins): the elbow (q3), not the wrist (q5). Measured with bounds on every cold
+# solve (bench/ROBUSTNESS.md): the wrist's too cost 15 % more iterations on the robustness
+# suite for 4 more plans at the margin, and where a guess's wrist is clear but the path
+# wants it singular (the infinity symbol from its wrist_2 ~ -0.3 guess) its solve failed.
 # The wrist is the guess's to keep clear (the clear-wrist seeds) and the cost term's.
 MARGIN_BOUND_JOINTS = (2,)
 
@@ -189,7 +188,7 @@ def singularity_margin_bounds(q_side_rad: np.ndarray, q_lo_rad: np.ndarray,
     of the cost (9.653 against 9.744 held off it). Samples where the start is within the
     margin (a guess stretched to a far target) keep only the term, and so does a joint whose
     start crosses its singularity (clear samples on both sides: bounds would pin where the
-    plan crosses); ``weights.singularity`` 0 drops both (the last resort without the term)."""
+    plan crosses)."""
     a = float(np.arcsin(SINGULARITY_MARGIN))
     lo, hi = q_lo_rad.copy(), q_hi_rad.copy()
     for j in joints:
@@ -206,6 +205,21 @@ def singularity_margin_bounds(q_side_rad: np.ndarray, q_lo_rad: np.ndarray,
         held = clear & (new_lo <= new_hi)
         lo[held, j], hi[held, j] = new_lo[held], new_hi[held]
     return lo, hi
+
+
+# How far (rad) past the margin bound a plan's elbow must go for a second plan: not for the
+# last digits of a plan that the cost term left at the margin.
+MARGIN_SLACK_RAD = 0.01
+
+
+def elbow_enters_margin(q_side_rad: np.ndarray, q_rad: np.ndarray) -> bool:
+    """Whether the plan's joints ``q_rad`` (N+1, n) bring a bounded joint (the elbow) within
+    the singularity margin (by more than MARGIN_SLACK_RAD), or across, at a sample where the
+    start ``q_side_rad`` keeps it clear on one side: where :func:`singularity_margin_bounds`
+    would bind."""
+    lo, hi = singularity_margin_bounds(q_side_rad, np.full_like(q_side_rad, -INF),
+                                       np.full_like(q_side_rad, INF))
+    return bool(np.any(q_rad < lo - MARGIN_SLACK_RAD) or np.any(q_rad > hi + MARGIN_SLACK_RAD))
 
 
 @dataclass(frozen=True)
@@ -1086,7 +1100,7 @@ class Transcription:
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """lbx, ubx, lbg, ubg for one request (limits, tolerances, start, boundary, winding);
         with ``q_side_rad`` (N+1, n), the elbow held off its singularity on that posture's
-        side where it is clear of it (:func:`singularity_margin_bounds`)."""
+        side where it is clear of it (:func:`singularity_margin_bounds`; a second plan's)."""
         n, N = self.n, self.N
         lim = problem.limits
         assert lim is not None

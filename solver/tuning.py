@@ -38,6 +38,10 @@ class Tuning:
     # below this many seconds of it (its NLP build alone takes ~1.7 s at 12000 samples).
     between_samples_budget_share: float = 0.5
     between_samples_min_s: float = 1.0
+    # The second plan holding the elbow off its singularity (solver.solve._hold_margins):
+    # the seed triangle's takes 39 iterations; a bounded effort, the first plan is in hand.
+    margins_max_iterations: int = 250
+    margins_budget_share: float = 0.5
     # A coarse plan gets at most this share of the budget left (the refinement needs the rest).
     coarse_budget_share: float = 0.5
     # Below this much budget left, a coarse plan cut short by its share seeds the full solve

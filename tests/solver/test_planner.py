@@ -32,7 +32,7 @@ from solver.guess import guess_strategies, initial_guess
 from solver.metrics import ee_poses_world
 from solver.problem import SINGULARITY_MARGIN, Collision, rotation_angle_deg
 from solver.result import Strategy
-from solver.solve import Planner
+from solver.solve import MARGINS_ADOPTED, MARGINS_FAILED, Planner
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line, triangle
 from solver.tuning import TUNING
 
@@ -305,10 +305,10 @@ def test_a_path_the_singularity_term_stalls_is_planned_without_it_and_says_so(
     # stall is made here: every solve with the term gets 3 iterations, the resort's its own.
     solve_once = Planner._solve
 
-    def stalled(self, run, built, start, strategy, max_iterations=None, time_s=None):
+    def stalled(self, run, built, start, strategy, max_iterations=None, time_s=None, **kw):
         if run.problem.weights.singularity > 0:
             max_iterations = 3
-        return solve_once(self, run, built, start, strategy, max_iterations, time_s)
+        return solve_once(self, run, built, start, strategy, max_iterations, time_s, **kw)
 
     monkeypatch.setattr(Planner, "_solve", stalled)
     t, p, o = triangle()
@@ -465,6 +465,29 @@ def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> N
     assert acceleration_sign_flip_run(plain.trajectory.qddot_rad_s2) <= 6
     assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 6
     assert _flips(calm.trajectory.qddot_rad_s2) <= 0.65 * _flips(plain.trajectory.qddot_rad_s2)
+
+
+def test_a_plan_crossing_the_elbow_singularity_its_guess_kept_clear_of_is_planned_again(
+        ) -> None:
+    # The seed triangle: from a guess at |sin q3| >= 0.75 its elbow went through sin q3 = 0
+    # twice under the cost term alone; planned again with the margin as bounds, it keeps
+    # 0.15; a second plan cut short keeps the first plan and says so.
+    t, p, o = triangle()
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    r = Planner().plan(problem)
+    assert r.success
+    assert [a.strategy for a in r.attempts][-1] is Strategy.SINGULARITY_MARGINS
+    assert MARGINS_ADOPTED in r.message
+    assert np.abs(np.sin(r.q_rad[:, 2])).min() >= SINGULARITY_MARGIN - 1e-6
+    short = Planner(tuning=dataclasses.replace(TUNING, margins_max_iterations=3)).plan(problem)
+    assert short.success and MARGINS_FAILED in short.message
+    assert short.attempts[-1].strategy is Strategy.SINGULARITY_MARGINS
+    assert np.abs(np.sin(short.q_rad[:, 2])).min() < 0.05
+    assert "near_elbow_singularity" in {d.kind for d in short.diagnostics}
+    # The ellipse never leaves its guess's margins: one plan.
+    t, p, o = ellipse()
+    e = Planner().plan(PlanningProblem(t, p, o, cyclic=True))
+    assert Strategy.SINGULARITY_MARGINS not in [a.strategy for a in e.attempts]
 
 
 @pytest.mark.parametrize("name", ["ellipse", "infinity", "triangle"])
