@@ -130,8 +130,8 @@ class _Run:
         self.attempts: list[Attempt] = []
         self.notes: list[str] = []
         self.guess_time_s = 0.0
-        # Each solve's result (by id) -> its NLP, start and strategy, for a second plan.
-        self.started: dict[int, tuple[_Built, _Start, Strategy]] = {}
+        # Each solve's result (by id) -> its NLP and start, for a second plan from there.
+        self.started: dict[int, tuple[_Built, _Start]] = {}
 
     def adopt(self, sub: PlanResult, as_strategy: Strategy | None = None) -> None:
         """Take a sub-plan's attempts (a coarse level, an open path) into this plan's, as
@@ -255,7 +255,7 @@ class Planner:
         entry = run.started.get(id(result))
         if not result.success or problem.weights.singularity == 0 or entry is None:
             return result
-        built, start, strategy = entry
+        built, start = entry
         X0, _ = built.tr.unpack(start.x0)
         if not elbow_enters_margin(X0[:, :built.tr.n], result.q_rad):
             return result
@@ -507,10 +507,11 @@ class Planner:
         off its singularity where the start keeps it clear (``singularity_margin_bounds``)."""
         problem, tr = run.problem, built.tr
         t0 = time.perf_counter()
-        X0, _ = tr.unpack(start.x0)
-        q_side = X0[:, :tr.n] if margins and problem.weights.singularity > 0 else None
-        if q_side is not None and problem.start is not None and problem.start.q_rad is not None:
-            q_side[0] = problem.start.q_rad  # sample 0 is held there (a warm plan's may differ)
+        q_side = None
+        if margins and problem.weights.singularity > 0:
+            q_side = tr.unpack(start.x0)[0][:, :tr.n]
+            if problem.start is not None and problem.start.q_rad is not None:
+                q_side[0] = problem.start.q_rad  # sample 0 is held there (a warm plan's may not)
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding, q_side)
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
         result_s = self.tuning.result_s_per_sample * (problem.n_intervals + 1)
@@ -540,7 +541,7 @@ class Planner:
         run.attempts.append(Attempt(strategy, result.status, iterations,
                                     time.perf_counter() - t0 + start.guess_time_s,
                                     problem.n_intervals + 1, ipopt_s))
-        run.started[id(result)] = (built, start, strategy)
+        run.started[id(result)] = (built, start)
         return result
 
 
