@@ -151,7 +151,7 @@ def _schedule(req: PlanRequest) -> Schedule:
     if req.end_at_rest and not req.cyclic and req.boundary == "free":
         raise ProblemError("end_at_rest", "an open path with boundary 'free' ends moving: "
                            "ask for boundary 'rest' to end at rest")
-    if run_out == 0.0 and req.cyclic and req.end_at_rest and req.run_out_s is not None:
+    if run_out == 0.0 and req.cyclic and req.end_at_rest:  # run_out_s given as 0
         # Not silently dropped: a closed path comes to rest only on a run-out.
         raise ProblemError("run_out_s", "end_at_rest on a cyclic path needs a run-out: give "
                            "run_out_s > 0 (or leave it out for the default) or end_at_rest false")

@@ -697,7 +697,8 @@ def start_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
     arm = start.q_rad is not None
     q = np.asarray(start.q_rad if arm else problem.robot.spec.q_nominal_rad, dtype=float)
     state = np.concatenate([q, np.zeros(n), np.asarray(start.base_pose_world, dtype=float)])
-    short = model.margins_m(problem) - model.distances_m(problem, state[None, :])[0]
+    margins = model.margins_m(problem)
+    short = margins - model.distances_m(problem, state[None, :])[0]
     kinds = (RowKind.BASE_OBSTACLE, RowKind.OBSTACLE) if arm else (RowKind.BASE_OBSTACLE,)
     waived = model.task_contacts(problem)[0]
     bad = [(float(short[i]), i) for i, r in enumerate(model.rows)
@@ -705,7 +706,7 @@ def start_in_obstacles(problem: PlanningProblem) -> Diagnostic | None:
     if not bad:
         return None
     depth, i = max(bad)
-    row, margin = model.rows[i], float(model.margins_m(problem)[i])
+    row, margin = model.rows[i], float(margins[i])
     field = "start.base" if row.kind is RowKind.BASE_OBSTACLE else "start.joints"
     where = (f"inside obstacle {row.b} ({field}: {row.name(model.geometry)} "
              f"{depth - margin:.3f} m deep)" if depth > margin else

@@ -47,7 +47,8 @@ class Schedule:
             if not (np.isfinite(value) and 0.0 <= value <= 600.0):
                 raise ProblemError(name, f"must be in [0, 600] s, got {value}")
             if 0.0 < value < MIN_PADDING_S:
-                # Shorter, its one sample would sit closer to the path's than samples may.
+                # Under 0.1 ms its one sample would sit closer to the path's than samples
+                # may; up to a millisecond it is no run-up a robot could use.
                 raise ProblemError(name, f"must be 0 or at least {MIN_PADDING_S * 1e3:g} ms, "
                                    f"got {value:g} s")
         padded = "approach_s" if self.approach_s > 0 else "run_out_s" if self.run_out_s > 0 \
