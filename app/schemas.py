@@ -30,7 +30,9 @@ Quat = Annotated[list[Finite], Field(min_length=4, max_length=4)]
 PerJoint = Annotated[list[Finite], Field(min_length=1, max_length=32)]
 
 # A hard ceiling on array lengths in the schema itself; the service's own (lower) limit is the
-# setting MMPLAN_MAX_SAMPLES, checked after parsing.
+# setting MMPLAN_MAX_SAMPLES, checked after parsing. The per-sample arrays stop at their first
+# invalid item (fail_fast): a million bad items would otherwise each become an error object,
+# seconds of work on the event loop before the 422 (7.6 s for a 6 MB body of nulls).
 SCHEMA_MAX_SAMPLES = 1_000_000
 
 
@@ -41,12 +43,15 @@ class _Strict(BaseModel):
 class TrajectoryIn(_Strict):
     """The end-effector reference: one row per time stamp, world frame, SI units."""
 
-    times: Annotated[list[TimeStamp], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES)] = \
+    times: Annotated[list[TimeStamp], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES,
+                                            fail_fast=True)] = \
         Field(description="N+1 >= 2 time stamps in seconds, strictly increasing, at least "
               "0.1 ms apart, spanning at most 10^6 s")
-    positions: Annotated[list[Vec3], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES)] = Field(
+    positions: Annotated[list[Vec3], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES,
+                                           fail_fast=True)] = Field(
         description="(N+1) x 3 positions [x, y, z] in metres, world frame")
-    orientations: Annotated[list[Quat], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES)] | None \
+    orientations: Annotated[list[Quat], Field(min_length=2, max_length=SCHEMA_MAX_SAMPLES,
+                                              fail_fast=True)] | None \
         = Field(None, description="optional (N+1) x 4 quaternions [x, y, z, w] (ROS order); "
                 "normalised on input, a zero-norm row is rejected")
 

@@ -248,6 +248,19 @@ def test_too_many_samples_is_422(http):
     assert "too many samples" in body["detail"][0]["msg"] and str(MAX_SAMPLES) in body["message"]
 
 
+@pytest.mark.parametrize("field, bad_item", [("times", None), ("positions", [0]),
+                                             ("orientations", "x")])
+def test_a_million_invalid_items_answer_with_the_first_one_at_once(http, field, bad_item):
+    # Not a timing test: before fail_fast every item became an error (50 listed, the message
+    # "and 999995 more"), about 8 s of the event loop's time for a 6 MB body.
+    body = line()
+    body["trajectory"][field] = [bad_item] * 1_000_000
+    out = assert_clear_error(http.post("/plan", content=json.dumps(body).encode(),
+                                       headers=JSON), 422, "invalid_request")
+    assert [d["loc"] for d in out["detail"]] == [["body", "trajectory", field, 0]]
+    assert "more" not in out["message"]
+
+
 @pytest.mark.parametrize("content_type", [None, "text/plain", "application/xml",
                                           "application/x-www-form-urlencoded",
                                           "multipart/form-data; boundary=x", "text/json",
