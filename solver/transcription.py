@@ -350,7 +350,8 @@ class _StageCache:
 
     @classmethod
     def of(cls, key: StructureKey, robot: RobotModel) -> _StageCache:
-        k = (replace(key, n_intervals=0), id(robot))
+        # The stage functions do not depend on the sample count or the jerk term's presence.
+        k = (replace(key, n_intervals=0, jerk=False), id(robot))
         hit = cls._entries.get(k)
         if hit is None:
             hit = cls._entries[k] = cls(robot)
@@ -400,6 +401,9 @@ class StructureKey:
     cyclic: bool
     clearance: ClearanceKey = ClearanceKey()
     between_samples: bool = False  # exact tracking at each interval's midpoint too
+    # The jerk term (weights.jerk > 0): it couples successive controls in the Hessian, entries
+    # that at weight 0 would only be zeros for MUMPS to factorise.
+    jerk: bool = False
 
     @staticmethod
     def of(problem: PlanningProblem) -> StructureKey:
@@ -407,7 +411,8 @@ class StructureKey:
         return StructureKey(problem.robot.name, problem.n_intervals, problem.orientation,
                             problem.tracking.mode, bool(problem.cyclic),
                             ClearanceKey.of(problem),
-                            problem.tracking.between_samples is BetweenSamples.ON)
+                            problem.tracking.between_samples is BetweenSamples.ON,
+                            problem.weights.jerk > 0)
 
 
 @dataclass(frozen=True)
@@ -678,9 +683,9 @@ class Transcription:
 
     def _jerk_pairs(self) -> np.ndarray:
         """(M, 2) the successive intervals (k, k+1) whose acceleration change is penalised;
-        a cyclic plan's last and first too (the motion goes on)."""
+        a cyclic plan's last and first too (the motion goes on); none without the term."""
         N = self.N
-        if N < 2:
+        if N < 2 or not self.key.jerk:
             return np.zeros((0, 2), dtype=int)
         pairs = [(k, k + 1) for k in range(N - 1)]
         if self.key.cyclic and N > 2:

@@ -87,6 +87,30 @@ def test_block_hessian_and_jacobian_equal_casadis_own_derivatives(
         assert float(ca.norm_inf(g_block - g_auto)) <= 1e-12
 
 
+@pytest.mark.parametrize("cyclic", [True, False])
+def test_without_the_jerk_term_the_hessian_couples_no_two_intervals(cyclic: bool) -> None:
+    # At weight 0 the jerk term's entries would be zeros that MUMPS factorises anyway (cold
+    # plans 10-14 % more Ipopt CPU on the seed ellipse); they belong to weights.jerk > 0 only.
+    N = 12
+    off, on = (_problem(N, cyclic, "full", "exact", seed=5, weights=Weights(jerk=j))
+               for j in (0.0, 0.7))
+    assert not StructureKey.of(off).jerk and StructureKey.of(on).jerk
+    h_off, h_on = (Transcription(StructureKey.of(p), p.robot).solver.get_function(
+        "nlp_hess_l").sparsity_out(0) for p in (off, on))
+    n_pairs = N if cyclic else N - 1
+    assert h_on.nnz() - h_off.nnz() == 6 * n_pairs  # one entry a joint and pair, off the blocks
+    block = Transcription(StructureKey.of(off), off.robot, block_derivatives=True)
+    auto = Transcription(StructureKey.of(off), off.robot, block_derivatives=False)
+    rng = np.random.default_rng(3)
+    x, lam_g = rng.standard_normal(block.n_w), rng.standard_normal(block.n_g)
+    lam_g[_clearance_rows(block)] = 0.0  # their curvature is left out on purpose (above)
+    par = block.parameters(off, rng.standard_normal((N + 1, 6)))
+    H_block, H_auto = (ca.DM(t.solver.get_function("nlp_hess_l")(x, par, 0.7, lam_g))
+                       for t in (block, auto))
+    assert float(ca.norm_inf(ca.densify(H_block - H_auto))) <= 1e-12 * (
+        1.0 + float(ca.norm_inf(H_auto)))
+
+
 def _derivatives(tr: Transcription, problem: PlanningProblem) -> list[np.ndarray]:
     """The Jacobian's and the Hessian's nonzeros at one random point and multipliers."""
     rng = np.random.default_rng(11)
