@@ -58,6 +58,8 @@ UR_PATH_TOLERANCE_RAD = 0.2
 UR_GOAL_TOLERANCE_RAD = 0.1
 UR_GOAL_TIME_TOLERANCE_S = 0.6
 STATE_TIMEOUT_S = 5.0
+RESULT_SLACK_S = 5.0    # how long past its end (and goal time tolerance) a goal may take
+REST_SPEED_TOL = 1e-6   # a speed (rad/s, m/s) at or under this is at rest
 EXIT_SUCCEEDED, EXIT_ARM_FAILED, EXIT_PLAN_FAILED, EXIT_NO_ROBOT = 0, 1, 2, 3
 
 
@@ -171,6 +173,37 @@ class BaseSchedule:
                              if round(g, 9) not in taken})
 
 
+def result_wait_s(goal: dict[str, Any], schedule: BaseSchedule) -> float:
+    """Seconds after T0 by which the arm's goal must have ended: its last point's
+    time_from_start or the base stream's last command, whichever is later (a base that
+    stands still before the arm's end sends its last command early), plus the goal's time
+    tolerance and RESULT_SLACK_S."""
+    points = goal["trajectory"]["points"]
+    arm_end_s = seconds(points[-1]["time_from_start"]) if points else 0.0
+    return max(arm_end_s, schedule.end_s) + seconds(goal["goal_time_tolerance"]) + \
+        RESULT_SLACK_S
+
+
+def moving_ends(plan: dict[str, Any], speed_tol: float = REST_SPEED_TOL) -> list[str]:
+    """What moves at the plan's first or last point (joint speed rad/s, base command m/s and
+    rad/s): a robot standing at rest cannot follow a first point that moves, and ROS 2's
+    trajectory controller refuses a last one that does."""
+    points = plan["ros"]["joint_trajectory"]["points"]
+    commands = plan["ros"]["base_commands"]
+    out = []
+    for end, point, command in (("first", points[0], commands[0]),
+                                ("last", points[-1], commands[-1])):
+        joint_speed = max((abs(v) for v in point.get("velocities") or []), default=0.0)
+        twist = command["twist"]
+        base_speed = max(abs(twist["linear"]["x"]), abs(twist["angular"]["z"]))
+        if end == "last":
+            base_speed = 0.0   # the node sends a zero Twist after the stream in any case
+        if joint_speed > speed_tol or base_speed > speed_tol:
+            out.append(f"the {end} point moves (joints up to {joint_speed:.3g} rad/s, base "
+                       f"command {base_speed:.3g})")
+    return out
+
+
 def planned_base_path(plan: dict[str, Any]) -> list[tuple[float, float, float, float]]:
     """(t s after T0, x m, y m, yaw rad) of the planned base pose at each sample, world frame."""
     t0 = plan["times"][0]
@@ -269,8 +302,20 @@ class Executor:
                                                 self.control_msgs.FollowJointTrajectoryAction)
         self.done = threading.Event()
         self.final_state: int | None = None
+        self.goal_sent = self.finished = False
+        # Ctrl-C (or rosnode kill) shuts rospy down and closes its topics: the zero Twist and
+        # the goal's cancel must go out before that, from a client hook (rospy runs those
+        # first; its own pre-shutdown hooks already unregister the topics).
+        rospy.on_shutdown(self._on_shutdown)
 
     def run(self) -> int:
+        """Plan from the robot's state and execute; the exit code."""
+        try:
+            return self._run()
+        finally:
+            self.finished = True
+
+    def _run(self) -> int:
         request = load_request(self.request_path)
         if not self.arm.wait_for_server(self.rospy.Duration(STATE_TIMEOUT_S)):
             raise ExecutorError(f"no action server on {self.arm_action}", EXIT_NO_ROBOT)
@@ -281,11 +326,15 @@ class Executor:
         if self.plan_out:
             Path(self.plan_out).write_text(json.dumps(plan))
         schedule = BaseSchedule(plan["ros"]["base_commands"])
+        for what in moving_ends(plan):
+            self.rospy.logwarn("mmplan_executor: %s; plan from rest to rest with the request's "
+                               "approach_s and end_at_rest", what)
         self.wait_for_base_subscriber()
         t0 = self.rospy.Time.now() + self.rospy.Duration(self.start_delay_s)
         self.publish_path(plan, t0)
-        self.send_goal(goal_from_plan(plan, self.joint_prefix), t0)
-        return self.drive_base(schedule, t0)
+        goal = goal_from_plan(plan, self.joint_prefix)
+        self.send_goal(goal, t0)
+        return self.drive_base(schedule, t0, result_wait_s(goal, schedule))
 
     def robot_state(self) -> tuple[list[float], tuple[float, float, float]]:
         """(six UR joint angles rad, odometry pose x, y, yaw) from one message of each."""
@@ -334,6 +383,7 @@ class Executor:
         goal = self.control_msgs.FollowJointTrajectoryGoal()
         self._fill_goal(goal, goal_json)
         goal.trajectory.header.stamp = t0
+        self.goal_sent = True
         self.arm.send_goal(goal, done_cb=self._on_done)
 
     def _fill_goal(self, goal: Any, goal_json: dict[str, Any]) -> None:
@@ -357,8 +407,21 @@ class Executor:
         self.final_state = state
         self.done.set()
 
-    def drive_base(self, schedule: BaseSchedule, t0: Any) -> int:
-        """Publish the schedule from T0 on, a zero Twist after it; the exit code."""
+    def _on_shutdown(self) -> None:
+        """Before rospy closes its topics, unless run() is over: stop the base and cancel a
+        goal still running."""
+        if self.finished:
+            return
+        running = self.goal_sent and not self.done.is_set()
+        if running:
+            self.arm.cancel_goal()
+        self._publish(0.0, 0.0)
+        self.rospy.logerr("mmplan_executor: base stopped%s: shut down",
+                          ", the arm's goal cancelled" if running else "")
+
+    def drive_base(self, schedule: BaseSchedule, t0: Any, wait_s: float) -> int:
+        """Publish the schedule from T0 on, a zero Twist after it; the exit code once the
+        arm's goal ended (at most ``wait_s`` after T0)."""
         for tick_s in schedule.tick_times(self.rate_hz):
             if not self._sleep_until(t0, tick_s):
                 return self._stop(f"the arm's goal ended in state {self.final_state}")
@@ -367,7 +430,7 @@ class Executor:
             v, omega = schedule.command_at((self.rospy.Time.now() - t0).to_sec())
             self._publish(v, omega)
         self._publish(0.0, 0.0)
-        return self._await_result(schedule, t0)
+        return self._await_result(t0, wait_s)
 
     def _sleep_until(self, t0: Any, tick_s: float) -> bool:
         """Wait until T0 + tick_s; False at once when the arm's goal ends other than succeeded."""
@@ -381,10 +444,9 @@ class Executor:
             self.rospy.sleep(remaining_s)
         return True
 
-    def _await_result(self, schedule: BaseSchedule, t0: Any) -> int:
+    def _await_result(self, t0: Any, wait_s: float) -> int:
         GoalStatus = self._goal_status()
-        deadline_s = (t0 - self.rospy.Time.now()).to_sec() + schedule.end_s
-        self.done.wait(max(0.0, deadline_s) + UR_GOAL_TIME_TOLERANCE_S + 5.0)
+        self.done.wait(max(0.0, (t0 - self.rospy.Time.now()).to_sec() + wait_s))
         if self.final_state == GoalStatus.SUCCEEDED:
             self.rospy.loginfo("mmplan_executor: the plan ran to its end")
             return EXIT_SUCCEEDED
@@ -416,6 +478,8 @@ def main() -> int:
     except ExecutorError as exc:
         rospy.logerr("mmplan_executor: %s", exc)
         code = exc.exit_code
+    except rospy.ROSInterruptException:   # shut down while sleeping: already stopped
+        code = EXIT_ARM_FAILED
     rospy.signal_shutdown("done")
     return code
 

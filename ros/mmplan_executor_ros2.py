@@ -28,15 +28,16 @@ from mmplan_executor import (  # noqa: E402 - the tested core, beside this file
     EXIT_NO_ROBOT,
     EXIT_SUCCEEDED,
     STATE_TIMEOUT_S,
-    UR_GOAL_TIME_TOLERANCE_S,
     BaseSchedule,
     ExecutorError,
     arm_positions_by_name,
     fill_start,
     goal_from_plan,
     load_request,
+    moving_ends,
     planned_base_path,
     post_plan,
+    result_wait_s,
     world_frame,
     yaw_from_quaternion,
 )
@@ -81,12 +82,27 @@ class Ros2Executor:
         plan = post_plan(self.p["url"], request,
                          timeout_s=float(request.get("max_solve_time_s") or 120.0) + 60.0)
         schedule = BaseSchedule(plan["ros"]["base_commands"])
+        for what in moving_ends(plan):   # Jazzy's controller refuses a last point that moves
+            self.node.get_logger().warning(
+                f"mmplan_executor: {what}; plan from rest to rest with the request's "
+                "approach_s and end_at_rest")
         t0_ns = self.node.get_clock().now().nanoseconds + round(self.p["start_delay"] * _NS)
         self.publish_path(plan, t0_ns)
-        self.goal_future = self.arm.send_goal_async(self.goal_msg(plan, t0_ns))
-        code = self.drive_base(schedule, t0_ns)
+        goal = goal_from_plan(plan, self.p["joint_prefix"])
+        self.goal_future = self.arm.send_goal_async(self.goal_msg(goal, t0_ns))
+        try:
+            code = self.drive_base(schedule, t0_ns, result_wait_s(goal, schedule))
+        except KeyboardInterrupt:   # Ctrl-C: stop the base, cancel the arm's goal
+            self._cancel_goal()
+            code = self._stop("interrupted, the arm's goal cancelled")
         rclpy.spin_once(self.node, timeout_sec=0.05)   # let the last zero Twist go out
         return code
+
+    def _cancel_goal(self) -> None:
+        if self.goal_future is not None and self.goal_future.done():
+            handle = self.goal_future.result()
+            if handle.accepted:
+                handle.cancel_goal_async()
 
     def robot_state(self) -> tuple[list[float], tuple[float, float, float]]:
         from nav_msgs.msg import Odometry
@@ -121,13 +137,12 @@ class Ros2Executor:
             msg.poses.append(ps)
         self.path_pub.publish(msg)
 
-    def goal_msg(self, plan: dict[str, Any], t0_ns: int) -> Any:
+    def goal_msg(self, g: dict[str, Any], t0_ns: int) -> Any:
         from builtin_interfaces.msg import Duration
         from control_msgs.action import FollowJointTrajectory
         from control_msgs.msg import JointTolerance
         from trajectory_msgs.msg import JointTrajectoryPoint
 
-        g = goal_from_plan(plan, self.p["joint_prefix"])
         goal = FollowJointTrajectory.Goal()
         goal.trajectory.header.stamp = _time_msg(t0_ns)
         goal.trajectory.joint_names = list(g["trajectory"]["joint_names"])
@@ -143,7 +158,9 @@ class Ros2Executor:
 
     # --------------------------------------------------------------------- the base loop
 
-    def drive_base(self, schedule: BaseSchedule, t0_ns: int) -> int:
+    def drive_base(self, schedule: BaseSchedule, t0_ns: int, wait_s: float) -> int:
+        """Publish the schedule from T0 on, a zero Twist after it; the exit code once the
+        arm's goal ended (at most ``wait_s`` after T0)."""
         for tick_s in schedule.tick_times(float(self.p["rate"])):
             failure = self._spin_until(t0_ns + round(tick_s * _NS))
             if failure:
@@ -151,9 +168,10 @@ class Ros2Executor:
             now_ns = self.node.get_clock().now().nanoseconds
             self._publish(*schedule.command_at((now_ns - t0_ns) / _NS))
         self._publish(0.0, 0.0)
-        end_ns = t0_ns + round((schedule.end_s + UR_GOAL_TIME_TOLERANCE_S + 5.0) * _NS)
+        end_ns = t0_ns + round(wait_s * _NS)
         failure = self._spin_until(end_ns, until_result=True)
         if failure or not self._succeeded():
+            self._cancel_goal()
             return self._stop(failure or "the arm's goal did not finish in time")
         self.node.get_logger().info("mmplan_executor: the plan ran to its end")
         return EXIT_SUCCEEDED

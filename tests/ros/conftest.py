@@ -169,15 +169,36 @@ def start_standin(ros_env, tmp_path) -> Iterator[Callable[..., Standin]]:
 
 
 @pytest.fixture
-def run_executor(ros_env, tmp_path) -> Callable[..., subprocess.CompletedProcess]:
-    """run_executor(url, request: dict, **params) runs ros/mmplan_executor.py to its end."""
+def start_executor(ros_env, tmp_path) -> Iterator[Callable[..., subprocess.Popen]]:
+    """start_executor(url, request: dict, **params) starts ros/mmplan_executor.py (its
+    stdout and stderr piped, text)."""
+    started: list[subprocess.Popen] = []
 
-    def run(url: str, request: dict[str, Any], **params: Any) -> subprocess.CompletedProcess:
+    def start(url: str, request: dict[str, Any], **params: Any) -> subprocess.Popen:
         request_path = tmp_path / "job.json"
         request_path.write_text(json.dumps(request))
         args = [f"_url:={url}", f"_request:={request_path}",
                 *(f"_{k}:={v}" for k, v in params.items())]
-        return subprocess.run([SYSTEM_PYTHON, str(ROS_DIR / "mmplan_executor.py"), *args],
-                              env=ros_env, capture_output=True, text=True, timeout=180)
+        proc = subprocess.Popen([SYSTEM_PYTHON, str(ROS_DIR / "mmplan_executor.py"), *args],
+                                env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+        started.append(proc)
+        return proc
+
+    yield start
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+@pytest.fixture
+def run_executor(start_executor) -> Callable[..., subprocess.CompletedProcess]:
+    """run_executor(url, request: dict, **params) runs ros/mmplan_executor.py to its end."""
+
+    def run(url: str, request: dict[str, Any], **params: Any) -> subprocess.CompletedProcess:
+        proc = start_executor(url, request, **params)
+        out, err = proc.communicate(timeout=180)
+        return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
     return run

@@ -69,8 +69,10 @@ class ArmServer:
                  path_topic: str) -> None:
         self.mode, self.abort_after_s, self.rec = mode, abort_after_s, rec
         self.path_topic, self.path_sub = path_topic, None
+        self.cancelled = threading.Event()
         self.server = actionlib.ActionServer(name, FollowJointTrajectoryAction,
-                                             goal_cb=self.on_goal, auto_start=False)
+                                             goal_cb=self.on_goal, cancel_cb=self.on_cancel,
+                                             auto_start=False)
         self.server.start()
 
     def on_goal(self, handle: Any) -> None:
@@ -98,8 +100,15 @@ class ArmServer:
                         else _stamp_s(traj.points[-1].time_from_start))
         threading.Thread(target=self.finish, args=(handle, end_s), daemon=True).start()
 
+    def on_cancel(self, handle: Any) -> None:
+        self.cancelled.set()
+        self.rec.write("cancel", t=time.time())
+        handle.set_canceled()
+
     def finish(self, handle: Any, end_s: float) -> None:
         time.sleep(max(0.0, end_s - time.time()))
+        if self.cancelled.is_set():
+            return
         if self.mode == "abort":
             self.rec.write("end", t=time.time(), outcome="aborted")
             handle.set_aborted(FollowJointTrajectoryResult(error_code=-4), "stand-in aborts")

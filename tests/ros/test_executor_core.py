@@ -121,3 +121,29 @@ def test_the_answers_own_goal_is_preferred_and_prefixed():
 def test_planned_base_path_is_timed_from_the_first_sample():
     plan = {"times": [2.0, 2.5], "base": {"poses": [[0, 0, 0], [1, 2, 0.3]]}}
     assert ex.planned_base_path(plan) == [(0.0, 0.0, 0.0, 0.0), (0.5, 1.0, 2.0, 0.3)]
+
+
+def _point(t_s: float, speed_rad_s: float = 0.0) -> dict:
+    return {**_cmd(t_s, 0.0, 0.0), "positions": [0.0] * 6, "velocities": [speed_rad_s] * 6}
+
+
+@pytest.mark.parametrize(("arm_end_s", "expected_s"), [(8.0, 8.0 + 0.6 + 5.0),
+                                                       (0.2, 0.4 + 0.6 + 5.0)])
+def test_the_goal_is_awaited_past_the_later_of_the_arms_and_the_bases_end(arm_end_s,
+                                                                           expected_s):
+    # SCHEDULE's last command is at 0.4 s; a base that stands still early sends no more.
+    goal = ex.goal_from_plan({"ros": {"joint_trajectory": {
+        "joint_names": list(ex.UR_JOINTS), "points": [_point(0.0), _point(arm_end_s)]}}})
+    assert ex.result_wait_s(goal, SCHEDULE) == pytest.approx(expected_s)
+
+
+def test_moving_ends_names_the_end_that_moves():
+    def plan(first: float, last: float, v_first: float) -> dict:
+        return {"ros": {"joint_trajectory": {"points": [_point(0.0, first), _point(1.0, last)]},
+                        "base_commands": [_cmd(0.0, v_first, 0.0), _cmd(1.0, 0.3, 0.0)]}}
+
+    assert ex.moving_ends(plan(0.0, 0.0, 0.0)) == []   # the base's last command is followed
+    (first,) = ex.moving_ends(plan(0.0, 0.0, 0.1))       # by a zero Twist in any case
+    assert first.startswith("the first point moves") and "base command 0.1" in first
+    (last,) = ex.moving_ends(plan(0.0, -0.2, 0.0))
+    assert last.startswith("the last point moves") and "0.2 rad/s" in last

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import threading
+import time
 from http.server import BaseHTTPRequestHandler, HTTPServer
 from typing import Any
 
@@ -101,21 +103,17 @@ def test_executor_runs_the_plan_from_the_robots_state_and_stops_the_base(
     assert end["outcome"] == "succeeded"
 
 
-def test_executor_sends_the_ur_drivers_tolerances_and_a_latched_path(
+def test_executor_sends_the_answers_tolerances_and_a_latched_path(
         service, short_request, robot_start, start_standin, run_executor, tmp_path):
     robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **robot_start)
     plan_out = tmp_path / "plan.json"
     assert run_executor(service.url, short_request, plan_out=plan_out).returncode == 0
     plan = json.loads(plan_out.read_text())
     (goal,) = robot.events("goal")
-    own = plan["ros"].get("follow_joint_trajectory_goal")
-    if own and own.get("path_tolerance"):   # the answer's own tolerances go out as they are
-        assert goal["path_tolerance"] == [[t["name"], t["position"]]
-                                          for t in own["path_tolerance"]]
-    else:   # the UR driver's ur5e_controllers.yaml: trajectory 0.2, goal 0.1, goal_time 0.6
-        assert goal["path_tolerance"] == [[n, 0.2] for n in UR_JOINTS]
-        assert goal["goal_tolerance"] == [[n, 0.1] for n in UR_JOINTS]
-        assert goal["goal_time_tolerance"] == pytest.approx(0.6)
+    own = plan["ros"]["follow_joint_trajectory_goal"]   # the answer's own go out as they are
+    for field in ("path_tolerance", "goal_tolerance"):
+        assert own[field] and goal[field] == [[t["name"], t["position"]] for t in own[field]]
+    assert goal["goal_time_tolerance"] == pytest.approx(_secs(own["goal_time_tolerance"]))
 
     (path,) = robot.events("path")   # subscribed after the goal came: seen only if latched
     assert path["frame_id"] == "odom" and path["stamp"] == pytest.approx(goal["stamp"])
@@ -225,3 +223,68 @@ def test_goal_joint_names_carry_the_prefix(short_request, robot_start, start_sta
     (goal,) = robot.events("goal")
     assert goal["joint_names"] == prefixed
     assert [t[0] for t in goal["path_tolerance"]] == prefixed
+
+
+def _duration(t_s: float) -> dict[str, int]:
+    ns = round(t_s * 1e9)
+    return {"sec": ns // 10**9, "nanosec": ns % 10**9}
+
+
+def _stub_plan(arm_end_s: float, base_commands: list[tuple[float, float]]) -> dict[str, Any]:
+    """A plan answer of the layout the node reads: the arm standing still from 0 to
+    arm_end_s, the base given (time_from_start s, v m/s) commands."""
+    points = [{"positions": [0.0] * 6, "velocities": [0.0] * 6, "accelerations": [],
+               "effort": [], "time_from_start": _duration(t)} for t in (0.0, arm_end_s)]
+    zero = {"x": 0.0, "y": 0.0, "z": 0.0}
+    return {"times": [0.0, arm_end_s], "base": {"poses": [[0.0, 0.0, 0.0]] * 2},
+            "ros": {"joint_trajectory": {"header": {"stamp": _duration(0.0), "frame_id": ""},
+                                         "joint_names": UR_JOINTS, "points": points},
+                    "base_commands": [{"time_from_start": _duration(t),
+                                       "twist": {"linear": {**zero, "x": v}, "angular": zero}}
+                                      for t, v in base_commands]}}
+
+
+STILL = {"joints": [0.0] * 6, "odom": [0.0, 0.0, 0.0]}
+
+
+def test_ctrl_c_stops_the_base_and_cancels_the_arms_goal(
+        short_request, start_standin, start_executor):
+    robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **STILL)
+    stub = _StubPlanner(200, _stub_plan(20.0, [(0.0, 0.1), (20.0, 0.0)]))
+    proc = start_executor(stub.url, short_request)
+    end = time.monotonic() + 60
+    while not robot.events("twist") or robot.events("twist")[-1]["v"] == 0.0:
+        assert time.monotonic() < end and proc.poll() is None, proc.stderr.read()
+        time.sleep(0.05)
+    t_interrupt = time.time()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 1, err
+    after = [t for t in robot.events("twist") if t["t_recv"] >= t_interrupt]
+    assert after and after[-1]["v"] == after[-1]["omega"] == 0.0, err + \
+        "the base must get a zero Twist when the node is interrupted"
+    time.sleep(0.5)   # the cancel travels on actionlib's own topic
+    assert robot.events("cancel"), "the arm's goal must be cancelled"
+    assert "cancelled" in err
+
+
+def test_an_arm_goal_that_outlasts_the_base_stream_is_awaited_to_its_end(
+        short_request, start_standin, run_executor):
+    # The base drives for 1 s and then stands (its stream holds a command only where it
+    # changes) while the arm runs on to 8 s: the node waits for the arm's end.
+    robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **STILL)
+    stub = _StubPlanner(200, _stub_plan(8.0, [(0.0, 0.1), (1.0, 0.0)]))
+    res = run_executor(stub.url, short_request)
+    assert res.returncode == 0, res.stderr
+    assert robot.events("cancel") == []
+    assert [e["outcome"] for e in robot.events("end")] == ["succeeded"]
+
+
+def test_a_plan_that_starts_moving_is_warned_about(short_request, start_standin,
+                                                   run_executor, service):
+    # short_request ends free: its plan's last point moves; its first is the robot's state.
+    plan = httpx.post(service.url + "/plan", json=short_request, timeout=120).json()
+    robot = start_standin(arm="reject", joint_names=UR_JOINTS, **STILL)
+    res = run_executor(_StubPlanner(200, plan).url, short_request)
+    assert res.returncode == 1 and robot.events("goal")
+    assert "the last point moves" in res.stderr and "end_at_rest" in res.stderr
