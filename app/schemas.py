@@ -428,7 +428,9 @@ class RosPlan(BaseModel):
         "sample until the ramp to the command after it is complete")
     base_commands_stamped: list[TwistStamped] = Field(
         description="the same commands as geometry_msgs/TwistStamped, stamped with their time "
-        "from the plan start (Time), in the base frame")
+        "from the plan start (Time), in the base frame: add T0 to each stamp when publishing "
+        "(Jazzy's diff_drive_controller drops a command whose stamp is older than its "
+        "cmd_vel_timeout, and these stamps count from the epoch)")
     base_command_rate_hz: float = Field(
         description="the stream's tick rate (Hz): publish each entry at T0 + time_from_start and "
         "re-publish the command in force at this rate, on the same grid (a 0.5 s cmd_vel_timeout "
