@@ -24,7 +24,10 @@ Private parameters: ``~url``, ``~request`` (a plan request file, JSON), ``~arm_a
 (default /scaled_pos_joint_traj_controller/follow_joint_trajectory), ``~cmd_vel`` (/cmd_vel),
 ``~planned_path`` (/mmplan/planned_path), ``~rate`` (Hz, 50), ``~start_delay`` (s, 0.5),
 ``~joint_prefix`` (tf_prefix of the UR driver, ""), ``~frame_id`` (world frame of the path
-when the answer names none: "odom"), ``~plan_out`` (a file to keep the planner's answer in).
+when the answer names none: "odom"), ``~plan_out`` (a file to keep the planner's answer in),
+``~speed_scaling`` (the UR driver's speed scaling factor, std_msgs/Float64 0-1,
+/speed_scaling_factor; "" not to watch it: under 1 the node does not start, or stops the base
+and cancels the goal).
 
 This file imports nothing of the mmplan project and nothing outside the Debian ROS 1 packages
 but control_msgs, which Debian lacks: it is taken from the installed ROS, else from
@@ -58,6 +61,9 @@ UR_PATH_TOLERANCE_RAD = 0.2
 UR_GOAL_TOLERANCE_RAD = 0.1
 UR_GOAL_TIME_TOLERANCE_S = 0.6
 STATE_TIMEOUT_S = 5.0
+# The UR's speed scaling (pendant slider, safety modes) under this: the scaled trajectory
+# controller slows the arm, while cmd_vel runs on the plan's clock: the two would drift apart.
+SPEED_SCALING_MIN = 0.999
 RESULT_SLACK_S = 5.0    # how long past its end (and goal time tolerance) a goal may take
 REST_SPEED_TOL = 1e-6   # a speed (rad/s, m/s) at or under this is at rest
 EXIT_SUCCEEDED, EXIT_ARM_FAILED, EXIT_PLAN_FAILED, EXIT_NO_ROBOT = 0, 1, 2, 3
@@ -204,6 +210,16 @@ def moving_ends(plan: dict[str, Any], speed_tol: float = REST_SPEED_TOL) -> list
     return out
 
 
+def speed_scaling_problem(factor: float | None) -> str:
+    """Why the arm cannot run in step with the base at the UR's speed scaling ``factor``
+    (0-1, None when nothing reports it), or ''."""
+    if factor is None or factor >= SPEED_SCALING_MIN:
+        return ""
+    return (f"the UR's speed scaling is {factor:.3g} (the pendant's speed slider or a safety "
+            "mode): the scaled controller slows the arm while cmd_vel keeps the plan's clock; "
+            "set the slider to 100 %")
+
+
 def planned_base_path(plan: dict[str, Any]) -> list[tuple[float, float, float, float]]:
     """(t s after T0, x m, y m, yaw rad) of the planned base pose at each sample, world frame."""
     t0 = plan["times"][0]
@@ -300,6 +316,11 @@ class Executor:
                                         queue_size=1, latch=True)
         self.arm = actionlib.SimpleActionClient(self.arm_action,
                                                 self.control_msgs.FollowJointTrajectoryAction)
+        self.speed_scaling: float | None = None   # the latest factor the UR driver published
+        scaling_topic = p("~speed_scaling", "/speed_scaling_factor")
+        if scaling_topic:
+            from std_msgs.msg import Float64
+            rospy.Subscriber(scaling_topic, Float64, self._on_speed_scaling, queue_size=1)
         self.done = threading.Event()
         self.final_state: int | None = None
         self.goal_sent = self.finished = False
@@ -329,6 +350,8 @@ class Executor:
         for what in moving_ends(plan):
             self.rospy.logwarn("mmplan_executor: %s; plan from rest to rest with the request's "
                                "approach_s and end_at_rest", what)
+        if speed_scaling_problem(self.speed_scaling):
+            raise ExecutorError(speed_scaling_problem(self.speed_scaling), EXIT_ARM_FAILED)
         self.wait_for_base_subscriber()
         t0 = self.rospy.Time.now() + self.rospy.Duration(self.start_delay_s)
         self.publish_path(plan, t0)
@@ -403,6 +426,9 @@ class Executor:
         gtt = goal_json["goal_time_tolerance"]
         goal.goal_time_tolerance = Duration(gtt["sec"], gtt["nanosec"])
 
+    def _on_speed_scaling(self, msg: Any) -> None:
+        self.speed_scaling = float(msg.data)
+
     def _on_done(self, state: int, result: Any) -> None:
         self.final_state = state
         self.done.set()
@@ -427,6 +453,10 @@ class Executor:
                 return self._stop(f"the arm's goal ended in state {self.final_state}")
             if self.rospy.is_shutdown():
                 return self._stop("shut down")
+            scaled = speed_scaling_problem(self.speed_scaling)
+            if scaled:
+                self.arm.cancel_goal()
+                return self._stop(f"the arm's goal cancelled: {scaled}")
             v, omega = schedule.command_at((self.rospy.Time.now() - t0).to_sec())
             self._publish(v, omega)
         self._publish(0.0, 0.0)

@@ -11,7 +11,8 @@ base command is due when). Parameters: ``url``, ``request``, ``arm_action`` (def
 ``stamped`` (publish geometry_msgs/TwistStamped, as Jazzy's diff_drive_controller wants;
 false), ``base_frame`` (the TwistStamped's frame, base_footprint), ``planned_path``
 (/mmplan/planned_path, transient local), ``rate`` (50 Hz), ``start_delay`` (0.5 s),
-``joint_prefix`` (""), ``frame_id`` (odom).
+``joint_prefix`` (""), ``frame_id`` (odom), ``speed_scaling`` (the UR driver's speed scaling,
+std_msgs/Float64, /speed_scaling_state_broadcaster/speed_scaling; "" not to watch it).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from mmplan_executor import (  # noqa: E402 - the tested core, beside this file
     planned_base_path,
     post_plan,
     result_wait_s,
+    speed_scaling_problem,
     world_frame,
     yaw_from_quaternion,
 )
@@ -60,7 +62,8 @@ class Ros2Executor:
                     "arm_action": "/scaled_joint_trajectory_controller/follow_joint_trajectory",
                     "stamped": False, "base_frame": "base_footprint", "rate": 50.0,
                     "planned_path": "/mmplan/planned_path", "start_delay": 0.5,
-                    "joint_prefix": "", "frame_id": "odom"}
+                    "joint_prefix": "", "frame_id": "odom",
+                    "speed_scaling": "/speed_scaling_state_broadcaster/speed_scaling"}
         self.p = {k: node.declare_parameter(k, v).value for k, v in defaults.items()}
         msg_type = TwistStamped if self.p["stamped"] else Twist
         self.cmd_vel = node.create_publisher(msg_type, self.p["cmd_vel"], 10)
@@ -69,6 +72,14 @@ class Ros2Executor:
         self.arm = ActionClient(node, FollowJointTrajectory, self.p["arm_action"])
         self.result_future: Any = None
         self.goal_future: Any = None
+        self.speed_scaling: float | None = None   # the latest factor the UR driver published
+        if self.p["speed_scaling"]:
+            from std_msgs.msg import Float64
+            node.create_subscription(Float64, self.p["speed_scaling"], self._on_speed_scaling,
+                                     10)
+
+    def _on_speed_scaling(self, msg: Any) -> None:
+        self.speed_scaling = float(msg.data)
 
     # ------------------------------------------------------------------------- the steps
 
@@ -86,6 +97,8 @@ class Ros2Executor:
             self.node.get_logger().warning(
                 f"mmplan_executor: {what}; plan from rest to rest with the request's "
                 "approach_s and end_at_rest")
+        if speed_scaling_problem(self.speed_scaling):
+            raise ExecutorError(speed_scaling_problem(self.speed_scaling), EXIT_ARM_FAILED)
         t0_ns = self.node.get_clock().now().nanoseconds + round(self.p["start_delay"] * _NS)
         self.publish_path(plan, t0_ns)
         goal = goal_from_plan(plan, self.p["joint_prefix"])
@@ -165,6 +178,10 @@ class Ros2Executor:
             failure = self._spin_until(t0_ns + round(tick_s * _NS))
             if failure:
                 return self._stop(failure)
+            scaled = speed_scaling_problem(self.speed_scaling)
+            if scaled:
+                self._cancel_goal()
+                return self._stop(f"the arm's goal cancelled: {scaled}")
             now_ns = self.node.get_clock().now().nanoseconds
             self._publish(*schedule.command_at((now_ns - t0_ns) / _NS))
         self._publish(0.0, 0.0)

@@ -144,13 +144,13 @@ def start_standin(ros_env, tmp_path) -> Iterator[Callable[..., Standin]]:
     started: list[subprocess.Popen] = []
 
     def start(*, arm: str, joints: list[float], odom: list[float], joint_names: list[str],
-              abort_after_s: float = 1.0) -> Standin:
+              abort_after_s: float = 1.0, scaling: list[str] = ()) -> Standin:
         record, ready = tmp_path / f"standin{len(started)}.jsonl", tmp_path / "standin.ready"
         ready.unlink(missing_ok=True)
         cmd = [SYSTEM_PYTHON, str(HERE / "standin_robot.py"), "--out", str(record),
                "--ready", str(ready), "--arm", arm, "--abort-after", str(abort_after_s),
                "--joint-names", *joint_names, "--joints", *map(repr, joints),
-               "--odom", *map(repr, odom)]
+               "--odom", *map(repr, odom), *scaling]
         with open(tmp_path / "standin.log", "ab") as log:
             proc = subprocess.Popen(cmd, env=ros_env, stdout=log, stderr=subprocess.STDOUT,
                                     start_new_session=True)

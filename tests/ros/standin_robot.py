@@ -31,6 +31,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
 
 class Recorder:
@@ -70,12 +71,14 @@ class ArmServer:
         self.mode, self.abort_after_s, self.rec = mode, abort_after_s, rec
         self.path_topic, self.path_sub = path_topic, None
         self.cancelled = threading.Event()
+        self.goal_at: list[float] = []   # when goals came (time.time())
         self.server = actionlib.ActionServer(name, FollowJointTrajectoryAction,
                                              goal_cb=self.on_goal, cancel_cb=self.on_cancel,
                                              auto_start=False)
         self.server.start()
 
     def on_goal(self, handle: Any) -> None:
+        self.goal_at.append(time.time())
         goal = handle.get_goal()
         traj = goal.trajectory
         if self.path_sub is None:
@@ -117,10 +120,20 @@ class ArmServer:
             handle.set_succeeded(FollowJointTrajectoryResult(error_code=0))
 
 
-def publish_state(args: argparse.Namespace) -> None:
-    """JointState (names as given, with an extra joint first) and Odometry at 50 Hz."""
+def speed_scaling(args: argparse.Namespace, arm: ArmServer) -> float:
+    """The factor to report: --speed-scaling, or --scaling-drop-to once --scaling-drop-after
+    seconds have passed since the first goal."""
+    if arm.goal_at and time.time() - arm.goal_at[0] >= args.scaling_drop_after:
+        return args.scaling_drop_to
+    return args.speed_scaling
+
+
+def publish_state(args: argparse.Namespace, arm: ArmServer) -> None:
+    """JointState (names as given, with an extra joint first), Odometry and, if asked, the
+    UR driver's speed scaling factor at 50 Hz."""
     js_pub = rospy.Publisher("/joint_states", JointState, queue_size=10)
     odom_pub = rospy.Publisher("/odom", Odometry, queue_size=10)
+    scaling_pub = rospy.Publisher("/speed_scaling_factor", Float64, queue_size=10)
     x, y, yaw = args.odom
     rate = rospy.Rate(50)
     while not rospy.is_shutdown():
@@ -134,6 +147,8 @@ def publish_state(args: argparse.Namespace) -> None:
         odom.pose.pose.orientation.w = math.cos(yaw / 2)
         js_pub.publish(js)
         odom_pub.publish(odom)
+        if args.speed_scaling is not None:
+            scaling_pub.publish(Float64(speed_scaling(args, arm)))
         try:
             rate.sleep()
         except rospy.ROSInterruptException:
@@ -152,6 +167,9 @@ def parse_args() -> argparse.Namespace:
     ap.add_argument("--joints", nargs=6, type=float, required=True)
     ap.add_argument("--odom", nargs=3, type=float, required=True)
     ap.add_argument("--path-topic", default="/mmplan/planned_path")
+    ap.add_argument("--speed-scaling", type=float, default=None)
+    ap.add_argument("--scaling-drop-to", type=float, default=None)
+    ap.add_argument("--scaling-drop-after", type=float, default=float("inf"))
     return ap.parse_args(rospy.myargv()[1:])
 
 
@@ -161,9 +179,9 @@ def main() -> None:
     rec = Recorder(args.out)
     rospy.Subscriber("/cmd_vel", Twist, lambda m: on_twist(rec, m), queue_size=1000,
                      tcp_nodelay=True)
-    ArmServer(args.action, args.arm, args.abort_after, rec, args.path_topic)
+    arm = ArmServer(args.action, args.arm, args.abort_after, rec, args.path_topic)
     args.ready.touch()
-    publish_state(args)
+    publish_state(args, arm)
 
 
 if __name__ == "__main__":

@@ -147,3 +147,9 @@ def test_moving_ends_names_the_end_that_moves():
     assert first.startswith("the first point moves") and "base command 0.1" in first
     (last,) = ex.moving_ends(plan(0.0, -0.2, 0.0))
     assert last.startswith("the last point moves") and "0.2 rad/s" in last
+
+
+@pytest.mark.parametrize(("factor", "stops"), [(None, False), (1.0, False), (0.9995, False),
+                                               (0.99, True), (0.0, True)])
+def test_speed_scaling_under_100_percent_is_a_reason_to_stop(factor, stops):
+    assert bool(ex.speed_scaling_problem(factor)) == stops

@@ -247,6 +247,14 @@ def _stub_plan(arm_end_s: float, base_commands: list[tuple[float, float]]) -> di
 STILL = {"joints": [0.0] * 6, "odom": [0.0, 0.0, 0.0]}
 
 
+def _cancelled(robot: Any, within_s: float = 3.0) -> bool:
+    """Whether the stand-in's action server saw a cancel (it travels on its own topic)."""
+    end = time.monotonic() + within_s
+    while not robot.events("cancel") and time.monotonic() < end:
+        time.sleep(0.05)
+    return bool(robot.events("cancel"))
+
+
 def test_ctrl_c_stops_the_base_and_cancels_the_arms_goal(
         short_request, start_standin, start_executor):
     robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **STILL)
@@ -263,8 +271,7 @@ def test_ctrl_c_stops_the_base_and_cancels_the_arms_goal(
     after = [t for t in robot.events("twist") if t["t_recv"] >= t_interrupt]
     assert after and after[-1]["v"] == after[-1]["omega"] == 0.0, err + \
         "the base must get a zero Twist when the node is interrupted"
-    time.sleep(0.5)   # the cancel travels on actionlib's own topic
-    assert robot.events("cancel"), "the arm's goal must be cancelled"
+    assert _cancelled(robot), "the arm's goal must be cancelled"
     assert "cancelled" in err
 
 
@@ -288,3 +295,29 @@ def test_a_plan_that_starts_moving_is_warned_about(short_request, start_standin,
     res = run_executor(_StubPlanner(200, plan).url, short_request)
     assert res.returncode == 1 and robot.events("goal")
     assert "the last point moves" in res.stderr and "end_at_rest" in res.stderr
+
+
+def test_a_speed_scaling_under_100_percent_keeps_the_robot_still(
+        short_request, start_standin, run_executor):
+    robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **STILL,
+                          scaling=["--speed-scaling", "0.5"])
+    stub = _StubPlanner(200, _stub_plan(5.0, [(0.0, 0.1), (5.0, 0.0)]))
+    res = run_executor(stub.url, short_request)
+    assert res.returncode == 1 and "speed scaling is 0.5" in res.stderr, res.stderr
+    assert robot.events("goal") == []
+    assert all(t["v"] == t["omega"] == 0.0 for t in robot.events("twist"))
+
+
+def test_a_speed_scaling_drop_stops_the_base_and_cancels_the_goal(
+        short_request, start_standin, run_executor):
+    robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **STILL,
+                          scaling=["--speed-scaling", "1.0", "--scaling-drop-to", "0.3",
+                                   "--scaling-drop-after", "1.5"])
+    stub = _StubPlanner(200, _stub_plan(10.0, [(0.0, 0.1), (10.0, 0.0)]))
+    res = run_executor(stub.url, short_request)
+    assert res.returncode == 1 and "speed scaling is 0.3" in res.stderr, res.stderr
+    (goal,) = robot.events("goal")
+    twists = robot.events("twist")
+    assert any(t["v"] != 0.0 for t in twists), "the base drove while the scaling was 1"
+    assert twists[-1]["v"] == 0.0 and twists[-1]["t_recv"] - goal["t_recv"] < 4.0
+    assert _cancelled(robot)
