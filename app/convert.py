@@ -143,11 +143,15 @@ def request_to_problem(req: PlanRequest, *, max_samples: int, max_solve_time_s: 
 
 
 def _schedule(req: PlanRequest) -> Schedule:
-    """Laps, run-up and run-out of the request; a cyclic path asked to end at rest gets a
-    run-out of ``DEFAULT_RUN_OUT_S`` unless it names one."""
+    """Laps, run-up and run-out of the request; a cyclic path asked to end at rest, or given a
+    run-up, gets a run-out of ``DEFAULT_RUN_OUT_S`` unless it names one."""
     run_out = req.run_out_s
     if run_out is None:
-        run_out = DEFAULT_RUN_OUT_S if (req.cyclic and req.end_at_rest) else 0.0
+        # A run-up makes a closed path's plan an open one, which ends at rest in any case:
+        # without a run-out, hard at its last sample (the seed ellipse with a 3 s run-up: 76
+        # iterations, with the run-out 30).
+        ends_at_rest = req.end_at_rest or bool(req.approach_s)
+        run_out = DEFAULT_RUN_OUT_S if (req.cyclic and ends_at_rest) else 0.0
     if req.end_at_rest and not req.cyclic and req.boundary == "free":
         raise ProblemError("end_at_rest", "an open path with boundary 'free' ends moving: "
                            "ask for boundary 'rest' to end at rest")

@@ -231,9 +231,12 @@ class PlanRequest(_Strict):
     end_at_rest: bool = Field(
         False, description="a cyclic path: end at rest after a run-out (run_out_s, default "
         "2 s) instead of in its first state, so that the last point does not move (open paths "
-        "end at rest anyway with boundary 'rest')")
+        "end at rest anyway with boundary 'rest'; so does a cyclic path with approach_s, "
+        "after the same default run-out)")
     run_out_s: Annotated[float, Field(allow_inf_nan=False, ge=0, le=600)] | None = Field(
-        None, description="a run-out to rest of this many seconds after the last time stamp")
+        None, description="a run-out to rest of this many seconds after the last time stamp "
+        "(default 2 s on a cyclic path with end_at_rest or approach_s, else none; 0: a cyclic "
+        "path with approach_s then stops at its last sample)")
     max_iterations: Annotated[int, Field(ge=1, le=100000)] | None = Field(
         None, description="Ipopt iteration cap of each solve (default 1000; a cold plan's "
         "first initial guess gets at most 400 of them and each further guess 250 before the "

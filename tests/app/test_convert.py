@@ -145,3 +145,17 @@ def test_a_plan_held_between_samples_warm_starts_the_next_request_through_plan_j
     again = plan_job(problem_at(0.01), warm_start=first.warm_start)
     message = json.loads(again.body)["message"]
     assert again.warm_started and "warm start ignored" not in message
+
+
+@pytest.mark.parametrize(("extra", "run_out_samples"), [
+    ({"approach_s": 3.0}, 5),                        # a run-up: it ends at rest, smoothly
+    ({"approach_s": 3.0, "run_out_s": 0.0}, 0),      # asked for none: at its last sample
+    ({"end_at_rest": True}, 5), ({}, 0)])
+def test_a_closed_path_that_must_end_at_rest_gets_the_default_run_out(extra, run_out_samples):
+    t, p, o = ellipse(n_samples=51)  # 0.4 s apart: the 2 s run-out is 5 samples
+    req = PlanRequest.model_validate({"trajectory": {"times": t.tolist(), "positions": p.tolist(),
+                                                     "orientations": o.tolist()},
+                                      "cyclic": True, **extra})
+    problem = request_to_problem(req, max_samples=20000, max_solve_time_s=10.0)
+    after = np.flatnonzero(problem.tracked_mask)[-1]
+    assert problem.t_s.size - 1 - after == run_out_samples
