@@ -81,7 +81,7 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_json(path: str, what: str = "file") -> Any:
+def read_json(path: str, what: str = "file") -> Any:
     """A JSON file ('-' for stdin); unreadable or invalid JSON is a CliError (exit 2)."""
     try:
         text = sys.stdin.read() if path == "-" else Path(path).read_text()
@@ -369,7 +369,7 @@ def _budget_s(raw: Any, local: bool) -> float | None:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    raw = _read_json(args.request, "request")
+    raw = read_json(args.request, "request")
     output = args.output or str(default_plan_path(args.request))
     show = not args.quiet and sys.stderr.isatty()
     started = time.perf_counter()
@@ -413,9 +413,9 @@ def _view(args: argparse.Namespace) -> int:
     from app.viewer import PlanDataError, render_html
     from robots.spec import UnknownRobotError
 
-    plan = _read_json(args.plan, "plan")
+    plan = read_json(args.plan, "plan")
     request_path = args.request or (None if args.no_request else _request_beside(args.plan))
-    request = _read_json(str(request_path), "request") if request_path else None
+    request = read_json(str(request_path), "request") if request_path else None
     if not isinstance(plan, dict) or (request is not None and not isinstance(request, dict)):
         raise CliError("a plan and a request are JSON objects", EXIT_INVALID)
     try:

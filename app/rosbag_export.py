@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import bisect
-import json
 import math
 import time
 import xml.etree.ElementTree as ET
@@ -292,14 +291,55 @@ class _PlanArrays:
 
     @classmethod
     def of(cls, plan: dict[str, Any]) -> _PlanArrays:
-        t = np.asarray(plan["times"], dtype=float)
-        return cls(t - t[0], np.asarray(plan["joints"]["positions"], dtype=float),
-                   np.asarray(plan["joints"]["velocities"], dtype=float),
-                   np.asarray(plan["base"]["poses"], dtype=float),
-                   np.asarray(plan["base"]["velocities"], dtype=float),
-                   np.asarray(plan["end_effector"]["positions"], dtype=float),
-                   np.asarray(plan["end_effector"]["orientations"], dtype=float),
-                   list(plan["ros"]["joint_trajectory"]["joint_names"]))
+        """The rows of ``plan``; PlanFileError naming the field that is missing, of the wrong
+        shape, not finite, or (times) not strictly increasing."""
+        names = _field(plan, "ros.joint_trajectory.joint_names")
+        if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)):
+            raise PlanFileError("ros.joint_trajectory.joint_names", "must be a list of names")
+        t = _rows(plan, "times", None)
+        if t.ndim != 1 or t.size < 2 or not (np.diff(t) > 0).all():
+            raise PlanFileError("times", "must be at least 2 strictly increasing time stamps")
+        rows = [_rows(plan, f, w, t.size) for f, w in (
+            ("joints.positions", len(names)), ("joints.velocities", len(names)),
+            ("base.poses", 3), ("base.velocities", 2), ("end_effector.positions", 3),
+            ("end_effector.orientations", 4))]
+        return cls(t - t[0], *rows, list(names))
+
+
+class PlanFileError(ValueError):
+    """A plan file that cannot be written as a bag: which field, and why."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+
+
+def _field(plan: dict[str, Any], dotted: str) -> Any:
+    node: Any = plan
+    for key in dotted.split("."):
+        if not isinstance(node, dict) or key not in node:
+            raise PlanFileError(dotted, "missing")
+        node = node[key]
+    return node
+
+
+def _rows(plan: dict[str, Any], dotted: str, width: int | None, n_rows: int | None = None
+          ) -> np.ndarray:
+    """The field as a float array of ``n_rows`` rows of ``width`` (None: a flat list), all
+    finite."""
+    value = _field(plan, dotted)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise PlanFileError(dotted, "must be numbers (a list of rows of equal length)") \
+            from None
+    shape_ok = a.ndim == 1 if width is None else (a.ndim == 2 and a.shape[1] == width)
+    if not shape_ok or (n_rows is not None and a.shape[0] != n_rows):
+        want = "a list of numbers" if width is None else f"{n_rows} rows of {width} numbers"
+        raise PlanFileError(dotted, f"must be {want}, got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise PlanFileError(dotted, "must be finite (no null, NaN or infinity)")
+    return a
 
 
 def _yaw_quaternions(phi_rad: np.ndarray) -> np.ndarray:
@@ -440,9 +480,17 @@ def _robot_urdf(plan: dict[str, Any]) -> str | None:
 
 
 def _export(args: argparse.Namespace) -> int:
-    plan = json.loads(Path(args.plan).read_text())
-    if "ros" not in plan:
-        print(f"{args.plan}: not a plan (no 'ros' field; status {plan.get('status')!r})")
+    from app.cli import read_json  # the CLI's reading rules: exit 2 naming the file
+
+    plan = read_json(args.plan, "plan")
+    if not isinstance(plan, dict) or "ros" not in plan:
+        status = plan.get("status") if isinstance(plan, dict) else None
+        print(f"{args.plan}: not a plan (no 'ros' field; status {status!r})")
+        return 2
+    try:
+        _PlanArrays.of(plan)
+    except PlanFileError as exc:
+        print(f"{args.plan}: not a plan mmplan answered: {exc}")
         return 2
     counts = write_bag(plan, Path(args.bag), args.storage, _robot_urdf(plan),
                        rate_hz=args.rate)
@@ -451,12 +499,27 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_RATE_HZ = 1000.0  # a control loop's rate; a million made a 20 s plan's bag fill the disk
+
+
+def _rate_hz(text: str) -> float:
+    """An argparse type: a rate in (0, MAX_RATE_HZ] Hz."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 < value <= MAX_RATE_HZ:
+        raise argparse.ArgumentTypeError(f"must be in (0, {MAX_RATE_HZ:g}] Hz, got {text}")
+    return value
+
+
 def add_export_command(subparsers: argparse._SubParsersAction) -> None:
     """Register ``export PLAN.json --bag OUT [--storage mcap|sqlite3] [--rate HZ]``."""
     p = subparsers.add_parser("export", help="write a plan (JSON answer) as a ROS 2 bag")
     p.add_argument("plan", help="a plan as POST /plan answers it (JSON)")
     p.add_argument("--bag", required=True, help="the bag folder to create (must not exist)")
     p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
-    p.add_argument("--rate", type=float, default=50.0,
-                   help="control rate of /joint_states, /tf and held /cmd_vel (Hz)")
+    p.add_argument("--rate", type=_rate_hz, default=50.0,
+                   help=f"control rate of /joint_states, /tf and held /cmd_vel (Hz, at most "
+                   f"{MAX_RATE_HZ:g})")
     p.set_defaults(func=_export)

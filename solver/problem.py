@@ -376,8 +376,10 @@ class PlanningProblem:
             vals = np.asarray(getattr(lim, name), dtype=float)
             if vals.shape != (n,) or not np.all(np.isfinite(vals)):
                 raise ProblemError(f"limits.{name}", f"needs {n} finite values")
-        if np.any(np.asarray(lim.q_min_rad) >= np.asarray(lim.q_max_rad)):
-            raise ProblemError("limits", "q_min_rad must be below q_max_rad for every joint")
+        inverted = np.flatnonzero(np.asarray(lim.q_min_rad) >= np.asarray(lim.q_max_rad))
+        if inverted.size:
+            raise ProblemError("limits.q_min_rad", "must be below q_max_rad for every joint; "
+                               f"not for joint {', '.join(map(str, inverted))} (from 0)")
         for name in ("qdot_max_rad_s", "qddot_max_rad_s2"):
             if np.any(np.asarray(getattr(lim, name)) <= 0):
                 raise ProblemError(f"limits.{name}", "must be > 0")

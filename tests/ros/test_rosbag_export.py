@@ -249,6 +249,53 @@ def test_export_command_refuses_an_error_answer(tmp_path):
     assert args.func(args) == 2 and not (tmp_path / "out").exists()
 
 
+def _broken(plan: dict, dotted: str, value) -> dict:
+    out = json.loads(json.dumps(plan))
+    *path, last = dotted.split(".")
+    node = out
+    for key in path:
+        node = node[key]
+    if value is KeyError:
+        del node[last]
+    else:
+        node[last] = value(node[last]) if callable(value) else value
+    return out
+
+
+@pytest.mark.parametrize(("field", "value", "why"), [
+    ("times", KeyError, "missing"),
+    ("times", lambda t: [t[1], t[0], *t[2:]], "strictly increasing"),
+    ("base.poses", lambda rows: [rows[0], [0.0, 0.0], *rows[2:]], "numbers"),
+    ("base.poses", lambda rows: [[None, 0.0, 0.0], *rows[1:]], "finite"),
+    ("joints.accelerations", lambda rows: rows, None),        # not read: still a plan
+    ("joints.positions", lambda rows: rows[:-1], "rows of 6"),
+    ("end_effector.orientations", lambda rows: [[1e308 * 10, 0, 0, 1], *rows[1:]], "finite"),
+])
+def test_export_command_refuses_a_malformed_plan_naming_the_field(plan, tmp_path, capsys,
+                                                                  field, value, why):
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(_broken(plan, field, value)).replace("Infinity", "1e999"))
+    parser = argparse.ArgumentParser()
+    add_export_command(parser.add_subparsers())
+    args = parser.parse_args(["export", str(path), "--bag", str(tmp_path / "out")])
+    code = args.func(args)
+    if why is None:
+        assert code == 0
+        return
+    assert code == 2 and not (tmp_path / "out").exists()
+    out = capsys.readouterr().out
+    assert f"{field}: " in out and why in out
+
+
+@pytest.mark.parametrize("rate", ["0", "-1", "nan", "inf", "1e6", "x"])
+def test_export_command_refuses_a_rate_no_controller_runs_at(rate, capsys):
+    parser = argparse.ArgumentParser()
+    add_export_command(parser.add_subparsers())
+    with pytest.raises(SystemExit) as exc:
+        parser.parse_args(["export", "plan.json", "--bag", "out", f"--rate={rate}"])
+    assert exc.value.code == 2 and "--rate" in capsys.readouterr().err
+
+
 def test_prefixed_joint_names_still_move_the_urdf_joints(plan, urdf, tmp_path):
     prefixed = json.loads(json.dumps(plan))
     prefixed["ros"]["joint_trajectory"]["joint_names"] = \
