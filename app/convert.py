@@ -526,8 +526,8 @@ def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,
     ws = pickle.loads(warm_start) if warm_start is not None else None  # noqa: S301 - our own
     notes = [note] if note else []
     if ws is not None and not warm_start_fits(problem, ws):
-        notes.append("warm start ignored: that plan has another shape (sample count, modes or "
-                     "robot); planned cold")
+        notes.append("warm start ignored: that plan has another shape (sample count, modes, "
+                     "the jerk term on or off, or robot); planned cold")
         ws = None
     try:
         hook = None

@@ -243,7 +243,8 @@ class PlanRequest(_Strict):
         "next is tried)")
     warm_start_plan_id: Annotated[str, Field(pattern=r"^[0-9a-f]{32}$")] | None = Field(
         None, description="the plan_id of an earlier plan of the same shape (sample count, "
-        "orientation and tracking mode, cyclic, robot) to start from: a re-plan of a nudged or "
+        "orientation and tracking mode, cyclic, robot, weights.jerk zero or not) to start "
+        "from: a re-plan of a nudged or "
         "shifted path then takes a few iterations. An unknown or expired id, or a plan of "
         "another shape, is planned cold and the message says so")
 

@@ -202,6 +202,11 @@ def test_an_unknown_plan_id_or_another_shape_is_planned_cold_and_says_so(client)
     r = client.post("/plan", json={**req, "warm_start_plan_id": other})
     assert r.status_code == 200, r.text
     assert "another shape" in r.json()["message"]
+    # The jerk term on or off is a structure of its own (its Hessian couplings).
+    plain = client.post("/plan", json=req).json()["plan_id"]
+    r = client.post("/plan", json={**req, "weights": {"jerk": 0.1}, "warm_start_plan_id": plain})
+    assert r.status_code == 200, r.text
+    assert "another shape" in r.json()["message"] and "jerk" in r.json()["message"]
 
 
 def test_get_plans_answers_a_recent_plan_byte_for_byte_as_post_plan_did(client):
