@@ -94,7 +94,7 @@ def bench_scaling(sizes: list[int], repeats: int) -> dict:
         row = _row(runs, first.build_time_s)
         row["time_per_iteration_s"] = row["plan_time_median_s"] / max(row["iterations"], 1)
         # iterations count every level of a coarse-to-fine plan (see solver.guess)
-        row["coarse_to_fine"] = "refined from a plan of" in runs[-1].message
+        row["coarse_to_fine"] = "refined from " in runs[-1].message
         out[str(n)] = row
         print(f"N={n}: {row['plan_time_median_s'] * 1e3:.0f} ms, {row['iterations']} it, "
               f"{row['time_per_iteration_s'] * 1e3:.1f} ms/it, build {first.build_time_s:.2f} s",

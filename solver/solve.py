@@ -329,7 +329,13 @@ class Planner:
         if len(tried) > 1:
             run.notes.append("initial guesses tried: " + ", ".join(
                 f"{name.value}: {r.status.value}" for name, r in tried))
-        return next((r for _, r in tried if r.success), tried[0][1])
+        solved = next((r for _, r in tried if r.success), None)
+        if solved is not None:
+            return solved
+        if (tried[-1][1].status is Status.TIME_LIMIT
+                or budget.spent_s() > tuning.cold_stop_share * budget.limit_s):
+            return _out_of_time(problem, tried[0][1])
+        return tried[0][1]
 
     def _guesses(self, problem: PlanningProblem, tr: Transcription, budget: Budget
                  ) -> Iterator[tuple[Strategy, _Start]]:
@@ -442,7 +448,8 @@ class Planner:
                 run.notes.append(f"after a coarse-to-fine attempt that failed in "
                                  f"{result.iterations + rc.iterations} iterations")
             return None
-        run.notes.append(f"refined from a plan of {idx.size} samples, "
+        unfinished = "" if rc.success else f"an unfinished ({rc.status.value}) "
+        run.notes.append(f"refined from {unfinished or 'a '}plan of {idx.size} samples, "
                          f"{rc.iterations} iterations")
         return result
 
@@ -554,6 +561,19 @@ HELD_ADOPTED = "planned again holding twice the tolerance between samples"
 HELD_REFUSED = "planning again holding twice the tolerance between samples passed closer to"
 HELD_FAILED = "planning again holding twice the tolerance between samples ended"
 HELD_SKIPPED = "no second plan holding twice the tolerance between samples"
+
+
+def _out_of_time(problem: PlanningProblem, result: PlanResult) -> PlanResult:
+    """``result``, the first guess's failed plan, as a failure of the time budget: the budget
+    ended the search for a guess that solves (each guess before the last gave way at its own
+    iteration cap, never the request's max_iterations, so that status would mislead)."""
+    if result.status is Status.TIME_LIMIT:
+        return result
+    why = f"time budget of {problem.max_solve_time_s:g} s spent before a plan was found"
+    prefix = _FAILURE_WHY.get(result.status, "")
+    rest = result.message[len(prefix):] if prefix and result.message.startswith(prefix) \
+        else f": {result.message}"
+    return dataclasses.replace(result, status=Status.TIME_LIMIT, message=why + rest)
 
 
 def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:

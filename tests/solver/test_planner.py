@@ -348,6 +348,38 @@ def test_time_budget_stops_the_solve_and_says_so() -> None:
     assert r.solve_time_s < 0.05 * 1.1 + 0.15  # guess and result overhead on top
 
 
+def test_guesses_cut_off_by_the_time_budget_fail_as_time_limit_not_max_iterations() -> None:
+    # Each guess gives way at its own iteration cap (2 here); when the budget then ends the
+    # search (cold_stop_share 0: at once), the request's max_iterations bound nothing.
+    t, p, o = ellipse()
+    problem = PlanningProblem(t, p, o, cyclic=True)
+    short = dataclasses.replace(TUNING, first_guess_max_iterations=2,
+                                alternative_max_iterations=2, cold_stop_share=0.0)
+    r = Planner(tuning=short).plan(problem)
+    assert r.status is Status.TIME_LIMIT and not r.success
+    assert r.message.startswith(
+        f"time budget of {problem.max_solve_time_s:g} s spent before a plan was found")
+    assert [a.status for a in r.attempts] == [Status.MAX_ITERATIONS]
+    # With the budget left, the same caps are what ended each guess: max_iterations.
+    rest = dataclasses.replace(short, cold_stop_share=1.0)
+    r = Planner(tuning=rest).plan(dataclasses.replace(problem, weights=dataclasses.replace(
+        problem.weights, singularity=0.0)))
+    assert r.status is Status.MAX_ITERATIONS and "iteration budget spent" in r.message
+
+
+def test_a_coarse_plan_cut_off_by_its_time_share_still_seeds_the_full_solve() -> None:
+    # With under cold_fallback_min_s of the budget left, a coarse level whose search the
+    # budget ended seeds the full solve (the cold guesses at full size would not finish),
+    # and the message says the coarse plan was unfinished.
+    t, p, o = ellipse(n_samples=401)
+    short = dataclasses.replace(TUNING, first_guess_max_iterations=2,
+                                alternative_max_iterations=2, cold_stop_share=0.0)
+    r = Planner(tuning=short).plan(PlanningProblem(t, p, o, cyclic=True, max_solve_time_s=8.0))
+    assert r.success, r.message
+    assert "refined from an unfinished (time_limit) plan of 101 samples" in r.message
+    assert [a.strategy for a in r.attempts][-1] is Strategy.COARSE_TO_FINE
+
+
 def test_iteration_budget_says_so() -> None:
     t, p, o = ellipse()
     r = plan(PlanningProblem(t, p, o, cyclic=True, max_iterations=3))
