@@ -317,10 +317,14 @@ class Executor:
         self.arm = actionlib.SimpleActionClient(self.arm_action,
                                                 self.control_msgs.FollowJointTrajectoryAction)
         self.speed_scaling: float | None = None   # the latest factor the UR driver published
-        scaling_topic = p("~speed_scaling", "/speed_scaling_factor")
-        if scaling_topic:
+        self.scaling_topic = p("~speed_scaling", "/speed_scaling_factor")
+        if self.scaling_topic:
             from std_msgs.msg import Float64
-            rospy.Subscriber(scaling_topic, Float64, self._on_speed_scaling, queue_size=1)
+            rospy.Subscriber(self.scaling_topic, Float64, self._on_speed_scaling, queue_size=1)
+        # Once the shutdown hook has stopped the base, no command may move it again (the hook
+        # runs in rospy's thread while the main loop may be about to publish one).
+        self.publish_lock = threading.Lock()
+        self.stopping = False
         self.done = threading.Event()
         self.final_state: int | None = None
         self.goal_sent = self.finished = False
@@ -346,12 +350,17 @@ class Executor:
         plan = post_plan(self.url, request, timeout_s=budget_s + 60.0)
         if self.plan_out:
             Path(self.plan_out).write_text(json.dumps(plan))
+        if self.rospy.is_shutdown():   # interrupted while the service planned: nothing runs
+            raise ExecutorError("shut down while planning: nothing sent", EXIT_ARM_FAILED)
         schedule = BaseSchedule(plan["ros"]["base_commands"])
         for what in moving_ends(plan):
             self.rospy.logwarn("mmplan_executor: %s; plan from rest to rest with the request's "
                                "approach_s and end_at_rest", what)
         if speed_scaling_problem(self.speed_scaling):
             raise ExecutorError(speed_scaling_problem(self.speed_scaling), EXIT_ARM_FAILED)
+        if self.scaling_topic and self.speed_scaling is None:
+            self.rospy.loginfo("mmplan_executor: nothing on %s: the UR's speed scaling is not "
+                               "watched", self.scaling_topic)
         self.wait_for_base_subscriber()
         t0 = self.rospy.Time.now() + self.rospy.Duration(self.start_delay_s)
         self.publish_path(plan, t0)
@@ -381,7 +390,8 @@ class Executor:
     def wait_for_base_subscriber(self) -> None:
         """Wait (at most STATE_TIMEOUT_S) until the base's driver listens on cmd_vel."""
         end = time.monotonic() + STATE_TIMEOUT_S
-        while self.cmd_vel.get_num_connections() == 0 and time.monotonic() < end:
+        while (self.cmd_vel.get_num_connections() == 0 and time.monotonic() < end
+               and not self.rospy.is_shutdown()):
             time.sleep(0.01)
         if self.cmd_vel.get_num_connections() == 0:
             self.rospy.logwarn("mmplan_executor: nothing listens on %s: the base will not move",
@@ -441,7 +451,9 @@ class Executor:
         running = self.goal_sent and not self.done.is_set()
         if running:
             self.arm.cancel_goal()
-        self._publish(0.0, 0.0)
+        with self.publish_lock:
+            self.stopping = True
+            self._send(0.0, 0.0)
         self.rospy.logerr("mmplan_executor: base stopped%s: shut down",
                           ", the arm's goal cancelled" if running else "")
 
@@ -475,8 +487,18 @@ class Executor:
         return True
 
     def _await_result(self, t0: Any, wait_s: float) -> int:
+        """Wait for the goal's end (at most ``wait_s`` after T0), watching the speed scaling:
+        an arm that outlasts the base's stream still runs."""
         GoalStatus = self._goal_status()
-        self.done.wait(max(0.0, (t0 - self.rospy.Time.now()).to_sec() + wait_s))
+        while not self.done.is_set() and not self.rospy.is_shutdown():
+            left_s = (t0 - self.rospy.Time.now()).to_sec() + wait_s
+            scaled = speed_scaling_problem(self.speed_scaling)
+            if left_s <= 0 or scaled:
+                if scaled:
+                    self.arm.cancel_goal()
+                    return self._stop(f"the arm's goal cancelled: {scaled}")
+                break
+            self.done.wait(min(left_s, 0.05))
         if self.final_state == GoalStatus.SUCCEEDED:
             self.rospy.loginfo("mmplan_executor: the plan ran to its end")
             return EXIT_SUCCEEDED
@@ -489,6 +511,12 @@ class Executor:
         return EXIT_ARM_FAILED
 
     def _publish(self, v_m_s: float, omega_rad_s: float) -> None:
+        """A command on cmd_vel; none but a zero once the shutdown hook stopped the base."""
+        with self.publish_lock:
+            if not self.stopping or (v_m_s == 0.0 and omega_rad_s == 0.0):
+                self._send(v_m_s, omega_rad_s)
+
+    def _send(self, v_m_s: float, omega_rad_s: float) -> None:
         msg = self.Twist()
         msg.linear.x, msg.angular.z = v_m_s, omega_rad_s
         self.cmd_vel.publish(msg)

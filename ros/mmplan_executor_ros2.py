@@ -12,7 +12,9 @@ base command is due when). Parameters: ``url``, ``request``, ``arm_action`` (def
 false), ``base_frame`` (the TwistStamped's frame, base_footprint), ``planned_path``
 (/mmplan/planned_path, transient local), ``rate`` (50 Hz), ``start_delay`` (0.5 s),
 ``joint_prefix`` (""), ``frame_id`` (odom), ``speed_scaling`` (the UR driver's speed scaling,
-std_msgs/Float64, /speed_scaling_state_broadcaster/speed_scaling; "" not to watch it).
+std_msgs/Float64 in percent, /speed_scaling_state_broadcaster/speed_scaling; "" not to
+watch it). Ctrl-C is the node's own (rclpy's signal handler is off): it stops the base and
+cancels the arm's goal before rclpy shuts down.
 """
 
 from __future__ import annotations
@@ -79,7 +81,8 @@ class Ros2Executor:
                                      10)
 
     def _on_speed_scaling(self, msg: Any) -> None:
-        self.speed_scaling = float(msg.data)
+        # The UR ROS 2 driver's broadcaster publishes percent (ROS 1's factor is 0-1).
+        self.speed_scaling = float(msg.data) / 100.0
 
     # ------------------------------------------------------------------------- the steps
 
@@ -252,14 +255,20 @@ def _time_msg(t_ns: int) -> Any:
 
 def main() -> int:
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init()
+    # rclpy's own SIGINT handler would shut the context down before KeyboardInterrupt reaches
+    # run(): the zero Twist and the goal's cancel could no longer go out.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("mmplan_executor")
     try:
         code = Ros2Executor(node).run()
     except ExecutorError as exc:
         node.get_logger().error(f"mmplan_executor: {exc}")
         code = exc.exit_code
+    except KeyboardInterrupt:   # before the base moved (drive_base handles its own)
+        node.get_logger().error("mmplan_executor: interrupted before the plan ran")
+        code = EXIT_ARM_FAILED
     node.destroy_node()
     rclpy.shutdown()
     return code

@@ -287,8 +287,8 @@ def test_an_arm_goal_that_outlasts_the_base_stream_is_awaited_to_its_end(
     assert [e["outcome"] for e in robot.events("end")] == ["succeeded"]
 
 
-def test_a_plan_that_starts_moving_is_warned_about(short_request, start_standin,
-                                                   run_executor, service):
+def test_a_plan_whose_last_point_moves_is_warned_about(short_request, start_standin,
+                                                       run_executor, service):
     # short_request ends free: its plan's last point moves; its first is the robot's state.
     plan = httpx.post(service.url + "/plan", json=short_request, timeout=120).json()
     robot = start_standin(arm="reject", joint_names=UR_JOINTS, **STILL)
