@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import bisect
 import math
+import shutil
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -306,6 +307,30 @@ class _PlanArrays:
         return cls(t - t[0], *rows, list(names))
 
 
+def check_ros_messages(plan: dict[str, Any], n_joints: int) -> None:
+    """PlanFileError unless ``ros.joint_trajectory.points`` and ``ros.base_commands`` are
+    non-empty lists of well-formed entries (positions of ``n_joints`` numbers, durations of
+    whole sec / nanosec, twists of numbers)."""
+    for dotted in ("ros.joint_trajectory.points", "ros.base_commands"):
+        entries = _field(plan, dotted)
+        if not (isinstance(entries, list) and entries):
+            raise PlanFileError(dotted, "must be a non-empty list")
+        for k, entry in enumerate(entries):
+            try:
+                d = entry["time_from_start"]
+                ok = isinstance(d["sec"], int) and isinstance(d["nanosec"], int)
+                if dotted.endswith("points"):
+                    ok = ok and np.asarray(entry["positions"], dtype=float).shape == (n_joints,)
+                else:
+                    ok = ok and all(isinstance(v, (int, float)) and math.isfinite(v) for v in (
+                        entry["twist"]["linear"]["x"], entry["twist"]["angular"]["z"]))
+            except (KeyError, TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise PlanFileError(f"{dotted}.{k}", "is not a point / command as mmplan "
+                                    "answers them")
+
+
 class PlanFileError(ValueError):
     """A plan file that cannot be written as a bag: which field, and why."""
 
@@ -488,12 +513,18 @@ def _export(args: argparse.Namespace) -> int:
         print(f"{args.plan}: not a plan (no 'ros' field; status {status!r})")
         return 2
     try:
-        _PlanArrays.of(plan)
+        check_ros_messages(plan, len(_PlanArrays.of(plan).joint_names))
     except PlanFileError as exc:
         print(f"{args.plan}: not a plan mmplan answered: {exc}")
         return 2
-    counts = write_bag(plan, Path(args.bag), args.storage, _robot_urdf(plan),
-                       rate_hz=args.rate)
+    out = Path(args.bag)
+    existed = out.exists()
+    try:
+        counts = write_bag(plan, out, args.storage, _robot_urdf(plan), rate_hz=args.rate)
+    except BaseException:
+        if not existed:  # no half-written bag left behind
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     print(f"wrote {args.bag} ({args.storage}): " +
           ", ".join(f"{topic} {n}" for topic, n in counts.items()))
     return 0

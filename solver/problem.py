@@ -342,7 +342,7 @@ class PlanningProblem:
         self.collision.check()
         if self.limits is None:
             self.limits = spec.limits
-        self._check_limits(spec.n_joints)
+        self._check_limits(spec.arm_joints)
         if self.start is not None:
             self._check_start(spec.n_joints)
         if self.cyclic:
@@ -369,7 +369,8 @@ class PlanningProblem:
         if not (0 < self.max_solve_time_s <= 3600):
             raise ProblemError("max_solve_time_s", "must be in (0, 3600] s")
 
-    def _check_limits(self, n: int) -> None:
+    def _check_limits(self, joints: tuple[str, ...]) -> None:
+        n = len(joints)
         lim = self.limits
         assert lim is not None
         for name in ("q_min_rad", "q_max_rad", "qdot_max_rad_s", "qddot_max_rad_s2"):
@@ -378,8 +379,9 @@ class PlanningProblem:
                 raise ProblemError(f"limits.{name}", f"needs {n} finite values")
         inverted = np.flatnonzero(np.asarray(lim.q_min_rad) >= np.asarray(lim.q_max_rad))
         if inverted.size:
-            raise ProblemError("limits.q_min_rad", "must be below q_max_rad for every joint; "
-                               f"not for joint {', '.join(map(str, inverted))} (from 0)")
+            names = ", ".join(joints[i] for i in inverted)
+            raise ProblemError("limits.q_min_rad", f"must be below q_max_rad for every joint; "
+                               f"not for {names}")
         for name in ("qdot_max_rad_s", "qddot_max_rad_s2"):
             if np.any(np.asarray(getattr(lim, name)) <= 0):
                 raise ProblemError(f"limits.{name}", "must be > 0")

@@ -379,7 +379,7 @@ def test_422_wrong_row_length_and_count(client):
     assert ["body", "limits", "qdot_max_rad_s"] in _locs(_invalid(client, req))
     req = line_request(limits={"q_min_rad": [0.0] * 6, "q_max_rad": [1.0, 1.0, -1.0, 1, 1, 1]})
     out = _invalid(client, req)
-    assert ["body", "limits", "q_min_rad"] in _locs(out) and "joint 2" in out["message"]
+    assert ["body", "limits", "q_min_rad"] in _locs(out) and "elbow_joint" in out["message"]
 
 
 def test_422_too_many_samples(client):

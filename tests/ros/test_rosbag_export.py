@@ -267,7 +267,10 @@ def _broken(plan: dict, dotted: str, value) -> dict:
     ("times", lambda t: [t[1], t[0], *t[2:]], "strictly increasing"),
     ("base.poses", lambda rows: [rows[0], [0.0, 0.0], *rows[2:]], "numbers"),
     ("base.poses", lambda rows: [[None, 0.0, 0.0], *rows[1:]], "finite"),
-    ("joints.accelerations", lambda rows: rows, None),        # not read: still a plan
+    ("joints.accelerations", lambda rows: [], None),          # not read: still a plan
+    ("ros.base_commands", lambda cmds: [], "non-empty"),
+    ("ros.base_commands", KeyError, "missing"),
+    ("ros.joint_trajectory.points", lambda pts: [None, *pts[1:]], "not a point"),
     ("joints.positions", lambda rows: rows[:-1], "rows of 6"),
     ("end_effector.orientations", lambda rows: [[1e308 * 10, 0, 0, 1], *rows[1:]], "finite"),
 ])
@@ -284,7 +287,7 @@ def test_export_command_refuses_a_malformed_plan_naming_the_field(plan, tmp_path
         return
     assert code == 2 and not (tmp_path / "out").exists()
     out = capsys.readouterr().out
-    assert f"{field}: " in out and why in out
+    assert f"{field}" in out and why in out
 
 
 @pytest.mark.parametrize("rate", ["0", "-1", "nan", "inf", "1e6", "x"])
