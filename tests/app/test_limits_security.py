@@ -347,13 +347,14 @@ def test_huge_arrays_give_small_clear_answers(http):
     r = http.post("/plan", content=raw, headers=JSON)
     assert_clear_error(r, 422, "invalid_request")
     assert len(r.content) < 2000
-    # 100 000 wrong values: the detail lists the first 50, the message gives the count
+    # 100 000 wrong values: the array stops at its first (fail_fast), the answer stays small
+    # (the cap of 50 details for many invalid fields: tests/app/test_errors.py)
     raw = json.dumps({"trajectory": {"times": [True] * 100_000,
                                      "positions": [[0, 0, 0]] * 2}}).encode()
     r = http.post("/plan", content=raw, headers=JSON)
     body = assert_clear_error(r, 422, "invalid_request")
-    assert len(body["detail"]) == 50 and "more" in body["message"]
-    assert len(r.content) < 20_000
+    assert [d["loc"] for d in body["detail"]][:1] == [["body", "trajectory", "times", 0]]
+    assert len(r.content) < 2000
 
 
 GARBAGE = [
