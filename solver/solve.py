@@ -566,8 +566,9 @@ HELD_SKIPPED = "no second plan holding twice the tolerance between samples"
 def _out_of_time(problem: PlanningProblem, result: PlanResult) -> PlanResult:
     """``result``, the first guess's failed plan, as a failure of the time budget: the budget
     ended the search for a guess that solves (each guess before the last gave way at its own
-    iteration cap, never the request's max_iterations, so that status would mislead)."""
-    if result.status is Status.TIME_LIMIT:
+    iteration cap, never the request's max_iterations, so that status would mislead). Another
+    failure (infeasible, numerical) says more than the budget and stays."""
+    if result.status is not Status.MAX_ITERATIONS:
         return result
     why = f"time budget of {problem.max_solve_time_s:g} s spent before a plan was found"
     prefix = _FAILURE_WHY.get(result.status, "")
