@@ -236,18 +236,24 @@ class RosOptions:
     """How the answer names things for the robot's ROS drivers (the request's ``ros``).
 
     ``joint_prefix``: the UR driver's ``tf_prefix``, put before every arm joint and arm frame
-    name; ``world_frame_id``: the fixed frame of every pose and path (``odom`` or ``map``).
+    name; ``world_frame_id``: the fixed frame of every pose and path (``odom`` or ``map``);
+    ``driver_v_accel_m_s2`` / ``driver_omega_accel_rad_s2``: the base driver's own ramps, which
+    the command stream is shaped for (None: the plan's limits).
     """
 
     joint_prefix: str = ""
     world_frame_id: str = "odom"
+    driver_v_accel_m_s2: float | None = None
+    driver_omega_accel_rad_s2: float | None = None
 
 
 def ros_options(req: PlanRequest) -> RosOptions:
     """The request's ROS naming options (defaults when it has none)."""
     if req.ros is None:
         return RosOptions()
-    return RosOptions(joint_prefix=req.ros.joint_prefix, world_frame_id=req.ros.world_frame_id)
+    return RosOptions(joint_prefix=req.ros.joint_prefix, world_frame_id=req.ros.world_frame_id,
+                      driver_v_accel_m_s2=req.ros.driver_v_accel_m_s2,
+                      driver_omega_accel_rad_s2=req.ros.driver_omega_accel_rad_s2)
 
 
 def base_frame(spec: RobotSpec) -> str:
@@ -366,15 +372,20 @@ def _paths(result: PlanResult, t_rel_s: np.ndarray, world: str) -> dict[str, Any
 
 
 def base_command_stream(result: PlanResult, spec: RobotSpec | None = None,
-                        limits: Limits | None = None) -> BaseCommandStream:
-    """The plan's base commands as the stream a driver ramping at the base acceleration limits
-    follows (``limits``, else the robot's, else the defaults; solver/base_commands.py), at
-    BASE_COMMAND_RATE_HZ."""
+                        limits: Limits | None = None, options: RosOptions | None = None
+                        ) -> BaseCommandStream:
+    """The plan's base commands as the stream a driver ramping at its acceleration limits
+    follows (the ``options``' driver limits, else ``limits``, else the robot's, else the
+    defaults; solver/base_commands.py), at BASE_COMMAND_RATE_HZ."""
     lim = limits or (spec.limits if spec is not None else None)
-    accel = ((lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2) if lim is not None
-             else (Limits.v_accel_max_m_s2, Limits.omega_accel_max_rad_s2))
+    v_accel, omega_accel = ((lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2) if lim is not None
+                            else (Limits.v_accel_max_m_s2, Limits.omega_accel_max_rad_s2))
+    if options is not None:
+        v_accel = options.driver_v_accel_m_s2 or v_accel
+        omega_accel = options.driver_omega_accel_rad_s2 or omega_accel
     return command_stream(np.asarray(result.t_s, dtype=float),
-                          np.asarray(result.base_cmd, dtype=float), *accel, BASE_COMMAND_RATE_HZ)
+                          np.asarray(result.base_cmd, dtype=float), v_accel, omega_accel,
+                          BASE_COMMAND_RATE_HZ)
 
 
 def _base_commands(stream: BaseCommandStream, t0_s: float, frame_id: str) -> dict[str, Any]:
@@ -400,7 +411,8 @@ def ros_messages(result: PlanResult, joint_names: list[str], frame_id: str,
     """The plan as the ROS messages its drivers take (JSON layouts of the ROS 2 messages).
 
     ``frame_id`` is the base frame (cmd_vel's), ``options`` the request's naming, ``spec`` the
-    robot (for the arm's mount), ``limits`` the plan's (the base ramps; default the robot's).
+    robot (for the arm's mount), ``limits`` the plan's (the base ramps unless ``options``
+    name the driver's own; default the robot's).
     Every time is measured from the plan's first point (the request's first time stamp, or a
     run-up's first sample before it): ``time_from_start``
     (Duration) and the stamps (Time) of the stamped commands and the paths; a publisher adds
@@ -417,7 +429,7 @@ def ros_messages(result: PlanResult, joint_names: list[str], frame_id: str,
     t = np.asarray(result.t_s, dtype=float)
     t_rel = t - t[0]
     trajectory = _joint_trajectory(result, names, t_rel)
-    stream = base_command_stream(result, spec, limits)
+    stream = base_command_stream(result, spec, limits, options)
     return {
         "joint_trajectory": trajectory,
         "follow_joint_trajectory_goal": {

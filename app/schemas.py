@@ -194,6 +194,13 @@ class RosOptionsIn(_Strict):
     world_frame_id: Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_/]{0,99}$")] = Field(
         "odom", description="the fixed frame of every pose and path: 'odom' (the base's "
         "odometry, default) or 'map'")
+    driver_v_accel_m_s2: BaseAccel | None = Field(
+        None, description="the base driver's own linear acceleration limit (m/s^2), which the "
+        "50 Hz command stream is shaped for; default the request's limits.v_accel_max_m_s2 "
+        "(set it when the plan's limits are gentler than the driver's ramps)")
+    driver_omega_accel_rad_s2: BaseAccel | None = Field(
+        None, description="the base driver's own angular acceleration limit (rad/s^2), as "
+        "driver_v_accel_m_s2; default limits.omega_accel_max_rad_s2")
 
 
 class PlanRequest(_Strict):

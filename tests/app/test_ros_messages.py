@@ -312,3 +312,30 @@ def test_request_weights_reach_the_problem_including_jerk() -> None:
     problem = request_to_problem(req, max_samples=20000, max_solve_time_s=120)
     assert problem.weights.jerk == 0.05 and problem.weights.singularity == 0.2
     assert problem.weights.smoothness == 1.0  # the others keep their defaults
+
+
+def test_a_plan_gentler_than_the_driver_gets_a_stream_shaped_for_the_drivers_ramps():
+    # Planned with 0.3 m/s^2 / 0.4 rad/s^2 for a MiR whose driver ramps at 2.0 / 2.5: the
+    # stream shaped for the plan's limits strays on the real driver; for the driver's, it holds.
+    from evaluation.controller import MIR_RAMPED_BASE, replay_base
+
+    req = PlanRequest.model_validate({**example("triangle"), "limits": {
+        "v_accel_max_m_s2": 0.3, "omega_accel_max_rad_s2": 0.4}})
+    problem = request_to_problem(req, max_samples=20000, max_solve_time_s=120)
+    res = plan(problem)
+    assert res.success, res.message
+    lag_m = {}
+    for name, options, ramp in (
+            ("plan", RosOptions(), (0.3, 0.4)),
+            ("driver", RosOptions(driver_v_accel_m_s2=2.0, driver_omega_accel_rad_s2=2.5),
+             (2.0, 2.5))):
+        msgs = ros_messages(res, list(SPEC.arm_joints), base_frame(SPEC), options, SPEC,
+                            problem.limits)
+        assert tuple(msgs["base_command_ramp"].values()) == ramp
+        motion = motion_from_answer(_answer(res, msgs))
+        driven = replay_base(motion, motion.t_s, MIR_RAMPED_BASE, source="stream")
+        lag_m[name] = float(np.linalg.norm(
+            driven.pose_world[:, :2] - motion.base_pose_world[:, :2], axis=1).max())
+    print(f"stream on the MiR's driver: shaped for the plan {lag_m['plan'] * 1e3:.2f} mm, "
+          f"for the driver {lag_m['driver'] * 1e3:.2f} mm")
+    assert lag_m["driver"] < 0.5 * lag_m["plan"]
