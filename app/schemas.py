@@ -186,7 +186,8 @@ class CollisionIn(_Strict):
 
 
 class RosOptionsIn(_Strict):
-    """How the answer's ROS messages name joints and frames for the robot's drivers."""
+    """How the answer's ROS messages name joints and frames for the robot's drivers, and the
+    base driver's ramps its command stream is shaped for."""
 
     joint_prefix: Annotated[str, Field(pattern=r"^([A-Za-z0-9_][A-Za-z0-9_/]{0,63})?$")] = Field(
         "", description="the UR driver's tf_prefix (e.g. 'ur_'): put before every arm joint "
