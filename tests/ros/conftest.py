@@ -144,7 +144,7 @@ def start_standin(ros_env, tmp_path) -> Iterator[Callable[..., Standin]]:
     started: list[subprocess.Popen] = []
 
     def start(*, arm: str, joints: list[float], odom: list[float], joint_names: list[str],
-              abort_after_s: float = 1.0, scaling: list[str] = ()) -> Standin:
+              abort_after_s: float = 1.0, scaling: tuple[str, ...] = ()) -> Standin:
         record, ready = tmp_path / f"standin{len(started)}.jsonl", tmp_path / "standin.ready"
         ready.unlink(missing_ok=True)
         cmd = [SYSTEM_PYTHON, str(HERE / "standin_robot.py"), "--out", str(record),

@@ -300,7 +300,7 @@ def test_a_plan_whose_last_point_moves_is_warned_about(short_request, start_stan
 def test_a_speed_scaling_under_100_percent_keeps_the_robot_still(
         short_request, start_standin, run_executor):
     robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **STILL,
-                          scaling=["--speed-scaling", "0.5"])
+                          scaling=("--speed-scaling", "0.5"))
     stub = _StubPlanner(200, _stub_plan(5.0, [(0.0, 0.1), (5.0, 0.0)]))
     res = run_executor(stub.url, short_request)
     assert res.returncode == 1 and "speed scaling is 0.5" in res.stderr, res.stderr
@@ -311,8 +311,8 @@ def test_a_speed_scaling_under_100_percent_keeps_the_robot_still(
 def test_a_speed_scaling_drop_stops_the_base_and_cancels_the_goal(
         short_request, start_standin, run_executor):
     robot = start_standin(arm="succeed", joint_names=UR_JOINTS, **STILL,
-                          scaling=["--speed-scaling", "1.0", "--scaling-drop-to", "0.3",
-                                   "--scaling-drop-after", "1.5"])
+                          scaling=("--speed-scaling", "1.0", "--scaling-drop-to", "0.3",
+                                   "--scaling-drop-after", "1.5"))
     stub = _StubPlanner(200, _stub_plan(10.0, [(0.0, 0.1), (10.0, 0.0)]))
     res = run_executor(stub.url, short_request)
     assert res.returncode == 1 and "speed scaling is 0.3" in res.stderr, res.stderr
