@@ -410,6 +410,7 @@ def write_bag(plan: dict[str, Any], out_dir: Path, storage: Storage = "mcap",
     (or ``ros.frame_id``) or ``odom``; without ``robot_urdf_text`` there is no
     /robot_description and /tf has the base alone."""
     arrays = _PlanArrays.of(plan)
+    check_ros_messages(plan, len(arrays.joint_names))  # before the folder is made
     t0_ns = time.time_ns() if start_ns is None else int(start_ns)
     ros = plan["ros"]
     world = world_frame or ros.get("world_frame_id") or ros.get("frame_id") or "odom"
@@ -512,15 +513,13 @@ def _export(args: argparse.Namespace) -> int:
         status = plan.get("status") if isinstance(plan, dict) else None
         print(f"{args.plan}: not a plan (no 'ros' field; status {status!r})")
         return 2
-    try:
-        check_ros_messages(plan, len(_PlanArrays.of(plan).joint_names))
-    except PlanFileError as exc:
-        print(f"{args.plan}: not a plan mmplan answered: {exc}")
-        return 2
     out = Path(args.bag)
     existed = out.exists()
     try:
         counts = write_bag(plan, out, args.storage, _robot_urdf(plan), rate_hz=args.rate)
+    except PlanFileError as exc:  # found before anything is written
+        print(f"{args.plan}: not a plan mmplan answered: {exc}")
+        return 2
     except BaseException:
         if not existed:  # no half-written bag left behind
             shutil.rmtree(out, ignore_errors=True)

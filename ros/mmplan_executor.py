@@ -356,8 +356,9 @@ class Executor:
         for what in moving_ends(plan):
             self.rospy.logwarn("mmplan_executor: %s; plan from rest to rest with the request's "
                                "approach_s and end_at_rest", what)
-        if speed_scaling_problem(self.speed_scaling):
-            raise ExecutorError(speed_scaling_problem(self.speed_scaling), EXIT_ARM_FAILED)
+        scaled = speed_scaling_problem(self.speed_scaling)
+        if scaled:
+            raise ExecutorError(scaled, EXIT_ARM_FAILED)
         if self.scaling_topic and self.speed_scaling is None:
             self.rospy.loginfo("mmplan_executor: nothing on %s: the UR's speed scaling is not "
                                "watched", self.scaling_topic)

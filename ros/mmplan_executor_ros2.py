@@ -100,8 +100,9 @@ class Ros2Executor:
             self.node.get_logger().warning(
                 f"mmplan_executor: {what}; plan from rest to rest with the request's "
                 "approach_s and end_at_rest")
-        if speed_scaling_problem(self.speed_scaling):
-            raise ExecutorError(speed_scaling_problem(self.speed_scaling), EXIT_ARM_FAILED)
+        scaled = speed_scaling_problem(self.speed_scaling)
+        if scaled:
+            raise ExecutorError(scaled, EXIT_ARM_FAILED)
         t0_ns = self.node.get_clock().now().nanoseconds + round(self.p["start_delay"] * _NS)
         self.publish_path(plan, t0_ns)
         goal = goal_from_plan(plan, self.p["joint_prefix"])

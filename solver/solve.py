@@ -571,8 +571,8 @@ def _out_of_time(problem: PlanningProblem, result: PlanResult) -> PlanResult:
     if result.status is not Status.MAX_ITERATIONS:
         return result
     why = f"time budget of {problem.max_solve_time_s:g} s spent before a plan was found"
-    prefix = _FAILURE_WHY.get(result.status, "")
-    rest = result.message[len(prefix):] if prefix and result.message.startswith(prefix) \
+    prefix = _FAILURE_WHY[Status.MAX_ITERATIONS]
+    rest = result.message.removeprefix(prefix) if result.message.startswith(prefix) \
         else f": {result.message}"
     return dataclasses.replace(result, status=Status.TIME_LIMIT, message=why + rest)
 
