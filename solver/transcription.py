@@ -103,6 +103,11 @@ IPOPT_OPTIONS: dict[str, object] = {
     # with collision rows (bench/SERVICE.md, "The price of an Ipopt iteration").
     "ipopt.mumps_permuting_scaling": 0,
     "ipopt.min_refinement_steps": 0,
+    # MUMPS' approximate minimum fill ordering (AMF) instead of its automatic choice: the same
+    # iterations, less fill on these block-banded KKT systems. 12000 samples (bench.long_jobs'
+    # circle, collision off / on): the fine level's Ipopt 12.0 -> 9.8 s / 21.1 -> 16.2 s; the
+    # seed ellipse's layers unchanged (bench/SERVICE.md, "MUMPS' ordering").
+    "ipopt.mumps_pivot_order": 2,
 }
 
 
