@@ -1,7 +1,7 @@
 """Long jobs: a ten-minute printing pass planned as ``mmplan plan`` plans it, per sample count.
 
     python -m bench.long_jobs --out bench/results/long_jobs.json [--sizes 1200 12000 20000]
-                              [--collision on off]
+                              [--collision on off] [--ipopt '{"ipopt.mumps_pivot_order": 7}']
 
 The job: a horizontal circle of radius 1.5 m at 0.8 m height (world frame), tool pointing
 down, 600 s, cyclic, every other request field at its default (collision avoidance on). Each
@@ -15,6 +15,8 @@ Besides the totals, the child times the planner's phases by wrapping the functio
 metrics and clearance, the returned plan's dense metrics) and notes how much each phase raised
 the peak RSS; Ipopt's own statistics split its time into function evaluations and the rest.
 Phases nest (a result's clearance report is inside the result): the JSON keeps them apart.
+``--ipopt`` merges options into ``solver.transcription.IPOPT_OPTIONS`` in every child (a null
+value removes one), to compare an option set against the defaults on the same job.
 """
 
 from __future__ import annotations
@@ -141,12 +143,27 @@ def _install(phases: _Phases) -> None:
     phases.wrap(convert, "dumps", "answer_json")
 
 
-def child(n_samples: int, collision: bool, duration_s: float = DURATION_S) -> dict[str, Any]:
-    """Plan one case in this process; everything measured, as a dict."""
+def _use_ipopt_options(options: dict[str, Any]) -> None:
+    """``options`` merged into the planner's Ipopt options (a None value removes the key)."""
+    from solver.transcription import IPOPT_OPTIONS
+
+    for key, value in options.items():
+        if value is None:
+            IPOPT_OPTIONS.pop(key, None)
+        else:
+            IPOPT_OPTIONS[key] = value
+
+
+def child(n_samples: int, collision: bool, duration_s: float = DURATION_S,
+          ipopt: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Plan one case in this process (with ``ipopt`` merged into the Ipopt options);
+    everything measured, as a dict."""
     t_start = time.perf_counter()
     from app.convert import plan_job, request_to_problem, ros_options
     from app.schemas import PlanRequest
     from app.settings import Settings
+
+    _use_ipopt_options(ipopt or {})
 
     t_imported = time.perf_counter()
     phases = _Phases()
@@ -190,9 +207,10 @@ def child(n_samples: int, collision: bool, duration_s: float = DURATION_S) -> di
 
 
 def _run_child(n_samples: int, collision: bool, duration_s: float = DURATION_S,
-               **env: str) -> dict[str, Any]:
+               ipopt: str = "{}", **env: str) -> dict[str, Any]:
     cmd = [sys.executable, "-m", "bench.long_jobs", "--child", str(n_samples),
-           "--collision", "on" if collision else "off", "--duration", str(duration_s)]
+           "--collision", "on" if collision else "off", "--duration", str(duration_s),
+           "--ipopt", ipopt]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False,
                           env={**os.environ, **env})
@@ -234,11 +252,16 @@ def main(argv: list[str] | None = None) -> int:
                     "MMPLAN_COMPILE=sync, so that the timed runs find compiled stage functions")
     ap.add_argument("--commit", default=None,
                     help="what tree this is, when not a git work tree (e.g. a git archive)")
+    ap.add_argument("--ipopt", default="{}",
+                    help="JSON object merged into the planner's Ipopt options in every child")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--duration", type=float, default=DURATION_S, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    ipopt = json.loads(args.ipopt)
+    if not isinstance(ipopt, dict):
+        ap.error("--ipopt must be a JSON object")
     if args.child is not None:
-        print(json.dumps(child(args.child, args.collision[0] == "on", args.duration)))
+        print(json.dumps(child(args.child, args.collision[0] == "on", args.duration, ipopt)))
         return 0
     out: dict[str, Any] = {
         "commit": args.commit or _git_head(), "date": time.strftime("%Y-%m-%d %H:%M:%S"),
@@ -247,18 +270,18 @@ def main(argv: list[str] | None = None) -> int:
                     "load_avg_at_start": os.getloadavg()},
         "job": {"path": "horizontal circle", "radius_m": RADIUS_M, "height_m": HEIGHT_M,
                 "duration_s": DURATION_S, "cyclic": True, "orientation": "full"},
-        "warm_up": [], "rows": []}
+        "ipopt_options": ipopt, "warm_up": [], "rows": []}
     if args.warm_compile:
         # Each mode's stage functions compiled (and cached on disk) before the timed runs.
         for collision in args.collision:
             row = _run_child(WARM_UP_SAMPLES, collision == "on", WARM_UP_DURATION_S,
-                             MMPLAN_COMPILE="sync")
+                             args.ipopt, MMPLAN_COMPILE="sync")
             out["warm_up"].append({k: row.get(k) for k in ("samples", "collision", "status",
                                                              "wall_s", "build_time_s",
                                                              "stderr")})
     for collision in args.collision:
         for n in args.sizes:
-            row = _run_child(n, collision == "on")
+            row = _run_child(n, collision == "on", ipopt=args.ipopt)
             print(_summary(row), flush=True)
             out["rows"].append(row)
             out["machine"]["load_avg_at_end"] = os.getloadavg()
