@@ -77,6 +77,33 @@ def test_seed_plan_result_rows_follow_the_zero_order_hold_contract(seed_plan) ->
     assert r.joint_names[0] == "shoulder_pan_joint"
 
 
+def _samples_on_a_joint_bound(problem: PlanningProblem, q_rad: np.ndarray,
+                              within_rad: float = 1e-3) -> int:
+    """Samples where some joint is within ``within_rad`` of its position limit."""
+    lo, hi = np.asarray(problem.limits.q_min_rad), np.asarray(problem.limits.q_max_rad)
+    return int(np.sum(np.any((q_rad - lo < within_rad) | (hi - q_rad < within_rad), axis=1)))
+
+
+def test_the_seed_plans_do_not_park_a_joint_on_its_bound_with_the_urs_own_limits(
+        seed_plan) -> None:
+    # The UR5e's own ranges (+-2 pi, the elbow +-pi) are the default: a wrist that must turn
+    # on keeps turning. Under the thesis' +-pi the infinity symbol's plan rides a bound for 60
+    # samples (below), so this can fail.
+    name, problem, result = seed_plan
+    assert np.allclose(np.abs(problem.limits.q_max_rad), [2 * np.pi] * 2 + [np.pi]
+                       + [2 * np.pi] * 3)
+    assert _samples_on_a_joint_bound(problem, result.trajectory.q_rad) == 0
+
+
+def test_under_the_thesis_limits_the_infinity_plan_parks_a_joint_on_its_bound() -> None:
+    t, p, o = SEED_TRAJECTORIES["infinity"]()
+    lim = load_robot("ur5e_mir100").limits.override(q_min_rad=-math.pi, q_max_rad=math.pi)
+    problem = PlanningProblem(t, p, o, cyclic=True, limits=lim)
+    r = plan(problem)
+    assert r.success, r.message
+    assert _samples_on_a_joint_bound(problem, r.trajectory.q_rad) >= 10
+
+
 def test_line_at_45_degrees_to_a_fixed_start_heading_turns_the_base() -> None:
     d = np.array([math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0])
     a = np.array([-0.3, 0.55, 1.2])
