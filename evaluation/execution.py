@@ -12,11 +12,12 @@ Base
     (discretised exactly per simulation step of 1 / ``controller_rate_hz``); zero means ideal.
 
 Arm
-    The joint waypoints (positions, velocities, accelerations) are one trajectory for a
-    ros2_control JointTrajectoryController: with all three given, it interpolates each segment
-    with the quintic polynomial that matches position, velocity and acceleration at both ends,
-    and samples it at the controller rate (500 Hz). The joints are assumed to follow the sampled
-    set points exactly (ideal position control).
+    The joint waypoints are one trajectory for a ros2_control JointTrajectoryController,
+    sampled at the controller rate (500 Hz): with positions, velocities and accelerations it
+    interpolates each segment with the quintic polynomial that matches all three at both ends;
+    with positions and velocities only (what mmplan's answer sends) with the cubic that matches
+    those. The joints are assumed to follow the sampled set points exactly (ideal position
+    control).
 
 Error
     Forward kinematics (Pinocchio) of the replayed joints on the replayed base, against the
@@ -25,9 +26,10 @@ Error
     (periodic for closed paths).
 
 Which acceleration a waypoint carries depends on the planner: mmplan's ``qddot`` rows are held
-constant over each interval (a jump at every waypoint), so its waypoint acceleration is the mean
-of the two neighbouring intervals' (``accel="zoh"``); the baselines give the acceleration at the
-waypoint itself (``accel="point"``).
+constant over each interval (a jump at every waypoint), so its answer sends none and the cubic
+reproduces its motion exactly (``accel="none"``); ``accel="zoh"`` gives each waypoint the mean
+of the two neighbouring intervals' (a quintic that strays from that motion); the baselines give
+the acceleration at the waypoint itself (``accel="point"``).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
+from evaluation.controller import jtc_sample
 from robots.frames import unicycle_step
 from solver.problem import OrientationMode, PlanningProblem, rotation_angle_deg
 from solver.result import PlanResult
@@ -96,12 +99,13 @@ def sample_quintic_trajectory(t_s: np.ndarray, q: np.ndarray, qdot: np.ndarray,
 
 
 def waypoint_accelerations(qddot: np.ndarray, accel: str) -> np.ndarray:
-    """The acceleration each waypoint carries to the controller (see the module docstring)."""
+    """The acceleration each waypoint carries to the controller (see the module docstring);
+    for ``accel="none"`` the rows are returned as they are (the cubic reads none of them)."""
     a = np.asarray(qddot, dtype=float)
-    if accel == "point":
+    if accel in ("point", "none"):
         return a.copy()
     if accel != "zoh":
-        raise ValueError(f"accel must be 'zoh' or 'point', got {accel!r}")
+        raise ValueError(f"accel must be 'none', 'zoh' or 'point', got {accel!r}")
     out = a.copy()
     if a.shape[0] >= 3:
         out[1:-1] = 0.5 * (a[:-2] + a[1:-1])
@@ -205,7 +209,11 @@ def replay(problem: PlanningProblem, t_s: np.ndarray, q: np.ndarray, qdot: np.nd
     m = int(math.floor(duration * arm_rate_hz + 1e-6)) + 1
     times = t_s[0] + np.arange(m) / arm_rate_hz
     a_way = waypoint_accelerations(qddot, accel)
-    q_sp, _, _ = sample_quintic_trajectory(t_s, q, qdot, a_way, times)
+    if accel == "none":  # positions and velocities: the controller's cubic
+        q_sp, _, _ = jtc_sample(t_s, np.asarray(q, dtype=float), np.asarray(qdot, dtype=float),
+                                None, times)
+    else:
+        q_sp, _, _ = sample_quintic_trajectory(t_s, q, qdot, a_way, times)
     poses, _ = integrate_base(t_s, base_cmd, np.asarray(base_pose)[0], times,
                               base_rate_hz=base_rate_hz, lag_s=base_lag_s)
     kin = problem.robot
@@ -236,9 +244,10 @@ def replay(problem: PlanningProblem, t_s: np.ndarray, q: np.ndarray, qdot: np.nd
         orientation_error_max_deg=float(ang.max()))
 
 
-def replay_result(problem: PlanningProblem, result: PlanResult, *, accel: str = "zoh",
+def replay_result(problem: PlanningProblem, result: PlanResult, *, accel: str = "none",
                   **kwargs: object) -> Execution:
-    """:func:`replay` of a :class:`PlanResult` (mmplan's: ``accel="zoh"``; baselines: "point")."""
+    """:func:`replay` of a :class:`PlanResult` (mmplan's as its answer sends it:
+    ``accel="none"``; the baselines': "point")."""
     if not result.has_trajectory:
         raise ValueError("the result has no trajectory to execute")
     return replay(problem, result.t_s, result.q_rad, result.qdot_rad_s, result.qddot_rad_s2,

@@ -15,7 +15,9 @@ Set-up (also written into the report):
 - mmplan: exact tracking, 0.1 mm position and 0.5 deg orientation tolerance, cyclic;
   ``mmplan_fine`` plans the same paths sampled every 40 ms (501 samples);
 - execution: :mod:`evaluation.execution` with the base controller at 50 Hz, the arm's spline
-  controller at 500 Hz, errors against the seed's analytic paths at the same instants;
+  controller at 500 Hz (cubic through mmplan's positions and velocities, as its answer sends
+  them; quintic through the baselines' positions, velocities and accelerations), errors
+  against the seed's analytic paths at the same instants;
 - fidelity of mmplan's plans: :mod:`evaluation.controller` (errors between samples, the
   MiR-ramped base, singularity margins) and :mod:`evaluation.physics` (MuJoCo tracking, joint
   torques against the ratings), against the analytic paths at 1 kHz;
@@ -63,7 +65,10 @@ if TYPE_CHECKING:
 TRAJECTORIES: dict[str, Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]] = {
     "ellipse": ellipse, "infinity": infinity, "triangle": triangle}
 METHODS = ("mmplan", "mmplan_fine", "thesis_slsqp", "ik_per_waypoint")
-ACCEL = {"mmplan": "zoh", "mmplan_fine": "zoh", "thesis_slsqp": "point",
+# What each method's waypoints carry to the arm's controller (evaluation.execution): mmplan's
+# answer positions and velocities (the cubic reproduces its held accelerations exactly), the
+# baselines' the accelerations at their waypoints too (the seed's quintic).
+ACCEL = {"mmplan": "none", "mmplan_fine": "none", "thesis_slsqp": "point",
          "ik_per_waypoint": "point"}
 N_SEED_GRID = 101  # 0.2 s over 20 s
 N_FINE_GRID = 501  # 40 ms
@@ -713,7 +718,7 @@ def plot_accelerations(name: str, runs: dict[str, Run], out: Path) -> str:
     for ax, method in zip(axes[:, 0], methods, strict=True):
         r = runs[method].result
         for j, label in enumerate(joint_labels(runs[methods[0]].result)):
-            if ACCEL[method] == "zoh":  # held over each interval: a step plot is the truth
+            if ACCEL[method] == "none":  # held over each interval: a step plot is the truth
                 ax.step(r.t_s, r.qddot_rad_s2[:, j], where="post", lw=1, label=label)
             else:
                 ax.plot(r.t_s, r.qddot_rad_s2[:, j], lw=1, label=label)
@@ -910,8 +915,10 @@ def write_markdown(report: dict, figures: dict[str, list[str]], out: Path) -> No
           "Newton-Raphson pose IK per waypoint from the previous solution, finite differences.",
           f"- **Execution** (the seed's \"simulation\" columns, without Gazebo): base commands "
           f"held and sampled by a {s['base_rate_hz']:g} Hz base controller, exact unicycle "
-          f"arcs; joints as ros2_control's JointTrajectoryController interpolates positions, "
-          f"velocities and accelerations (quintic splines) at {s['arm_rate_hz']:g} Hz; "
+          f"arcs; joints as ros2_control's JointTrajectoryController interpolates them at "
+          f"{s['arm_rate_hz']:g} Hz: mmplan's positions and velocities (as its answer sends "
+          f"them) by cubics, which reproduce its held accelerations exactly, the baselines' "
+          f"positions, velocities and accelerations by quintics; "
           "forward kinematics (Pinocchio) against the seed's analytic paths at the same "
           "instants. Ideal joint and wheel tracking, no velocity lag.",
           "- Errors are in millimetres, per axis x / y / z, unless stated.",

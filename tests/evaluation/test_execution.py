@@ -113,6 +113,32 @@ def test_waypoint_accelerations_from_held_commands() -> None:
         waypoint_accelerations(a, "cubic")
 
 
+def test_without_accelerations_the_arm_follows_the_held_acceleration_motion_exactly() -> None:
+    # mmplan's answer sends positions and velocities: the controller's cubic through them is
+    # the plan's own motion (accelerations held per interval); the quintic through the
+    # intervals' mean accelerations ("zoh") is not.
+    rng = np.random.default_rng(3)
+    t_s = np.cumsum(np.r_[0.0, rng.uniform(0.1, 0.3, 12)])
+    qdd = rng.normal(0.0, 2.0, (12, 6))
+    q, qd = np.zeros((13, 6)), np.zeros((13, 6))
+    for k, h in enumerate(np.diff(t_s)):
+        q[k + 1] = q[k] + qd[k] * h + 0.5 * qdd[k] * h * h
+        qd[k + 1] = qd[k] + qdd[k] * h
+    kin = load_robot("ur5e_mir100")
+    problem = PlanningProblem(t_s=t_s, positions_world_m=np.array(
+        [kin.ee_world(qk, np.zeros(3))[0] for qk in q]))
+    rows = np.vstack([qdd, qdd[-1:]])
+    base = (np.zeros((13, 3)), np.zeros((13, 2)))
+    cubic = replay(problem, t_s, q, qd, rows, *base, accel="none")
+    quintic = replay(problem, t_s, q, qd, rows, *base, accel="zoh")
+    k = np.clip(np.searchsorted(t_s, cubic.t_s, side="right") - 1, 0, 11)
+    s = (cubic.t_s - t_s[k])[:, None]
+    own = q[k] + qd[k] * s + 0.5 * qdd[k] * s * s
+    assert cubic.t_s.size > 1000
+    assert np.max(np.abs(cubic.q_rad - own)) < 1e-12
+    assert np.max(np.abs(quintic.q_rad - own)) > 1e-4
+
+
 def _driving_plan() -> tuple[PlanningProblem, dict[str, np.ndarray], np.ndarray]:
     """A plan whose joints hold still while the base drives a constant arc."""
     kin = load_robot("ur5e_mir100")
