@@ -375,6 +375,13 @@ class _StageCache:
         return self.items[k]  # type: ignore[return-value]
 
 
+# Stage functions over more stages than this are mapped in chunks of it (one mapped function
+# per stage function, kept across sample counts) and a remainder: CasADi builds a new mapped
+# function's output pattern nonzero by nonzero (about 60 ns each), which every new sample count
+# paid in full (0.4 s of a 1.2 s build at 12000 samples with collision rows).
+MAP_CHUNK = 512
+
+
 def _mapped(f: ca.Function, n: int, n_shared: int = 0) -> ca.Function:
     """``f`` over n stages; its last ``n_shared`` inputs are passed once for all of them.
 
@@ -537,9 +544,12 @@ class Transcription:
 
     def _mapped_call(self, name: str, inputs: list[tuple[ca.SX, ca.MX]],
                      shared: list[tuple[ca.SX, ca.MX]], out: Callable[[], ca.SX], n: int,
-                     compile_: bool = True, signature: bytes = b"") -> ca.MX:
+                     compile_: bool = True, signature: bytes = b"",
+                     column: bool = False) -> ca.MX:
         """``out()`` of one stage over n stages (n columns), each SX input of ``inputs`` fed
-        by its MX argument's columns in turn, each of ``shared`` by its argument once.
+        by its MX argument's columns in turn, each of ``shared`` by its argument once; with
+        ``column`` the outputs stacked stage by stage into one column (mapped in chunks of
+        ``MAP_CHUNK`` stages, whose mapped function later sample counts reuse).
 
         The SX function is kept in the stage cache by ``name`` and ``signature`` (what tells
         functions of one name apart). Empty inputs (no clearance parameters, no midpoint
@@ -551,9 +561,30 @@ class Transcription:
             name, [x for x, _ in inputs + shared], [out()]))
         if compile_:
             f = self._stage(f)
+        args, fixed = [a for _, a in inputs], [a for _, a in shared]
+        if column and n > MAP_CHUNK:
+            return self._chunked(f, n, args, fixed, (name, signature))
         if n > 1:
             f = _mapped(f, n, len(shared))
-        return f(*[a for _, a in inputs + shared])
+        v = f(*args, *fixed)
+        return ca.vec(v) if column else v
+
+    def _chunked(self, f: ca.Function, n: int, args: list[ca.MX], fixed: list[ca.MX],
+                 key: tuple[str, bytes]) -> ca.MX:
+        """``f`` over n > MAP_CHUNK stages as one column: whole chunks by one mapped
+        function kept in the stage cache (per stage function, compiled or not), the rest by
+        one of its own."""
+        chunk = self._cache.get(("chunk", *key, f.is_a("SXFunction"), MAP_CHUNK),
+                                lambda: _mapped(f, MAP_CHUNK, len(fixed)))
+        n_full, rest = divmod(n, MAP_CHUNK)
+        # One split of each argument into its chunks' columns (slices one by one took 0.19 s).
+        offsets = [*range(0, n_full * MAP_CHUNK + 1, MAP_CHUNK), *([n] if rest else [])]
+        pieces = [ca.horzsplit(a, offsets) for a in args]
+        parts = [ca.vec(chunk(*[p[k] for p in pieces], *fixed)) for k in range(n_full)]
+        if rest:
+            tail = f if rest == 1 else _mapped(f, rest, len(fixed))
+            parts.append(ca.vec(tail(*[p[n_full] for p in pieces], *fixed)))
+        return ca.vertcat(*parts)
 
     def _layout(self, n: int, N: int) -> None:
         """Sizes and where each stage's states and controls sit in the decision vector."""
@@ -715,10 +746,8 @@ class Transcription:
         self._g_node0, self._n_node = rows, n_node
         if n_node:
             refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
-            g.append(ca.vec(self._mapped_call("node_g", [(st.xs, Xs), *refs],
-                                              [(st.obs, sym.obs)],
-                                              lambda: ca.vertcat(*st.track),
-                                              N + 1)))
+            g.append(self._mapped_call("node_g", [(st.xs, Xs), *refs], [(st.obs, sym.obs)],
+                                       lambda: ca.vertcat(*st.track), N + 1, column=True))
             base = rows + np.arange(N + 1)[:, None] * n_node
             n_tr = (4 if self.has_ori else 3) if self.exact else 0
             if self.exact:
@@ -731,9 +760,9 @@ class Transcription:
         # Defects divided by the step length (rates, not increments): with fine time grids the
         # raw increments couple accelerations to positions by h^2 / 2 only, and Ipopt's
         # steps degenerate (650 samples over 14 s took 500+ iterations before this).
-        g.append(ca.vec(self._mapped_call(
+        g.append(self._mapped_call(
             "defect", [(st.xs, Xs[:, :N]), (st.us, Us), (st.hs, sym.h), (x_next_s, Xs[:, 1:])],
-            [], lambda: (x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs, N)))
+            [], lambda: (x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs, N, column=True))
         self.g_dyn = rows + np.arange(N)[:, None] * nx + np.arange(nx)[None, :]
         rows += nx * N
         n_mid = int(st.mid_rows.numel())
@@ -744,9 +773,9 @@ class Transcription:
         if n_mid:
             refs = ([(st.p_mid, sym.P_mid)]
                     + ([(st.R9_mid, sym.R_mid)] if self.has_ori else [])) if self.between else []
-            g.append(ca.vec(self._mapped_call(
+            g.append(self._mapped_call(
                 "mid_g", [(st.xs, Xs[:, :N]), (st.us, Us), (st.hs, sym.h), *refs],
-                [(st.obs, sym.obs)], lambda: st.mid_rows, N)))
+                [(st.obs, sym.obs)], lambda: st.mid_rows, N, column=True))
             self.g_mid = rows + np.arange(N)[:, None] * n_mid + np.arange(n_mid)[None, :]
             if self.between:
                 self.g_mid_pos = self.g_mid[:, :3]
@@ -870,8 +899,8 @@ class Transcription:
                 f"{name}_{i}", [(x, a[:, cols]) for x, a in zip(e.inputs, args, strict=True)],
                 list(zip(e.shared, shared, strict=True)),
                 partial(_block_values, e.vals, block_loc, block_nz), b1 - b0,
-                signature=block_loc.tobytes() + block_nz.tobytes())
-            parts.append(ca.sparsity_cast(v, ca.Sparsity.dense(v.numel(), 1)))
+                signature=block_loc.tobytes() + block_nz.tobytes(), column=True)
+            parts.append(v)
         return ca.sparsity_cast(ca.vertcat(*parts), sp)
 
     def _lambda_blocks(self, lam_g: ca.MX, n_node: int, n_mid: int

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import solver.guess as guess
+import solver.transcription as transcription
 from solver import PlanningProblem, explain
 from solver.metrics import shoulder_distances_m
 from solver.problem import (
@@ -138,6 +139,44 @@ def test_a_sample_count_built_from_the_stage_cache_has_the_cold_builds_derivativ
     StageCache.clear()
     cold = Transcription(StructureKey.of(later), later.robot)
     for a, b in zip(_derivatives(cached, later), _derivatives(cold, later), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_stage_functions_mapped_in_chunks_give_the_unchunked_values_to_the_last_bit(
+        monkeypatch) -> None:
+    # Long paths map their stage functions in chunks of MAP_CHUNK stages and a remainder
+    # (one stage, or several); made small here, a short path has both kinds, and a second
+    # sample count reuses the chunks' mapped functions.
+    def problem(n: int) -> PlanningProblem:
+        return _problem(n, True, "full", "exact", seed=5, between_samples=True,
+                        weights=Weights(jerk=0.7), environment=Environment(obstacles=(
+                            Obstacle(ObstacleShape.CYLINDER, (1.2, -0.4, 0.0), radius_m=0.3,
+                                     height_m=1.0),)))
+
+    def values(tr: Transcription, p: PlanningProblem) -> list[np.ndarray]:
+        x = np.random.default_rng(2).standard_normal(tr.n_w)
+        g, _ = tr.solver.get_function("nlp_jac_g")(x, tr.parameters(p, np.zeros((
+            p.n_intervals + 1, 6))))
+        return [*_derivatives(tr, p), np.array(g).ravel()]
+
+    for n in (13, 10):
+        p = problem(n)
+        StageCache.clear()
+        whole = values(Transcription(StructureKey.of(p), p.robot), p)
+        monkeypatch.setattr(transcription, "MAP_CHUNK", 4)
+        chunked = values(Transcription(StructureKey.of(p), p.robot), p)
+        monkeypatch.setattr(transcription, "MAP_CHUNK", 512)
+        for a, b in zip(chunked, whole, strict=True):
+            np.testing.assert_array_equal(a, b)
+    monkeypatch.setattr(transcription, "MAP_CHUNK", 4)
+    StageCache.clear()
+    first = problem(9)
+    Transcription(StructureKey.of(first), first.robot)
+    later = problem(13)
+    cached = values(Transcription(StructureKey.of(later), later.robot), later)
+    StageCache.clear()
+    cold = values(Transcription(StructureKey.of(later), later.robot), later)
+    for a, b in zip(cached, cold, strict=True):
         np.testing.assert_array_equal(a, b)
 
 
