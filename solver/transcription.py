@@ -531,12 +531,17 @@ class Transcription:
         self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
         self.build_time_s = time.perf_counter() - t0
 
-    def _stage(self, f: ca.Function) -> ca.Function:
-        """A stage function as it will be evaluated: compiled when the compiler has it."""
+    def _stage(self, f: ca.Function, name_signature: tuple[str, bytes]) -> ca.Function:
+        """A stage function as it will be evaluated: compiled when the compiler has it.
+        ``name_signature``: f's key in the stage cache, where its digest is kept too, per
+        compiler and flags (serializing the stage functions for it took 0.05 s a build at
+        12000 samples)."""
         if self._compiler is None or not self._compiler.enabled:
             self.compiled = False
             return f
-        key = self._compiler.digest(f)
+        compiler = self._compiler
+        key = self._cache.get(("digest", *name_signature, compiler.settings.cc,
+                               *compiler.settings.flags), lambda: compiler.digest(f))
         self.stage_keys.append((f.name(), key))
         out = self._compiler.function(f, key)
         self.compiled = self.compiled and out is not f
@@ -560,7 +565,7 @@ class Transcription:
         f = self._cache.get(("function", name, signature), lambda: ca.Function(
             name, [x for x, _ in inputs + shared], [out()]))
         if compile_:
-            f = self._stage(f)
+            f = self._stage(f, (name, signature))
         args, fixed = [a for _, a in inputs], [a for _, a in shared]
         if column and n > MAP_CHUNK:
             return self._chunked(f, n, args, fixed, (name, signature))
