@@ -47,8 +47,9 @@ class Limits:
     v_accel_max_m_s2: float = 2.0
     omega_accel_max_rad_s2: float = 2.5
     # The lag a base driver ramping at the accelerations above may add to the path (m): it
-    # bounds the step between successive commands (inf: no bound).
-    base_ramp_error_m: float = 1e-3
+    # bounds the step between successive commands (inf: no bound; None: the plan's position
+    # tolerance, at most solver.problem.BASE_RAMP_ERROR_MAX_M).
+    base_ramp_error_m: float | None = None
 
     def override(self, **changes: object) -> Limits:
         """A copy with the given fields replaced (scalars broadcast to per-joint tuples)."""

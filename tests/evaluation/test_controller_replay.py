@@ -325,6 +325,35 @@ def test_a_mir_ramped_base_follows_the_answers_stream_within_a_millimetre(seed_r
     assert rep.base_tool_offset_ramped_plan_commands_max_m > 2e-3, name
 
 
+def _infinity_replay(**request: object) -> object:
+    """The service's answer for the seed infinity symbol with ``request``'s fields, replayed."""
+    from app.convert import request_to_problem, result_to_body
+    from app.examples import example
+    from app.schemas import PlanRequest
+    from evaluation.controller import reference_from_request
+    from solver import plan
+
+    req = {**example("infinity"), **request}
+    problem = request_to_problem(PlanRequest.model_validate(req), max_samples=20000,
+                                 max_solve_time_s=120)
+    result = plan(problem)
+    assert result.success, result.message
+    _, answer = result_to_body(result, problem)
+    return replay_controllers(motion_from_answer(answer), reference_from_request(req))
+
+
+def test_at_a_tenth_of_a_millimetre_the_ramped_base_lags_the_tolerance_and_its_ticks() -> None:
+    # The bound on the command steps follows a tolerance tighter than its 1 mm default. The
+    # driver's 50 Hz ticks add their own a dt^2 / 8 (0.1 mm at 2 m/s^2) whatever the steps:
+    # measured 0.102 mm at 0.1 mm; held at 1 mm explicitly, the same path's base lags 0.25 mm.
+    tight = {"tracking": {"position_tolerance_m": 1e-4}}
+    ticks_m = MIR_V_ACCEL_MAX_M_S2 * (1.0 / 50.0) ** 2 / 8.0
+    lag_m = _infinity_replay(**tight).base_lag_ramped_max_m
+    assert lag_m <= 1e-4 + ticks_m
+    loose = _infinity_replay(**tight, limits={"base_ramp_error_m": 1e-3})
+    assert loose.base_lag_ramped_max_m > 2.0 * lag_m
+
+
 def test_the_answers_stream_asks_no_more_than_the_mir_drivers_accelerations(seed_replay) -> None:
     name, rep = seed_replay
     assert rep.base_command_accel_max_m_s2 <= MIR_V_ACCEL_MAX_M_S2 * (1 + 1e-9), name
