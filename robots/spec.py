@@ -47,9 +47,11 @@ class Limits:
     v_accel_max_m_s2: float = 2.0
     omega_accel_max_rad_s2: float = 2.5
     # The lag a base driver ramping at the accelerations above may add to the path (m): it
-    # bounds the step between successive commands (inf: no bound; None: the plan's position
-    # tolerance, at most solver.problem.BASE_RAMP_ERROR_MAX_M).
-    base_ramp_error_m: float | None = None
+    # bounds the step between successive commands (inf: no bound). Not tied to the position
+    # tolerance: at the report's 0.1 mm a bound of 0.1 mm took the ramped base's lag from 0.25
+    # / 0.38 to 0.07 / 0.07 mm (infinity / triangle, 101 samples; the triangle 87 -> 146
+    # iterations), but the triangle on 501 samples from 619 iterations to the time limit.
+    base_ramp_error_m: float = 1e-3
 
     def override(self, **changes: object) -> Limits:
         """A copy with the given fields replaced (scalars broadcast to per-joint tuples)."""

@@ -67,13 +67,6 @@ SINGULARITY_MARGIN = 0.15
 SHOULDER_MARGIN_M = 0.10
 # The least base acceleration limit (m/s^2, rad/s^2) a request may set.
 MIN_BASE_ACCEL = 1e-3
-# The default bound on the lag a ramping base driver adds to the path (m), when the position
-# tolerance is looser (limits.base_ramp_error_m None): a driver's ramps cost no more than the
-# tolerance (plus its 50 Hz ticks' own a dt^2 / 8, 0.1 mm at 2 m/s^2). At the report's 0.1 mm
-# the ramped base lags 0.03 / 0.07 / 0.07 mm on the ellipse / infinity / triangle instead of
-# 0.03 / 0.25 / 0.38 mm (the triangle plans in 146 iterations instead of 87).
-BASE_RAMP_ERROR_MAX_M = 1e-3
-
 # Samples may be no closer than this (s).
 MIN_SAMPLE_SPACING_S = 1e-4
 
@@ -402,7 +395,7 @@ class PlanningProblem:
             value = float(getattr(lim, name))
             if not math.isfinite(value) or value < MIN_BASE_ACCEL:
                 raise ProblemError(f"limits.{name}", f"must be finite and >= {MIN_BASE_ACCEL:g}")
-        if lim.base_ramp_error_m is not None and not float(lim.base_ramp_error_m) > 0:
+        if not float(lim.base_ramp_error_m) > 0:  # inf: no bound on the command steps
             raise ProblemError("limits.base_ramp_error_m", "must be > 0 (inf: no bound)")
 
     def _check_start(self, n: int) -> None:
@@ -429,15 +422,6 @@ class PlanningProblem:
     @property
     def n_intervals(self) -> int:
         return int(self.t_s.size - 1)
-
-    def base_ramp_error_m(self) -> float:
-        """The lag (m) a base driver ramping at the acceleration limits may add to the path:
-        ``limits.base_ramp_error_m``, or by default the position tolerance, at most
-        BASE_RAMP_ERROR_MAX_M."""
-        assert self.limits is not None
-        if self.limits.base_ramp_error_m is not None:
-            return float(self.limits.base_ramp_error_m)
-        return min(BASE_RAMP_ERROR_MAX_M, float(self.tracking.position_tolerance_m))
 
     def target_rotations(self) -> np.ndarray:
         """(N+1, 3, 3) target rotations in the world frame (identity rows when none given)."""

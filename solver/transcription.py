@@ -153,7 +153,7 @@ def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
     A base driver ramps to each new command at its acceleration limit a, so a step dv sent
     as it is lags the planned path by dv^2 / (2 a); a turn-rate step lags the heading by
     dw^2 / (2 alpha), which moves the tool by up to the arm's reach times that. Bounding the
-    steps keeps both within ``problem.base_ramp_error_m()`` (inf: off): 0.063 m/s, 0.060 rad/s
+    steps keeps both within ``limits.base_ramp_error_m`` (inf: off): 0.063 m/s, 0.060 rad/s
     at 1 mm on the MiR. The returned stream (:mod:`solver.base_commands`) centres each ramp
     on its sample, so a ramping driver strays by dv^2 / (8 a) plus about a dt^2 / 8 for its
     50 Hz ticks in each channel, both at once at the tool: 0.47 mm on the seed triangle.
@@ -163,7 +163,7 @@ def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
     """
     lim = problem.limits
     assert lim is not None
-    e = problem.base_ramp_error_m()
+    e = lim.base_ramp_error_m
     reach = problem.robot.reach_bound_m() + float(np.hypot(*problem.robot.spec.mount_xyz_m[:2]))
     return np.array([np.sqrt(2.0 * lim.v_accel_max_m_s2 * e),
                      np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / reach)])

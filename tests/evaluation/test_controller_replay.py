@@ -342,16 +342,15 @@ def _infinity_replay(**request: object) -> object:
     return replay_controllers(motion_from_answer(answer), reference_from_request(req))
 
 
-def test_at_a_tenth_of_a_millimetre_the_ramped_base_lags_the_tolerance_and_its_ticks() -> None:
-    # The bound on the command steps follows a tolerance tighter than its 1 mm default. The
-    # driver's 50 Hz ticks add their own a dt^2 / 8 (0.1 mm at 2 m/s^2) whatever the steps:
-    # measured 0.102 mm at 0.1 mm; held at 1 mm explicitly, the same path's base lags 0.25 mm.
+def test_a_tighter_ramp_bound_keeps_the_ramped_base_within_it_and_its_ticks() -> None:
+    # limits.base_ramp_error_m at a 0.1 mm tolerance: the driver's 50 Hz ticks add their own
+    # a dt^2 / 8 (0.1 mm at 2 m/s^2) whatever the steps. Measured 0.102 mm at 0.1 mm; at the
+    # default 1 mm the same path's base lags 0.25 mm.
     tight = {"tracking": {"position_tolerance_m": 1e-4}}
     ticks_m = MIR_V_ACCEL_MAX_M_S2 * (1.0 / 50.0) ** 2 / 8.0
-    lag_m = _infinity_replay(**tight).base_lag_ramped_max_m
+    lag_m = _infinity_replay(**tight, limits={"base_ramp_error_m": 1e-4}).base_lag_ramped_max_m
     assert lag_m <= 1e-4 + ticks_m
-    loose = _infinity_replay(**tight, limits={"base_ramp_error_m": 1e-3})
-    assert loose.base_lag_ramped_max_m > 2.0 * lag_m
+    assert _infinity_replay(**tight).base_lag_ramped_max_m > 2.0 * lag_m
 
 
 def test_the_answers_stream_asks_no_more_than_the_mir_drivers_accelerations(seed_replay) -> None:
