@@ -16,7 +16,8 @@ metrics and clearance, the returned plan's dense metrics) and notes how much eac
 the peak RSS; Ipopt's own statistics split its time into function evaluations and the rest.
 Phases nest (a result's clearance report is inside the result): the JSON keeps them apart.
 ``--ipopt`` merges options into ``solver.transcription.IPOPT_OPTIONS`` in every child (a null
-value removes one), to compare an option set against the defaults on the same job.
+value removes one), to compare an option set against the defaults on the same job; the options
+of a way of starting (``START_OPTIONS``: the refinement's and warm starts' barrier) still win.
 """
 
 from __future__ import annotations
@@ -253,11 +254,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--commit", default=None,
                     help="what tree this is, when not a git work tree (e.g. a git archive)")
     ap.add_argument("--ipopt", default="{}",
-                    help="JSON object merged into the planner's Ipopt options in every child")
+                    help="JSON object merged into the planner's Ipopt options in every child "
+                    "(a start's own options, e.g. the refinement's ipopt.mu_init, still win)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--duration", type=float, default=DURATION_S, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    ipopt = json.loads(args.ipopt)
+    try:
+        ipopt = json.loads(args.ipopt)
+    except json.JSONDecodeError as e:
+        ap.error(f"--ipopt is not JSON: {e}")
     if not isinstance(ipopt, dict):
         ap.error("--ipopt must be a JSON object")
     if args.child is not None:

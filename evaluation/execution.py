@@ -195,7 +195,7 @@ def _desired_rotations(problem: PlanningProblem, times: np.ndarray) -> np.ndarra
 
 def replay(problem: PlanningProblem, t_s: np.ndarray, q: np.ndarray, qdot: np.ndarray,
            qddot: np.ndarray, base_pose: np.ndarray, base_cmd: np.ndarray, *,
-           accel: str = "zoh", arm_rate_hz: float = ARM_RATE_HZ,
+           accel: str = "none", arm_rate_hz: float = ARM_RATE_HZ,
            base_rate_hz: float = BASE_RATE_HZ, base_lag_s: float = 0.0,
            reference_positions: np.ndarray | None = None) -> Execution:
     """Execute the waypoints at controller rate and measure the error (module docstring).

@@ -851,8 +851,8 @@ def fidelity_markdown(report: dict) -> list[str]:
     entries = [report["trajectories"][n] for n in names]
     physics = report["settings"].get("physics")
     L = ["", "## Execution fidelity of mmplan's plans", "",
-         "mmplan's plan as the service answers it (JointTrajectory points with positions, "
-         "velocities and the held accelerations; the held base commands), replayed by "
+         "mmplan's plan as the service answers it (JointTrajectory points with positions "
+         "and velocities; the held base commands), replayed by "
          "`evaluation.controller` at 1 kHz: the JointTrajectoryController's interpolation of "
          "the points, a diff-drive controller ticking at 50 Hz (exact unicycle arcs) or with "
          "the MiR driver's acceleration ramps; errors against the seed's analytic path at "

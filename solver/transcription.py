@@ -105,8 +105,9 @@ IPOPT_OPTIONS: dict[str, object] = {
     "ipopt.min_refinement_steps": 0,
     # MUMPS' approximate minimum fill ordering (AMF) instead of its automatic choice: the same
     # iterations, less fill on these block-banded KKT systems. 12000 samples (bench.long_jobs'
-    # circle, collision off / on): the fine level's Ipopt 12.0 -> 9.8 s / 21.1 -> 16.2 s; the
-    # seed ellipse's layers unchanged (bench/SERVICE.md, "MUMPS' ordering").
+    # circle, collision off / on): the fine level's Ipopt 12.0 -> 9.8 s / 21.1 -> 16.2 s; at
+    # 100 samples the automatic choice is AMF already (bench/README.md, "MUMPS' ordering on
+    # long paths").
     "ipopt.mumps_pivot_order": 2,
 }
 
@@ -531,21 +532,22 @@ class Transcription:
         self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
         self.build_time_s = time.perf_counter() - t0
 
-    def _stage(self, f: ca.Function, name_signature: tuple[str, bytes]) -> ca.Function:
-        """A stage function as it will be evaluated: compiled when the compiler has it.
-        ``name_signature``: f's key in the stage cache, where its digest is kept too, per
-        compiler and flags (serializing the stage functions for it took 0.05 s a build at
-        12000 samples)."""
+    def _stage(self, f: ca.Function, name_signature: tuple[str, bytes]
+               ) -> tuple[ca.Function, str | None]:
+        """A stage function as it will be evaluated: compiled when the compiler has it, with
+        the compiled library's digest (None: ``f`` itself). ``name_signature``: f's key in
+        the stage cache, where its digest is kept too, per compiler and flags (serializing
+        the stage functions for it took 0.05 s a build at 12000 samples)."""
         if self._compiler is None or not self._compiler.enabled:
             self.compiled = False
-            return f
+            return f, None
         compiler = self._compiler
         key = self._cache.get(("digest", *name_signature, compiler.settings.cc,
                                *compiler.settings.flags), lambda: compiler.digest(f))
         self.stage_keys.append((f.name(), key))
         out = self._compiler.function(f, key)
         self.compiled = self.compiled and out is not f
-        return out
+        return out, (key if out is not f else None)
 
     def _mapped_call(self, name: str, inputs: list[tuple[ca.SX, ca.MX]],
                      shared: list[tuple[ca.SX, ca.MX]], out: Callable[[], ca.SX], n: int,
@@ -564,22 +566,23 @@ class Transcription:
         shared = [(x, a) for x, a in shared if x.numel()]
         f = self._cache.get(("function", name, signature), lambda: ca.Function(
             name, [x for x, _ in inputs + shared], [out()]))
+        library = None
         if compile_:
-            f = self._stage(f, (name, signature))
+            f, library = self._stage(f, (name, signature))
         args, fixed = [a for _, a in inputs], [a for _, a in shared]
         if column and n > MAP_CHUNK:
-            return self._chunked(f, n, args, fixed, (name, signature))
+            return self._chunked(f, n, args, fixed, (name, signature, library))
         if n > 1:
             f = _mapped(f, n, len(shared))
         v = f(*args, *fixed)
         return ca.vec(v) if column else v
 
     def _chunked(self, f: ca.Function, n: int, args: list[ca.MX], fixed: list[ca.MX],
-                 key: tuple[str, bytes]) -> ca.MX:
+                 key: tuple[str, bytes, str | None]) -> ca.MX:
         """``f`` over n > MAP_CHUNK stages as one column: whole chunks by one mapped
-        function kept in the stage cache (per stage function, compiled or not), the rest by
-        one of its own."""
-        chunk = self._cache.get(("chunk", *key, f.is_a("SXFunction"), MAP_CHUNK),
+        function kept in the stage cache (per stage function and compiled library, ``key``),
+        the rest by one of its own."""
+        chunk = self._cache.get(("chunk", *key, MAP_CHUNK),
                                 lambda: _mapped(f, MAP_CHUNK, len(fixed)))
         n_full, rest = divmod(n, MAP_CHUNK)
         # One split of each argument into its chunks' columns (slices one by one took 0.19 s).

@@ -9,6 +9,7 @@ import pytest
 import solver.guess as guess
 import solver.transcription as transcription
 from solver import PlanningProblem, explain
+from solver.compiled import CompilerSettings
 from solver.metrics import shoulder_distances_m
 from solver.problem import (
     SHOULDER_MARGIN_M,
@@ -178,6 +179,37 @@ def test_stage_functions_mapped_in_chunks_give_the_unchunked_values_to_the_last_
     cold = values(Transcription(StructureKey.of(later), later.robot), later)
     for a, b in zip(cached, cold, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+class _ScalingCompiler:
+    """A stand-in stage compiler: its "compiled" functions are the SX ones times ``scale``."""
+
+    def __init__(self, flag: str, scale: float) -> None:
+        self.settings = CompilerSettings(flags=(flag,))
+        self.enabled, self.flag, self.scale = True, flag, scale
+
+    def digest(self, f: ca.Function) -> str:
+        return f"{f.name()}{self.flag}"
+
+    def function(self, f: ca.Function, key: str | None = None) -> ca.Function:
+        x = [ca.MX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+        return ca.Function(f"{f.name()}_x{self.scale:g}", x, [self.scale * f.call(x)[0]])
+
+
+def test_chunks_map_the_function_of_their_own_compiler(monkeypatch) -> None:
+    # A chunk's mapped function is kept per compiled library: a second compiler's build in
+    # the same process must not run the first one's functions on its whole chunks.
+    monkeypatch.setattr(transcription, "MAP_CHUNK", 4)
+    p = _problem(10, True, "full", "exact", seed=5)
+    StageCache.clear()
+    x = np.random.default_rng(4).standard_normal(
+        Transcription(StructureKey.of(p), p.robot).n_w)
+    g = {}
+    for flag, scale in (("-O1", 1.0), ("-O3", 2.0)):
+        tr = Transcription(StructureKey.of(p), p.robot, compiler=_ScalingCompiler(flag, scale))
+        out, _ = tr.solver.get_function("nlp_jac_g")(x, tr.parameters(p, np.zeros((11, 6))))
+        g[flag] = np.array(out).ravel()[tr.g_dyn.ravel()]
+    np.testing.assert_allclose(g["-O3"], 2.0 * g["-O1"], rtol=1e-12, atol=1e-12)
 
 
 def test_a_two_sample_cyclic_request_plans_without_raising() -> None:
