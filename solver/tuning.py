@@ -57,8 +57,13 @@ class Tuning:
     # The cold strategies stop once this share of the budget is spent.
     cold_stop_share: float = 0.9
     # Coarse-to-fine for long paths: at 1600 samples 11 fine iterations instead of 97. Below
-    # 300 intervals it was mixed (the triangle at 250 samples took twice as long).
-    refine: CoarseGrid = CoarseGrid(min_intervals=300, max_step_s=0.25, factors=(4, 3, 2))
+    # 300 intervals it was mixed (the triangle at 250 samples took twice as long). A coarse
+    # step of up to 0.85 s rather than 0.25 s (twelfth session): more paths get a coarse level
+    # and the long ones two (12000 samples at 0.05 s: 751, 3001, then all), the robustness set
+    # the same 185 / 190 in 577 s of plan time instead of 614 (49 cases on another path,
+    # median 0.84x their time; base paths and errors between samples within -17..+23 % and
+    # -10..+7 %), the 12000-sample job 18.7 -> 17.2 s with a 12 % lower cost.
+    refine: CoarseGrid = CoarseGrid(min_intervals=300, max_step_s=0.85, factors=(4, 3, 2))
     # The last resort for shorter paths whose guesses all fail (robustness case 088): every
     # other sample first. It lands in another local optimum than the direct plan (a weaker
     # posture pull towards the coarse plan); smoothness and base path are within 20 %.

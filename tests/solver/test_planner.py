@@ -449,9 +449,12 @@ def test_a_burst_in_the_reference_fails_naming_where_and_the_acceleration() -> N
     t, p, o = ellipse()
     p = p.copy()
     p[41:60] = p[61:80]  # the tool would jump 0.5 m within one 0.2 s sample
-    r = plan(PlanningProblem(t, p, o, max_solve_time_s=20.0))
+    # Every strategy fails: whichever ends the search (a 20 s budget ended by the budget or
+    # by the last resort's iterations, depending on the machine), the diagnostics say why.
+    r = plan(PlanningProblem(t, p, o, max_solve_time_s=4.0))
     assert not r.success
-    assert r.status in (Status.INFEASIBLE, Status.MAX_ITERATIONS, Status.NUMERICAL_ERROR)
+    assert r.status in (Status.INFEASIBLE, Status.MAX_ITERATIONS, Status.NUMERICAL_ERROR,
+                        Status.TIME_LIMIT)
     kinds = {d.kind for d in r.diagnostics}
     assert "reference_acceleration" in kinds
     assert "position_error" in kinds or "orientation_error" in kinds
