@@ -124,8 +124,8 @@ class LimitsIn(_Strict):
     base_ramp_error_m: Positive | None = Field(
         None, description="the lag (m) a base driver ramping at the acceleration limits may add "
         "to the path; bounds the step between successive base commands (default 0.001 whatever "
-        "the tracking tolerance; as tight as a tighter tolerance, smaller steps make some paths "
-        "much harder to plan)")
+        "the tracking tolerance; set to a tighter tolerance it keeps the ramps within it, but "
+        "its smaller steps make some paths much harder to plan)")
 
 
 Size = Annotated[float, Field(allow_inf_nan=False, gt=0, le=100)]
