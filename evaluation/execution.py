@@ -99,13 +99,12 @@ def sample_quintic_trajectory(t_s: np.ndarray, q: np.ndarray, qdot: np.ndarray,
 
 
 def waypoint_accelerations(qddot: np.ndarray, accel: str) -> np.ndarray:
-    """The acceleration each waypoint carries to the controller (see the module docstring);
-    for ``accel="none"`` the rows are returned as they are (the cubic reads none of them)."""
+    """The acceleration each waypoint carries to the quintic (see the module docstring)."""
     a = np.asarray(qddot, dtype=float)
-    if accel in ("point", "none"):
+    if accel == "point":
         return a.copy()
     if accel != "zoh":
-        raise ValueError(f"accel must be 'none', 'zoh' or 'point', got {accel!r}")
+        raise ValueError(f"accel must be 'zoh' or 'point', got {accel!r}")
     out = a.copy()
     if a.shape[0] >= 3:
         out[1:-1] = 0.5 * (a[:-2] + a[1:-1])
@@ -208,12 +207,12 @@ def replay(problem: PlanningProblem, t_s: np.ndarray, q: np.ndarray, qdot: np.nd
     duration = float(t_s[-1] - t_s[0])
     m = int(math.floor(duration * arm_rate_hz + 1e-6)) + 1
     times = t_s[0] + np.arange(m) / arm_rate_hz
-    a_way = waypoint_accelerations(qddot, accel)
     if accel == "none":  # positions and velocities: the controller's cubic
         q_sp, _, _ = jtc_sample(t_s, np.asarray(q, dtype=float), np.asarray(qdot, dtype=float),
                                 None, times)
     else:
-        q_sp, _, _ = sample_quintic_trajectory(t_s, q, qdot, a_way, times)
+        q_sp, _, _ = sample_quintic_trajectory(t_s, q, qdot,
+                                               waypoint_accelerations(qddot, accel), times)
     poses, _ = integrate_base(t_s, base_cmd, np.asarray(base_pose)[0], times,
                               base_rate_hz=base_rate_hz, lag_s=base_lag_s)
     kin = problem.robot
