@@ -517,8 +517,8 @@ class Transcription:
             hess, jac = self._stage_derivatives(st, sym, g_all)
             # no_nlp_grad: the Lagrangian's gradient only feeds lam_p, which nothing reads,
             # and the compiled stage functions could not give it.
-            opts.update({"hess_lag": hess, "jac_g": jac, "expand": False, "no_nlp_grad": True,
-                         "calc_lam_p": False})
+            opts.update({"hess_lag": hess, "jac_g": jac, "grad_f": self._gradient(st, sym, cost),
+                         "expand": False, "no_nlp_grad": True, "calc_lam_p": False})
         else:
             # Expanded to SX, function evaluations are 2-4x cheaper but the build grows with
             # N (0.9 s at N = 100, 2 s at 400); above this size the MX graph's fast build wins.
@@ -724,6 +724,36 @@ class Transcription:
             diff = a[:, pairs[:, 1].tolist()] - a[:, pairs[:, 0].tolist()]
             cost += sym.jerk_wt * ca.sum2(ca.sum1(diff * diff) * self._jerk_scale(sym.h, pairs))
         return cost
+
+    def _gradient(self, st: _StageSymbols, sym: _NLPSymbols, cost: ca.MX) -> ca.Function:
+        """The cost and its gradient in the decision vector, from each stage cost's SX
+        gradient (in its state or its control) and the jerk term's differences: CasADi's own
+        reverse mode through the mapped cost took 32 ms a call at 12000 samples and 0.1 s of
+        the build."""
+        N, n = self.N, self.n
+        refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
+        GX = self._mapped_call(
+            "node_cost_grad", [(st.xs, sym.Xs), *refs, (st.qref, sym.Q_ref),
+                               (st.node_wt, sym.node_wt)],
+            [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)],
+            lambda: ca.gradient(st.node_cost, st.xs), N + 1)
+        GU = self._mapped_call("ctrl_cost_grad", [(st.us, sym.Us), (st.hs, sym.h)],
+                               [(st.wts, sym.wts)], lambda: ca.gradient(st.ctrl_cost, st.us), N)
+        pairs = self._jerk_pairs()
+        if pairs.size:
+            # d/da_k of jerk_wt sum_m s_m |a_m1 - a_m0|^2: +2 jerk_wt s_m d_m where k = m1,
+            # -2 jerk_wt s_m d_m where k = m0, gathered by a constant incidence matrix.
+            a = sym.Us[:n, :]
+            diff = a[:, pairs[:, 1].tolist()] - a[:, pairs[:, 0].tolist()]
+            scaled = diff * ca.repmat(self._jerk_scale(sym.h, pairs), n, 1)
+            m = np.arange(pairs.shape[0])
+            incidence = ca.DM.triplet(m.tolist() * 2, pairs[:, 1].tolist() + pairs[:, 0].tolist(),
+                                      ca.DM([1.0] * m.size + [-1.0] * m.size), pairs.shape[0], N)
+            GU = GU + ca.vertcat(2.0 * sym.jerk_wt * ca.mtimes(scaled, incidence),
+                                 ca.MX(self.nu - n, N))
+        grad = ca.vertcat(ca.vec(ca.vertcat(GX[:, :N], GU)), GX[:, N])
+        return ca.Function("nlp_grad_f", [sym.w, sym.p], [cost, grad], ["x", "p"],
+                           ["f", "grad_f_x"])
 
     def _jerk_pairs(self) -> np.ndarray:
         """(M, 2) the successive intervals (k, k+1) whose acceleration change is penalised;

@@ -54,7 +54,7 @@ def _clearance_rows(tr: Transcription) -> np.ndarray:
 @pytest.mark.parametrize("cyclic", [True, False])
 @pytest.mark.parametrize("orientation", ["full", "tool_axis", "free"])
 @pytest.mark.parametrize("tracking", ["exact", "weighted"])
-def test_block_hessian_and_jacobian_equal_casadis_own_derivatives(
+def test_block_gradient_hessian_and_jacobian_equal_casadis_own_derivatives(
         n_intervals: int, cyclic: bool, orientation: str, tracking: str) -> None:
     # Collision rows, between-sample tracking and the jerk term (its Hessian couples
     # successive intervals) on: every kind of row and term is in the NLP.
@@ -87,6 +87,11 @@ def test_block_hessian_and_jacobian_equal_casadis_own_derivatives(
         assert float(ca.norm_inf(ca.densify(J_block - J_auto))) <= 1e-12 * (
             1.0 + float(ca.norm_inf(J_auto)))
         assert float(ca.norm_inf(g_block - g_auto)) <= 1e-12
+        f_block, grad_block = block.solver.get_function("nlp_grad_f")(x, par)
+        f_auto, grad_auto = auto.solver.get_function("nlp_grad_f")(x, par)
+        assert abs(float(f_block - f_auto)) <= 1e-12 * (1.0 + abs(float(f_auto)))
+        assert float(ca.norm_inf(grad_block - grad_auto)) <= 1e-12 * (
+            1.0 + float(ca.norm_inf(grad_auto)))
 
 
 @pytest.mark.parametrize("cyclic", [True, False])
