@@ -713,7 +713,7 @@ class Transcription:
             "node_cost", [(st.xs, sym.Xs), *refs, (st.qref, sym.Q_ref),
                           (st.node_wt, sym.node_wt)],
             [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)], lambda: st.node_cost, N + 1,
-            compile_=False)  # the cost's gradient is CasADi's: no compiled stage
+            compile_=False)  # CasADi's own derivatives (block_derivatives=False) read it
         ctrl = self._mapped_call("ctrl_cost", [(st.us, sym.Us), (st.hs, sym.h)],
                                  [(st.wts, sym.wts)], lambda: st.ctrl_cost, N,
                                  compile_=False)
