@@ -32,8 +32,9 @@ EVALUATIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 _BASE = (dict(transcription.IPOPT_OPTIONS), dict(transcription.WARM_START_OPTIONS))
 
 
-def _use(options: dict[str, Any]) -> None:
-    """The module's option dicts as at import, with ``options`` merged in."""
+def use_options(options: dict[str, Any]) -> None:
+    """The module's option dicts as at import, with ``options`` merged in (``warm:`` keys
+    into the warm starts' options, a None value removing a key)."""
     for d, base in zip((transcription.IPOPT_OPTIONS, transcription.WARM_START_OPTIONS), _BASE,
                        strict=True):
         d.clear()
@@ -96,12 +97,12 @@ def _problem(layer: int, collision: bool) -> PlanningProblem:
 def run(sets: dict[str, dict[str, Any]], collision: bool, layers: int) -> dict[str, Any]:
     runs: dict[str, Any] = {}
     for name, options in sets.items():
-        _use(options)
+        use_options(options)
         planner = _timed_planner()
         first = planner.plan(_problem(0, collision))
         planner.plan(_problem(0, collision), warm_start=first)  # builds the warm NLP too
         runs[name] = {"planner": planner, "previous": first, "cold": [], "warm": []}
-    _use({})
+    use_options({})
     for layer in range(1, layers + 1):
         problem = _problem(layer, collision)
         for r in runs.values():

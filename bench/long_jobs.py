@@ -15,9 +15,10 @@ Besides the totals, the child times the planner's phases by wrapping the functio
 metrics and clearance, the returned plan's dense metrics) and notes how much each phase raised
 the peak RSS; Ipopt's own statistics split its time into function evaluations and the rest.
 Phases nest (a result's clearance report is inside the result): the JSON keeps them apart.
-``--ipopt`` merges options into ``solver.transcription.IPOPT_OPTIONS`` in every child (a null
-value removes one), to compare an option set against the defaults on the same job; the options
-of a way of starting (``START_OPTIONS``: the refinement's and warm starts' barrier) still win.
+``--ipopt`` merges options into the planner's Ipopt options in every child as
+``bench.ipopt_options`` does (a null value removes one, ``warm:`` keys go to warm starts only),
+to compare an option set against the defaults on the same job; the refinement's own options
+(``START_OPTIONS``, its barrier) still win.
 """
 
 from __future__ import annotations
@@ -144,17 +145,6 @@ def _install(phases: _Phases) -> None:
     phases.wrap(convert, "dumps", "answer_json")
 
 
-def _use_ipopt_options(options: dict[str, Any]) -> None:
-    """``options`` merged into the planner's Ipopt options (a None value removes the key)."""
-    from solver.transcription import IPOPT_OPTIONS
-
-    for key, value in options.items():
-        if value is None:
-            IPOPT_OPTIONS.pop(key, None)
-        else:
-            IPOPT_OPTIONS[key] = value
-
-
 def child(n_samples: int, collision: bool, duration_s: float = DURATION_S,
           ipopt: dict[str, Any] | None = None) -> dict[str, Any]:
     """Plan one case in this process (with ``ipopt`` merged into the Ipopt options);
@@ -164,7 +154,10 @@ def child(n_samples: int, collision: bool, duration_s: float = DURATION_S,
     from app.schemas import PlanRequest
     from app.settings import Settings
 
-    _use_ipopt_options(ipopt or {})
+    if ipopt:  # bench.ipopt_options' merge (its imports only when asked for)
+        from bench.ipopt_options import use_options
+
+        use_options(ipopt)
 
     t_imported = time.perf_counter()
     phases = _Phases()
@@ -254,8 +247,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--commit", default=None,
                     help="what tree this is, when not a git work tree (e.g. a git archive)")
     ap.add_argument("--ipopt", default="{}",
-                    help="JSON object merged into the planner's Ipopt options in every child "
-                    "(a start's own options, e.g. the refinement's ipopt.mu_init, still win)")
+                    help="JSON object merged into the planner's Ipopt options in every child, "
+                    "as bench.ipopt_options merges them (warm: keys for warm starts; the "
+                    "refinement's own ipopt.mu_init still wins)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--duration", type=float, default=DURATION_S, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)

@@ -706,22 +706,32 @@ class Transcription:
         return _NLPSymbols(w, Xs, Us, h, P_ref, R_refs, wts, Q_ref, node_wt, ori_scale, obs,
                            P_mid, R_mid, jerk_wt, p)
 
+    def _stage_cost_inputs(self, st: _StageSymbols, sym: _NLPSymbols
+                           ) -> tuple[list[tuple[ca.SX, ca.MX]], list[tuple[ca.SX, ca.MX]],
+                                      list[tuple[ca.SX, ca.MX]], list[tuple[ca.SX, ca.MX]]]:
+        """The node cost's per-node and shared inputs, then the control cost's."""
+        refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
+        return ([(st.xs, sym.Xs), *refs, (st.qref, sym.Q_ref), (st.node_wt, sym.node_wt)],
+                [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)],
+                [(st.us, sym.Us), (st.hs, sym.h)], [(st.wts, sym.wts)])
+
+    def _jerk_differences(self, sym: _NLPSymbols, pairs: np.ndarray) -> ca.MX:
+        """(n, M) the arm's acceleration change over each pair (k, k+1) of ``pairs``."""
+        a = sym.Us[:self.n, :]
+        return a[:, pairs[:, 1].tolist()] - a[:, pairs[:, 0].tolist()]
+
     def _cost(self, st: _StageSymbols, sym: _NLPSymbols) -> ca.MX:
         N = self.N
-        refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
-        node = self._mapped_call(
-            "node_cost", [(st.xs, sym.Xs), *refs, (st.qref, sym.Q_ref),
-                          (st.node_wt, sym.node_wt)],
-            [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)], lambda: st.node_cost, N + 1,
-            compile_=False)  # CasADi's own derivatives (block_derivatives=False) read it
-        ctrl = self._mapped_call("ctrl_cost", [(st.us, sym.Us), (st.hs, sym.h)],
-                                 [(st.wts, sym.wts)], lambda: st.ctrl_cost, N,
+        node_in, node_shared, ctrl_in, ctrl_shared = self._stage_cost_inputs(st, sym)
+        # Not compiled: CasADi's own derivatives (block_derivatives=False) read them.
+        node = self._mapped_call("node_cost", node_in, node_shared, lambda: st.node_cost,
+                                 N + 1, compile_=False)
+        ctrl = self._mapped_call("ctrl_cost", ctrl_in, ctrl_shared, lambda: st.ctrl_cost, N,
                                  compile_=False)
         cost = ca.sum2(node) + ca.sum2(ctrl)
         pairs = self._jerk_pairs()
         if pairs.size:
-            a = sym.Us[:self.n, :]
-            diff = a[:, pairs[:, 1].tolist()] - a[:, pairs[:, 0].tolist()]
+            diff = self._jerk_differences(sym, pairs)
             cost += sym.jerk_wt * ca.sum2(ca.sum1(diff * diff) * self._jerk_scale(sym.h, pairs))
         return cost
 
@@ -731,21 +741,17 @@ class Transcription:
         reverse mode through the mapped cost took 32 ms a call at 12000 samples and 0.1 s of
         the build."""
         N, n = self.N, self.n
-        refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
-        GX = self._mapped_call(
-            "node_cost_grad", [(st.xs, sym.Xs), *refs, (st.qref, sym.Q_ref),
-                               (st.node_wt, sym.node_wt)],
-            [(st.wts, sym.wts), (st.ori_scale, sym.ori_scale)],
-            lambda: ca.gradient(st.node_cost, st.xs), N + 1)
-        GU = self._mapped_call("ctrl_cost_grad", [(st.us, sym.Us), (st.hs, sym.h)],
-                               [(st.wts, sym.wts)], lambda: ca.gradient(st.ctrl_cost, st.us), N)
+        node_in, node_shared, ctrl_in, ctrl_shared = self._stage_cost_inputs(st, sym)
+        GX = self._mapped_call("node_cost_grad", node_in, node_shared,
+                               lambda: ca.gradient(st.node_cost, st.xs), N + 1)
+        GU = self._mapped_call("ctrl_cost_grad", ctrl_in, ctrl_shared,
+                               lambda: ca.gradient(st.ctrl_cost, st.us), N)
         pairs = self._jerk_pairs()
         if pairs.size:
             # d/da_k of jerk_wt sum_m s_m |a_m1 - a_m0|^2: +2 jerk_wt s_m d_m where k = m1,
             # -2 jerk_wt s_m d_m where k = m0, gathered by a constant incidence matrix.
-            a = sym.Us[:n, :]
-            diff = a[:, pairs[:, 1].tolist()] - a[:, pairs[:, 0].tolist()]
-            scaled = diff * ca.repmat(self._jerk_scale(sym.h, pairs), n, 1)
+            scaled = self._jerk_differences(sym, pairs) * ca.repmat(
+                self._jerk_scale(sym.h, pairs), n, 1)
             m = np.arange(pairs.shape[0])
             incidence = ca.DM.triplet(m.tolist() * 2, pairs[:, 1].tolist() + pairs[:, 0].tolist(),
                                       ca.DM([1.0] * m.size + [-1.0] * m.size), pairs.shape[0], N)
