@@ -63,6 +63,7 @@ from robots.frames import laps, rotate_xy
 from robots.geometry import robot_geometry
 from robots.model import RobotModel
 from solver.clearance import clearance_model, measured_key, worst_shortfall_m
+from solver.metrics import Batched
 from solver.problem import (
     SINGULARITY_MARGIN,
     Obstacle,
@@ -309,9 +310,9 @@ def _drive_headings(vel: np.ndarray, fallback_rad: float,
     return heading
 
 
-@lru_cache(maxsize=16)  # one per sample count: bounded, like the planner's NLP cache
-def _ik_function(kin: RobotModel, mode: OrientationMode, n_samples: int) -> ca.Function:
-    """Mapped residual and Jacobian of the whole-body pose error, z = (x, y, phi, q)."""
+def _ik_residual(kin: RobotModel, mode: OrientationMode) -> ca.Function:
+    """The whole-body pose error of one sample and its Jacobian, z = (x, y, phi, q):
+    (z, p_ref, R_ref column-major) -> (residual, d residual / dz)."""
     n = kin.model.nq
     z = ca.SX.sym("z", 3 + n)
     p_ref = ca.SX.sym("p_ref", 3)
@@ -328,33 +329,25 @@ def _ik_function(kin: RobotModel, mode: OrientationMode, n_samples: int) -> ca.F
     elif mode is OrientationMode.TOOL_AXIS:
         res.append(_ROT_WEIGHT_M * (R[:, 2] - R_ref[:, 2]))
     r = ca.vertcat(*res)
-    f = ca.Function("ik_res", [z, p_ref, R_vec], [r, ca.densify(ca.jacobian(r, z))])
-    return f.map(n_samples, "serial")
+    return ca.Function(f"ik_res_{mode.value}", [z, p_ref, R_vec], [r, ca.jacobian(r, z)])
+
+
+@lru_cache(maxsize=16)  # per robot and mode, and a chunk for the path's IK or one sample's
+def _ik_function(kin: RobotModel, mode: OrientationMode, chunk: int) -> Batched:
+    """``_ik_residual`` at many samples at once, in machine code once the process's compiler
+    has it: a guess's IK evaluates it some hundred times (101 samples: 0.20 -> 0.10 ms a call,
+    the seed ellipse's guess 38 -> 27 ms; the same values to 1e-13)."""
+    return Batched(_ik_residual(kin, mode), chunk=chunk)
 
 
 class _IKEvaluator:
-    """Evaluates an ``_ik_function`` on numpy arrays in place, through CasADi's buffer API.
+    """Evaluates an ``_ik_function`` on numpy arrays at fixed targets."""
 
-    Converting its DM outputs to numpy cost more than the evaluation itself (~1 ms per call
-    at 200 samples, 25 calls per IK).
-    """
-
-    def __init__(self, f: ca.Function, n_samples: int, p_ref: np.ndarray,
+    def __init__(self, kin: RobotModel, mode: OrientationMode, p_ref: np.ndarray,
                  R_cols: np.ndarray) -> None:
-        self._buf, self._eval = f.buffer()
-        self.nr = f.size1_out(0)
-        self.m = f.size1_in(0)
-        self._z = np.zeros((n_samples, self.m))
-        # CasADi keeps raw pointers to these arrays: they are only ever written in place, never
-        # replaced. Own copies, so new targets never land in the caller's arrays.
-        self._p = np.array(p_ref, dtype=float, order="C")  # (n_samples, 3)
-        self._R = np.array(R_cols, dtype=float, order="C")  # (n_samples, 9), column-major
-        self._r = np.zeros((n_samples, self.nr))
-        self._J = np.zeros((n_samples, self.m, self.nr))
-        for i, a in enumerate((self._z, self._p, self._R)):
-            self._buf.set_arg(i, memoryview(a))
-        self._buf.set_res(0, memoryview(self._r))
-        self._buf.set_res(1, memoryview(self._J))
+        self._p = np.array(p_ref, dtype=float)  # (n_samples, 3)
+        self._R = np.array(R_cols, dtype=float)  # (n_samples, 9), column-major
+        self._f = _ik_function(kin, mode, 128 if len(self._p) > 1 else 1)
 
     def set_targets(self, p_ref: np.ndarray, R_cols: np.ndarray) -> None:
         """New target positions (n_samples, 3) and column-major rotations (n_samples, 9)."""
@@ -363,9 +356,8 @@ class _IKEvaluator:
 
     def __call__(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residuals (n_samples, nr) and Jacobians (n_samples, nr, m) at the poses ``Z``."""
-        self._z[...] = Z
-        self._eval()
-        return self._r.copy(), self._J.transpose(0, 2, 1).copy()
+        r, J = self._f(np.atleast_2d(Z), self._p, self._R)
+        return r, J  # Batched's fresh arrays: the caller may scale them in place
 
 
 def _nominal_offset_base(kin: RobotModel, z_world: np.ndarray,
@@ -409,7 +401,7 @@ def _batched_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray, iter
     p = problem.positions_world_m
     R_ref = problem.target_rotations()
     prior = Z.copy()
-    ik = _IKEvaluator(_ik_function(problem.robot, problem.orientation, N + 1), N + 1, p,
+    ik = _IKEvaluator(problem.robot, problem.orientation, p,
                       np.stack([Rk.ravel(order="F") for Rk in R_ref]))
     lam_base = np.array([0.3, 0.3, 0.3])
     lam_q = np.full(n, 0.02)
@@ -533,7 +525,7 @@ def _sequential_ik(problem: PlanningProblem, Z: np.ndarray, fixed: np.ndarray,
     assert lim is not None and problem.orientation is not None
     p = problem.positions_world_m
     R_ref = problem.target_rotations()
-    ik = _IKEvaluator(_ik_function(problem.robot, problem.orientation, 1), 1, p[:1],
+    ik = _IKEvaluator(problem.robot, problem.orientation, p[:1],
                       R_ref[0].ravel(order="F")[None, :])
     m = Z.shape[1]
     q_lo = np.asarray(lim.q_min_rad) + 1e-3
@@ -939,8 +931,7 @@ def _start_posture(problem: PlanningProblem, base_pose_world: np.ndarray,
     start folded close to its target (000-helix, 0.32 m away) they stall 5-18 cm short."""
     lim = problem.limits
     assert lim is not None and problem.orientation is not None
-    ik = _IKEvaluator(_ik_function(problem.robot, problem.orientation, 1), 1,
-                      problem.positions_world_m[:1],
+    ik = _IKEvaluator(problem.robot, problem.orientation, problem.positions_world_m[:1],
                       problem.target_rotations()[0].ravel(order="F")[None, :])
     q_lo = np.asarray(lim.q_min_rad) + 1e-3
     q_hi = np.asarray(lim.q_max_rad) - 1e-3

@@ -14,6 +14,8 @@ from solver.guess import (
     _base_pushes,
     _body_circles,
     _footprint_push,
+    _ik_residual,
+    _IKEvaluator,
     _nominal_offset_base,
     _on_free_side,
     _penetration_m,
@@ -215,3 +217,33 @@ def test_a_fixed_start_facing_back_along_a_wall_path_keeps_its_side_and_plans() 
     g = initial_guess(problem, Strategy.FOLLOW)
     assert np.max(np.abs(g.X[:, -1] - start_phi)) < np.radians(60.0)
     assert plan(problem).success
+
+
+@pytest.mark.parametrize("mode", [OrientationMode.FULL, OrientationMode.TOOL_AXIS])
+def test_the_ik_evaluator_gives_the_pose_residual_and_its_jacobian_at_every_sample(
+        mode: OrientationMode) -> None:
+    """The batched IK's evaluator (chunks of 128, compiled when the process compiles) against
+    the pose residual evaluated sample by sample, and its Jacobian against finite differences,
+    on the path's 150 samples and on one."""
+    kin = load_robot("ur5e_mir100")
+    rng = np.random.default_rng(4)
+    K = 150
+    Z = np.column_stack([rng.uniform(-1, 1, (K, 3)), rng.uniform(-3, 3, (K, kin.n_joints))])
+    p_ref = rng.uniform(-1, 1, (K, 3))
+    R_cols = rng.uniform(-1, 1, (K, 9))
+    f = _ik_residual(kin, mode)
+    r, J = _IKEvaluator(kin, mode, p_ref, R_cols)(Z)
+    for k in (0, 77, K - 1):
+        r_k, J_k = (np.asarray(y) for y in f(Z[k], p_ref[k], R_cols[k]))
+        np.testing.assert_allclose(r[k], r_k.ravel(), atol=1e-12)
+        np.testing.assert_allclose(J[k], J_k, atol=1e-12)
+        dz = np.zeros(Z.shape[1])
+        dz[5] = 1e-6
+        r_plus = np.asarray(f(Z[k] + dz, p_ref[k], R_cols[k])[0]).ravel()
+        np.testing.assert_allclose((r_plus - r_k.ravel()) / 1e-6, J[k][:, 5], atol=1e-5)
+    one = _IKEvaluator(kin, mode, p_ref[:1], R_cols[:1])
+    r1, J1 = one(Z[0])
+    np.testing.assert_allclose(r1[0], r[0], atol=1e-12)
+    np.testing.assert_allclose(J1[0], J[0], atol=1e-12)
+    one.set_targets(p_ref[77], R_cols[77])
+    np.testing.assert_allclose(one(Z[77])[0][0], r[77], atol=1e-12)
