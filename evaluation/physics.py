@@ -10,11 +10,14 @@ Model
 
 Base
     Driven along the motion that :func:`evaluation.controller.replay_base` gives (by default the
-    MiR-ramped 50 Hz controller), by computed torque on its three joints: the whole-body inverse
-    dynamics of the desired state plus a stiff PD (``base_bandwidth_hz``). The base then follows
-    its path to micrometres while the arm feels the base's accelerations (and the base the
-    arm's reactions), which a base pose overwritten per step (a mocap body) would hide: with a
-    rigid kinematic base those accelerations are what loads the shoulder.
+    MiR-ramped 50 Hz controller) for the commands the answer sends the driver (its
+    ``ros.base_commands`` stream when it has one, else the plan's rows, as the controller
+    replay's ramped base; ``base_source`` overrides), by computed torque on its three joints:
+    the whole-body inverse dynamics of the desired state plus a stiff PD
+    (``base_bandwidth_hz``). The base then follows its path to micrometres while the arm feels
+    the base's accelerations (and the base the arm's reactions), which a base pose overwritten
+    per step (a mocap body) would hide: with a rigid kinematic base those accelerations are
+    what loads the shoulder.
 
 Arm
     The JointTrajectoryController's set points (cubic or quintic, as the points say) at 1 kHz;
@@ -201,6 +204,7 @@ class PhysicsReplay:
     feed_forward: bool
     tracking: TrackingErrors  # the simulated tool against the request
     tool_vs_plan_max_m: float  # the simulated tool against the plan's own motion (same base)
+    base_commands_source: str  # what drove the base: "stream" (ros.base_commands) or "plan"
     joint_error_max_rad: list[float]
     torque_max_nm: list[float]
     t_torque_max_s: list[float]
@@ -224,11 +228,12 @@ def _servo_gains(model: mujoco.MjModel, data: mujoco.MjData, bandwidth_hz: float
     return m * omega**2, 2.0 * m * omega
 
 
-def _desired(motion: PlanMotion, t: np.ndarray, rule: str, base: BaseController
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Desired whole-body qpos, qvel, qacc (M, 9): the base's replay, the JTC's set points."""
+def _desired(motion: PlanMotion, t: np.ndarray, rule: str, base: BaseController,
+             source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Desired whole-body qpos, qvel, qacc (M, 9): the base's replay of the commands of
+    ``source`` (plan or stream), the JTC's set points."""
     q, qd, qdd = controller_sample(motion, t, rule)
-    b = replay_base(motion, t, base)
+    b = replay_base(motion, t, base, source=source)
     phi, v, w = b.pose_world[:, 2], b.velocity[:, 0], b.velocity[:, 1]
     bqd = np.column_stack([v * np.cos(phi), v * np.sin(phi), w])
     bqdd = np.zeros_like(bqd)
@@ -239,12 +244,17 @@ def _desired(motion: PlanMotion, t: np.ndarray, rule: str, base: BaseController
 def replay_physics(motion: PlanMotion, ref: Reference, *, rule: str = "auto",
                    base: BaseController = MIR_RAMPED_BASE, feed_forward: bool = True,
                    servo_bandwidth_hz: float = 10.0, base_bandwidth_hz: float = 25.0,
-                   rate_hz: float = ARM_RATE_HZ) -> PhysicsReplay:
-    """Simulate the plan in MuJoCo (module docstring) and measure tracking and torques."""
+                   rate_hz: float = ARM_RATE_HZ, base_source: str | None = None
+                   ) -> PhysicsReplay:
+    """Simulate the plan in MuJoCo (module docstring) and measure tracking and torques.
+
+    ``base_source``: the base's commands, "stream" or "plan"; None: the stream when the
+    answer has one (what the robot's driver gets), else the plan's rows."""
     model, source = build_model(motion.robot, 1.0 / rate_hz)
     data, ideal = mujoco.MjData(model), mujoco.MjData(model)
     t = dense_times(float(motion.t_s[0]), float(motion.t_s[-1]), rate_hz)
-    qpos_d, qvel_d, qacc_d = _desired(motion, t, rule, base)
+    sent = base_source or ("stream" if motion.stream_t_s is not None else "plan")
+    qpos_d, qvel_d, qacc_d = _desired(motion, t, rule, base, sent)
     data.qpos[:], data.qvel[:] = qpos_d[0], qvel_d[0]
     kp, kd = _servo_gains(model, data, servo_bandwidth_hz, base_bandwidth_hz)
     # The servo's damping -kd qd as the joints' own damping, which MuJoCo integrates
@@ -265,12 +275,12 @@ def replay_physics(motion: PlanMotion, ref: Reference, *, rule: str = "auto",
         tau[j] = data.qfrc_applied - kd * data.qvel  # what the servo applies in all
         mujoco.mj_step(model, data)
     return _measure(motion, ref, t, qpos, qpos_d, tau, source, rule, servo_bandwidth_hz,
-                    feed_forward)
+                    feed_forward, sent)
 
 
 def _measure(motion: PlanMotion, ref: Reference, t: np.ndarray, qpos: np.ndarray,
              qpos_d: np.ndarray, tau: np.ndarray, source: str, rule: str, bandwidth_hz: float,
-             feed_forward: bool) -> PhysicsReplay:
+             feed_forward: bool, base_source: str) -> PhysicsReplay:
     kin = tool_kinematics(motion.robot)
     p_b, R_b = kin.tool_base(qpos[:, 3:])
     p_w, R_w = to_world(p_b, R_b, qpos[:, :3])
@@ -289,6 +299,7 @@ def _measure(motion: PlanMotion, ref: Reference, t: np.ndarray, qpos: np.ndarray
                                                  else "cubic"),
         servo_bandwidth_hz=bandwidth_hz, feed_forward=feed_forward, tracking=errors,
         tool_vs_plan_max_m=float(np.linalg.norm(p_w - p_plan, axis=1).max()),
+        base_commands_source=base_source,
         joint_error_max_rad=np.abs(qpos[:, 3:] - qpos_d[:, 3:]).max(axis=0).tolist(),
         torque_max_nm=arm_tau.max(axis=0).tolist(),
         t_torque_max_s=t[np.argmax(arm_tau, axis=0)].tolist(),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -97,10 +98,10 @@ def test_mujoco_base_joints_put_the_arm_where_pinocchio_does() -> None:
     assert np.abs(data.xmat[body].reshape(3, 3) - R[0]).max() < 1e-9
 
 
-def _short_plan() -> tuple[object, Reference]:
-    """4 s of smooth joint motion (held accelerations) on a base turning along an arc; the
-    request is the plan's own tool poses at its samples."""
-    t = np.round(np.arange(21) * 0.2, 9)
+def _short_plan(dt_s: float = 0.2) -> tuple[object, Reference]:
+    """4 s of smooth joint motion (held accelerations, samples ``dt_s`` apart) on a base
+    turning along an arc; the request is the plan's own tool poses at its samples."""
+    t = np.round(np.arange(round(4.0 / dt_s) + 1) * dt_s, 9)
     w = 2 * np.pi / 4.0
     amp = np.array([0.3, 0.2, 0.3, 0.3, 0.3, 0.5])
     qdd = -amp * w**2 * np.cos(w * (t[:, None] + 0.1))  # a sine's acceleration, held
@@ -108,8 +109,8 @@ def _short_plan() -> tuple[object, Reference]:
     qd0 = np.zeros(6)
     q, qd = [q0], [qd0]
     for k in range(t.size - 1):
-        q.append(q[-1] + qd[-1] * 0.2 + 0.5 * qdd[k] * 0.04)
-        qd.append(qd[-1] + qdd[k] * 0.2)
+        q.append(q[-1] + qd[-1] * dt_s + 0.5 * qdd[k] * dt_s**2)
+        qd.append(qd[-1] + qdd[k] * dt_s)
     q, qd = np.stack(q), np.stack(qd)
     cmd = np.column_stack([0.3 * np.sin(np.pi * t / 4.0) ** 2, np.full(t.size, 0.2)])
     poses = integrate_unicycle(np.zeros(3), cmd, t)
@@ -180,3 +181,24 @@ def test_a_planned_seed_ellipse_stays_stable_and_below_ratings_in_physics() -> N
     assert rep.tool_vs_plan_max_m < 1e-3
     assert max(rep.joint_error_max_rad) < 1e-3
     assert rep.torque_to_rating_max < 1.0
+
+
+def test_the_simulated_base_follows_the_command_stream_the_answer_sends() -> None:
+    # Samples 0.25 s apart fall between the driver's 50 Hz ticks: the plan's rows latched at
+    # the ticks act up to 20 ms late, the answer's stream (shaped for the ticks and the
+    # ramps) does not. The robot's driver gets the stream, so the simulated base does too.
+    from solver.base_commands import command_stream
+
+    motion, ref = _short_plan(dt_s=0.25)
+    stream = command_stream(motion.t_s, motion.base_cmd_world, 2.0, 2.5)
+    motion = dataclasses.replace(motion, stream_t_s=stream.t_s, stream_cmd=np.column_stack(
+        [stream.v_m_s, stream.omega_rad_s]))
+    sent = replay_physics(motion, ref)
+    rows = replay_physics(motion, ref, base_source="plan")
+    ideal = replay_controllers(motion, ref).tracking_controller_ramped_base
+    assert sent.base_commands_source == "stream" and rows.base_commands_source == "plan"
+    assert abs(sent.tracking.position_error_between_max_m
+               - ideal.position_error_between_max_m) < 1e-4
+    # at the samples (between them the request is the chord of this arc-shaped plan)
+    assert sent.tracking.position_error_at_samples_max_m < 0.2 * (
+        rows.tracking.position_error_at_samples_max_m)
