@@ -359,19 +359,58 @@ def replay_base(motion: PlanMotion, t_s: np.ndarray, ctrl: BaseController = TICK
     k = np.clip(np.searchsorted(t_cmd, ticks + 1e-9, side="right") - 1, 0, t_cmd.size - 1)
     latched = cmd[k]
     rates = (ctrl.v_accel_max_m_s2 or math.inf, ctrl.omega_accel_max_rad_s2 or math.inf)
-    starts_pose = np.empty((ticks.size, 3))
-    starts_vel = np.empty((ticks.size, 2))
-    pose = motion.base_pose_world[0].astype(float)
-    vel = np.zeros(2) if from_rest else latched[0].astype(float)
+    vel0 = np.zeros(2) if from_rest else latched[0].astype(float)
     seg_len = np.append(np.diff(ticks), 0.0)
-    for j in range(ticks.size):  # chain the ticks: each starts from the last one's end
-        starts_pose[j], starts_vel[j] = pose, vel
-        pose, vel = _advance(pose[None], vel[None], latched[j][None], rates,
-                             np.array([seg_len[j]]), substeps)
-        pose, vel = pose[0], vel[0]
+    starts_vel = _tick_velocities(vel0, latched, rates, seg_len)
+    starts_pose = _tick_poses(motion.base_pose_world[0].astype(float), starts_vel, latched,
+                              rates, seg_len, substeps)
     j = np.clip(np.searchsorted(ticks, t_s + 1e-12, side="right") - 1, 0, ticks.size - 1)
     p, v = _advance(starts_pose[j], starts_vel[j], latched[j], rates, t_s - ticks[j], substeps)
     return BaseReplay(t_s=t_s, pose_world=p, velocity=v)
+
+
+def _tick_velocities(vel0: np.ndarray, latched: np.ndarray, rates: tuple[float, float],
+                     seg_len_s: np.ndarray) -> np.ndarray:
+    """(v, omega) at each tick's start (T, 2): from ``vel0``, each tick ramping towards its
+    latched command for its length. A scalar loop (one tick depends on the last), with
+    :func:`_ramp_integral`'s arithmetic."""
+    out = np.empty((latched.shape[0], 2))
+    for c in (0, 1):
+        u, rate = float(vel0[c]), rates[c]
+        for j, (target, s) in enumerate(zip(latched[:, c].tolist(), seg_len_s.tolist(),
+                                            strict=True)):
+            out[j, c] = u
+            if not math.isfinite(rate):
+                u = target if s > 0 else u
+                continue
+            d = target - u
+            sgn = (d > 0) - (d < 0)
+            u = u + sgn * rate * min(s, abs(d) / rate)
+    return out
+
+
+def _tick_poses(pose0: np.ndarray, starts_vel: np.ndarray, latched: np.ndarray,
+                rates: tuple[float, float], seg_len_s: np.ndarray, substeps: int) -> np.ndarray:
+    """Base poses (T, 3) at each tick's start: every tick's ``substeps`` arcs (one exact arc
+    without ramps) chained from ``pose0``, as :func:`_advance` chains them, with the headings
+    and positions summed in one pass each (the same additions in the same order)."""
+    if not (math.isfinite(rates[0]) or math.isfinite(rates[1])):
+        dist, dphi = latched[:, 0:1] * seg_len_s[:, None], latched[:, 1:2] * seg_len_s[:, None]
+    else:
+        ints = [np.zeros((seg_len_s.size, substeps + 1)) for _ in (0, 1)]
+        for m in range(1, substeps + 1):
+            sm = seg_len_s * m / substeps
+            for c in (0, 1):
+                ints[c][:, m] = _ramp_integral(starts_vel[:, c], latched[:, c], rates[c], sm)[1]
+        dist, dphi = (np.diff(i, axis=1) for i in ints)
+    u = 0.5 * dphi.ravel()
+    sinc = np.where(np.abs(u) < 1e-6, 1.0 - u * u / 6.0, np.sin(u) / np.where(u == 0, 1.0, u))
+    chord = dist.ravel() * sinc
+    phi = np.cumsum(np.concatenate([[pose0[2]], dphi.ravel()]))
+    x = np.cumsum(np.concatenate([[pose0[0]], chord * np.cos(phi[:-1] + u)]))
+    y = np.cumsum(np.concatenate([[pose0[1]], chord * np.sin(phi[:-1] + u)]))
+    step = dist.shape[1]
+    return np.column_stack([x[:-1:step], y[:-1:step], phi[:-1:step]])
 
 
 def _advance(pose: np.ndarray, vel: np.ndarray, target: np.ndarray,
