@@ -16,6 +16,8 @@ from evaluation.controller import (
     TICKED_BASE,
     BaseController,
     Reference,
+    _advance,
+    _tick_starts,
     controller_sample,
     dense_times,
     jtc_sample,
@@ -360,3 +362,31 @@ def test_the_answers_stream_asks_no_more_than_the_mir_drivers_accelerations(seed
     # the tool's error with the ramped base is the exact base's, to a millimetre
     assert (rep.tracking_controller_ramped_base.position_error_between_max_m
             < rep.tracking_controller_exact_base.position_error_between_max_m + 1e-3), name
+
+
+@pytest.mark.parametrize("ctrl", [TICKED_BASE, MIR_RAMPED_BASE,
+                                  BaseController(50.0, 2.0, None, tick_offset_s=0.007)])
+def test_a_base_replay_chains_its_ticks_as_advancing_tick_by_tick_does(
+        ctrl: BaseController) -> None:
+    """The ticks' poses, computed in one pass, against the base advanced one tick at a time
+    from the first (each tick from the end of the one before), then on to every instant."""
+    rng = np.random.default_rng(3)
+    t = np.round(np.cumsum(np.r_[0.0, rng.uniform(0.13, 0.41, 30)]), 9)
+    cmd = np.column_stack([rng.uniform(-0.5, 1.0, t.size), rng.uniform(-1.0, 1.0, t.size)])
+    motion = motion_from_answer(synthetic_answer(t, np.zeros((t.size, 6)), cmd))
+    t_eval = dense_times(float(t[0]), float(t[-1]), 97.0)
+    replay = replay_base(motion, t_eval, ctrl)
+    ticks = _tick_starts(t, ctrl, float(t[-1]))
+    latched = cmd[np.clip(np.searchsorted(t, ticks + 1e-9, side="right") - 1, 0, t.size - 1)]
+    rates = (ctrl.v_accel_max_m_s2 or math.inf, ctrl.omega_accel_max_rad_s2 or math.inf)
+    pose, vel = motion.base_pose_world[:1].astype(float), latched[:1].astype(float)
+    starts = []
+    for j in range(ticks.size):
+        starts.append((pose, vel))
+        s = np.array([(ticks[j + 1] if j + 1 < ticks.size else ticks[j]) - ticks[j]])
+        pose, vel = _advance(pose, vel, latched[j][None], rates, s, 16)
+    k = np.clip(np.searchsorted(ticks, t_eval + 1e-12, side="right") - 1, 0, ticks.size - 1)
+    expected = np.vstack([_advance(starts[j][0], starts[j][1], latched[j][None], rates,
+                                   np.array([t_eval[i] - ticks[j]]), 16)[0]
+                          for i, j in enumerate(k)])
+    np.testing.assert_allclose(replay.pose_world, expected, rtol=0, atol=1e-12)
