@@ -20,6 +20,13 @@ request's ``clearance_m`` from the robot's body, the floor and the obstacles, th
 ``tool_clearance_m`` for the tool, 0 between arm links. A reachable case counts as solved only
 when that check passes too. Rows are appended to ``<out>.jsonl`` as they
 finish, so a long run can be watched and a crash loses nothing.
+
+What the robot executes (issue 12; ``--replay``, default ``physics``): the service's answer of
+every returned plan replayed by ``evaluation.controller`` (its JointTrajectory points through
+the trajectory controller's interpolation at 1 kHz, the base driven by the answer's 50 Hz
+command stream through the MiR driver's ramps, 2.0 m/s^2 and 2.5 rad/s^2) and
+``evaluation.physics`` (MuJoCo: servos with feed-forward, joint torques against the UR5e's
+ratings), each against the request's interpolant; none of it shares code with the planner.
 """
 
 from __future__ import annotations
@@ -33,18 +40,29 @@ import sys
 import time
 import traceback
 from collections import Counter
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
 
 from app.convert import result_to_body
 from evaluation.clearance import check_plan
+from evaluation.controller import TrackingErrors, motion_from_answer, replay_controllers
 from evaluation.generate import ROBOT, SCENE_KINDS, Case, generate_case, generate_cases
 from evaluation.recheck import plan_violations
+from evaluation.report import sampled_reference
 from solver import PlanningProblem, PlanResult, Status, plan
 from solver.solve import HELD_ADOPTED, HELD_FAILED, HELD_REFUSED, HELD_SKIPPED
 
 BUCKETS = ((50, 100), (101, 300), (301, 1000), (1001, 3000))
+
+
+class Replay(str, Enum):
+    """How a returned plan's execution is measured (:func:`executed`)."""
+
+    NONE = "none"
+    CONTROLLER = "controller"  # the controllers' replay
+    PHYSICS = "physics"  # and MuJoCo's
 
 
 def _bucket(n: int) -> str:
@@ -54,8 +72,10 @@ def _bucket(n: int) -> str:
     return f"<{BUCKETS[0][0]}" if n < BUCKETS[0][0] else f">{BUCKETS[-1][1]}"
 
 
-def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
-    """Plan one case and re-check the plan; a dict row for the report (never raises)."""
+def run_case(case: Case, max_solve_time_s: float = 60.0, replay: Replay = Replay.NONE
+             ) -> dict:
+    """Plan one case and re-check the plan; a dict row for the report (never raises);
+    ``replay`` says how a returned plan's execution is measured."""
     row: dict = case.summary()
     row["bucket"] = _bucket(case.n_samples)
     t0 = time.perf_counter()
@@ -94,6 +114,8 @@ def run_case(case: Case, max_solve_time_s: float = 60.0) -> dict:
                                     "pair": r.metrics.clearance_pair,
                                     "t_s": r.metrics.clearance_t_s}
     row["clearance"] = exact_clearance(case, problem, r) if r.success else None
+    if r.success and replay is not Replay.NONE:
+        row["executed"] = executed(problem, r, physics=replay is Replay.PHYSICS)
     row["clearance_passed"] = None if row["clearance"] is None else row["clearance"]["passed"]
     if case.expect == "reachable":
         row["solved"] = bool(r.success and not violations and row["clearance_passed"])
@@ -145,6 +167,40 @@ def exact_clearance(case: Case, problem: PlanningProblem, result: PlanResult,
             "by_kind": {k: {"distance_m": round(d, 5), "pair": list(pair), "t_s": round(t, 4)}
                         for k, (d, pair, t) in res.by_kind().items()},
             "violations": len(res.violations), "worst_violations": worst, "summary": summary}
+
+
+def executed(problem: PlanningProblem, result: PlanResult, physics: bool) -> dict:
+    """What the robot executes of a returned plan (module doc), as a JSON row part: the tool's
+    largest position (m) and orientation (deg) errors against the request's interpolant, at
+    1 kHz and at the samples, with the base's ramp lag (m) and, with ``physics``, the same in
+    MuJoCo with the largest joint torque over its rating. A replay that raises says so."""
+    try:
+        motion = motion_from_answer(result_to_body(result, problem)[1])
+        ref = sampled_reference(problem)
+        ctrl = replay_controllers(motion, ref)
+        out = {"base_commands_source": ctrl.base_commands_source,
+               **_worst(ctrl.tracking_controller_ramped_base),
+               "base_lag_ramped_max_m": ctrl.base_lag_ramped_max_m,
+               "acceleration_sign_flip_run_max": ctrl.acceleration_sign_flip_run_max,
+               "last_point_at_rest": ctrl.last_point_at_rest}
+        if physics:
+            from evaluation.physics import replay_physics  # MuJoCo only when asked for
+
+            ph = replay_physics(motion, ref)
+            out["physics"] = {**_worst(ph.tracking), "tool_vs_plan_max_m": ph.tool_vs_plan_max_m,
+                              "torque_to_rating_max": ph.torque_to_rating_max,
+                              "torque_max_nm": ph.torque_max_nm}
+    except Exception as exc:  # a crash of a replay is a finding too
+        return {"error": f"{type(exc).__name__}: {exc}"}
+    return out
+
+
+def _worst(e: TrackingErrors) -> dict:
+    """The largest position (m) and orientation (deg) errors over the dense grid (which holds
+    the samples), and when the position's occurs (s)."""
+    return {"position_error_max_m": e.position_error_between_max_m,
+            "t_position_error_max_s": e.t_position_error_between_max_s,
+            "orientation_error_max_deg": e.orientation_error_between_max_deg}
 
 
 def has_reason(row: dict) -> bool:
@@ -231,12 +287,43 @@ def summarise_fidelity(rows: list[dict], margin: float = 0.15) -> dict:
         "between_position_error_over_tolerance_median": (
             round(statistics.median(ratios), 3) if ratios else None),
         "between_position_error_over_tolerance_max": round(ratios[-1], 3) if ratios else None,
+        **summarise_executed(solved),
         "singularity_margin": margin,
         "wrist_margin_at_least": len(solved) - len(wrist_low),
         "wrist_below_advised": sum(r["singularity"]["wrist_advised"] for r in wrist_low),
         "elbow_margin_at_least": len(solved) - len(elbow_low),
         "elbow_below_advised": sum(r["singularity"]["elbow_advised"] for r in elbow_low),
     }
+
+
+def summarise_executed(plans: list[dict]) -> dict:
+    """Over the returned plans replayed (:func:`executed`): how many the robot executes within
+    twice their tolerances (position and orientation), the ratio of its largest position error
+    to the tolerance (median, 90th percentile, max), and in MuJoCo the same with the largest
+    joint torque over its rating."""
+    out: dict = {}
+    for name, part in (("executed", lambda r: r["executed"]),
+                       ("physics", lambda r: r["executed"].get("physics"))):
+        done = [(r, part(r)) for r in plans if r.get("executed") and "error" not in r["executed"]
+                and part(r)]
+        ratio = {r["case_id"]: e["position_error_max_m"] / r["between"]["position_tolerance_m"]
+                 for r, e in done}
+        beyond = [r["case_id"] for r, e in done
+                  if ratio[r["case_id"]] > 2.0 or e["orientation_error_max_deg"]
+                  > 2.0 * r["between"]["orientation_tolerance_deg"]]
+        q = np.quantile(list(ratio.values()), [0.5, 0.9, 1.0]).round(3).tolist() if done else None
+        out[f"{name}_evaluated"] = len(done)
+        out[f"{name}_within_2x_tolerance"] = len(done) - len(beyond)
+        out[f"{name}_beyond_2x_cases"] = beyond
+        out[f"{name}_position_error_over_tolerance_median_p90_max"] = q
+    replay_errors = [r["case_id"] for r in plans if "error" in (r.get("executed") or {})]
+    torques = [(r["executed"]["physics"]["torque_to_rating_max"], r["case_id"]) for r in plans
+               if (r.get("executed") or {}).get("physics")]
+    out["replay_errors"] = replay_errors
+    out["physics_torque_to_rating_max"] = (
+        {"ratio": round(max(torques)[0], 3), "case_id": max(torques)[1]} if torques else None)
+    out["physics_over_rating_cases"] = [c for t, c in torques if t > 1.0]
+    return out
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -360,6 +447,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--summarise", nargs="*", default=None, metavar="JSONL",
                     help="only summarise finished rows from these .jsonl files (partial or "
                     "sharded runs) into --out")
+    ap.add_argument("--replay", type=Replay, choices=list(Replay), default=Replay.PHYSICS,
+                    help="measure what the robot executes of each returned plan: the "
+                    "controllers' replay, and MuJoCo's (default), or none")
     ap.add_argument("--save-failures", default="",
                     help="directory to save failing cases as JSON (e.g. bench/cases)")
     args = ap.parse_args(argv)
@@ -406,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
     git_at_start = git_state()
     t_run = time.perf_counter()
     for i, case in enumerate(cases):
-        row = run_case(case, args.max_solve_time)
+        row = run_case(case, args.max_solve_time, args.replay)
         rows.append(row)
         with progress.open("a") as f:
             f.write(json.dumps(row) + "\n")

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bench.robustness import exact_clearance, run_case, summarise_fidelity
+from bench.robustness import Replay, exact_clearance, run_case, summarise_fidelity
 from evaluation.generate import (
     ACROSS_RANGE_M,
     DURATION_RANGE_S,
@@ -340,3 +340,24 @@ def test_a_planned_case_reports_its_between_sample_errors_and_singularity_margin
     b, s = row["between"], row["singularity"]
     assert b["position_error_max_m"] >= row["max_position_error_m"] - 1e-12
     assert 0.0 <= s["wrist_margin_min"] <= 1.0 and 0.0 <= s["elbow_margin_min"] <= 1.0
+
+
+def test_a_planned_case_reports_what_the_robot_executes_in_the_controllers_and_in_physics(
+        ) -> None:
+    case = generate_case(7, kind="wall_ellipse", n_samples=40, duration_s=10.0)
+    row = run_case(case, max_solve_time_s=20.0, replay=Replay.PHYSICS)
+    assert row["solved"], row.get("failure_reason")
+    ex = row["executed"]
+    assert ex["base_commands_source"] == "stream"
+    # the points replay the plan's motion exactly: what the ramped base adds is small
+    planned = row["between"]["position_error_max_m"]
+    assert planned - 1e-6 <= ex["position_error_max_m"] <= planned + 1e-3
+    assert abs(ex["physics"]["position_error_max_m"] - ex["position_error_max_m"]) < 1e-4
+    assert 0.05 < ex["physics"]["torque_to_rating_max"] < 1.0  # the shoulder holds the arm
+    within = {**row, "case_id": "w", "executed": {**ex, "position_error_max_m": 1.5e-3}}
+    other = {**row, "case_id": "x", "executed": {**ex, "position_error_max_m": 3e-3}}
+    broken = {**row, "case_id": "y", "executed": {"error": "ValueError: ..."}}
+    s = summarise_fidelity([within, other, broken])
+    assert s["executed_evaluated"] == 2 and s["executed_within_2x_tolerance"] == 1
+    assert s["executed_beyond_2x_cases"] == ["x"] and s["replay_errors"] == ["y"]
+    assert s["physics_evaluated"] == 2 and s["physics_over_rating_cases"] == []
