@@ -29,6 +29,7 @@ cyclic heading), so one built solver serves every request with the same sample c
 
 from __future__ import annotations
 
+import bisect
 import time
 from collections import OrderedDict
 from collections.abc import Callable
@@ -376,11 +377,20 @@ class _StageCache:
         return self.items[k]  # type: ignore[return-value]
 
 
-# Stage functions over more stages than this are mapped in chunks of it (one mapped function
-# per stage function, kept across sample counts) and a remainder: CasADi builds a new mapped
-# function's output pattern nonzero by nonzero (about 60 ns each), which every new sample count
-# paid in full (0.4 s of a 1.2 s build at 12000 samples with collision rows).
+# Stage functions are mapped over pieces of successive stages: whole chunks of this many, then
+# the rest's binary digits (``_pieces``), each size's mapped function kept in the stage cache.
+# CasADi builds a new mapped function's patterns nonzero by nonzero (about 60 ns each, inputs
+# and outputs), which every new sample count paid in full for its stage counts (0.4 s of a 1.2 s
+# build at 12000 samples with collision rows, the cost's maps 0.08 s at 20000).
 MAP_CHUNK = 512
+
+
+def _pieces(n: int) -> list[int]:
+    """The sizes n successive stages are mapped in: whole chunks of MAP_CHUNK, then the
+    rest's binary digits, largest first (no size new to a later sample count)."""
+    full, rest = divmod(n, MAP_CHUNK)
+    return [MAP_CHUNK] * full + [1 << b for b in range(rest.bit_length() - 1, -1, -1)
+                                 if rest >> b & 1]
 
 
 def _mapped(f: ca.Function, n: int, n_shared: int = 0) -> ca.Function:
@@ -390,6 +400,34 @@ def _mapped(f: ca.Function, n: int, n_shared: int = 0) -> ca.Function:
     copies, 0.1 s for the Hessian's 52 shared parameters at 12000 samples."""
     k = f.n_in()
     return f.map(f"map{n}_{f.name()}", "serial", n, list(range(k - n_shared, k)), [])
+
+
+def _map_of(f: ca.Function, n: int, n_shared: int, column: bool) -> ca.Function:
+    """``f`` over n stages (see :func:`_mapped`); with ``column`` its outputs stacked stage by
+    stage into one column within the function, so that a build reshapes no chunk (0.06 s at
+    20000 samples with collision rows)."""
+    if n == 1:
+        return f
+    mapped = _mapped(f, n, n_shared)
+    if not column:
+        return mapped
+    x = [ca.MX.sym(mapped.name_in(i), mapped.sparsity_in(i)) for i in range(mapped.n_in())]
+    return ca.Function(f"col_{mapped.name()}", x, [ca.vec(mapped.call(x)[0])])
+
+
+# An MX argument of n stages: one matrix of n columns, or the columns of several side by side.
+Columns = ca.MX | tuple[ca.MX, ...]
+
+
+@dataclass(frozen=True)
+class _From:
+    """The columns of ``arg`` from column ``first`` on, as an argument of stages."""
+
+    arg: Columns
+    first: int
+
+
+Arg = Columns | _From
 
 
 def _block_values(vals: ca.SX, loc: np.ndarray, nz: np.ndarray) -> ca.SX:
@@ -505,6 +543,9 @@ class Transcription:
         self.clearance = ClearanceModel(robot, key.clearance)
         self._layout(robot.model.nq, key.n_intervals)
         self._cache = _StageCache.of(key, robot)
+        # Each MX argument's split into the columns of the pieces its stages are mapped in,
+        # by the part split and its offsets: made once a build (see _columns).
+        self._splits: dict[tuple[int, tuple[int, ...]], tuple[ca.MX, list[ca.MX]]] = {}
         st = self._cache.get(("symbols",), lambda: self._stage_symbols(robot))
         sym = self._nlp_symbols()
         cost = self._cost(st, sym)
@@ -530,6 +571,7 @@ class Transcription:
             self.callback = callback_factory(self.n_w, self.n_g, self.n_p)
             opts.update({"iteration_callback": self.callback, "iteration_callback_step": 1})
         self.solver = ca.nlpsol("mmplan", "ipopt", nlp, opts)
+        del self._splits
         self.build_time_s = time.perf_counter() - t0
 
     def _stage(self, f: ca.Function, name_signature: tuple[str, bytes]
@@ -549,50 +591,82 @@ class Transcription:
         self.compiled = self.compiled and out is not f
         return out, (key if out is not f else None)
 
-    def _mapped_call(self, name: str, inputs: list[tuple[ca.SX, ca.MX]],
-                     shared: list[tuple[ca.SX, ca.MX]], out: Callable[[], ca.SX], n: int,
-                     compile_: bool = True, signature: bytes = b"",
-                     column: bool = False) -> ca.MX:
-        """``out()`` of one stage over n stages (n columns), each SX input of ``inputs`` fed
-        by its MX argument's columns in turn, each of ``shared`` by its argument once; with
-        ``column`` the outputs stacked stage by stage into one column (mapped in chunks of
-        ``MAP_CHUNK`` stages, whose mapped function later sample counts reuse).
-
-        The SX function is kept in the stage cache by ``name`` and ``signature`` (what tells
-        functions of one name apart). Empty inputs (no clearance parameters, no midpoint
-        rows) are left out: an empty argument cost a mapped call 15 ms at 12000 samples.
-        """
-        inputs = [(x, a) for x, a in inputs if x.numel()]
-        shared = [(x, a) for x, a in shared if x.numel()]
-        f = self._cache.get(("function", name, signature), lambda: ca.Function(
-            name, [x for x, _ in inputs + shared], [out()]))
+    def _stage_function(self, name: str, inputs: list[ca.SX], shared: list[ca.SX],
+                        out: Callable[[], ca.SX], compile_: bool, signature: bytes
+                        ) -> tuple[ca.Function, tuple[str, bytes, str | None]]:
+        """The SX function ``out()`` of ``inputs`` and ``shared`` as it will be evaluated,
+        kept in the stage cache by ``name`` and ``signature`` (what tells functions of one
+        name apart), with its key for mapped functions (name, signature, compiled library)."""
+        f = self._cache.get(("function", name, signature),
+                            lambda: ca.Function(name, [*inputs, *shared], [out()]))
         library = None
         if compile_:
             f, library = self._stage(f, (name, signature))
-        args, fixed = [a for _, a in inputs], [a for _, a in shared]
-        if column and n > MAP_CHUNK:
-            return self._chunked(f, n, args, fixed, (name, signature, library))
-        if n > 1:
-            f = _mapped(f, n, len(shared))
-        v = f(*args, *fixed)
-        return ca.vec(v) if column else v
+        return f, (name, signature, library)
 
-    def _chunked(self, f: ca.Function, n: int, args: list[ca.MX], fixed: list[ca.MX],
-                 key: tuple[str, bytes, str | None]) -> ca.MX:
-        """``f`` over n > MAP_CHUNK stages as one column: whole chunks by one mapped
-        function kept in the stage cache (per stage function and compiled library, ``key``),
-        the rest by one of its own."""
-        chunk = self._cache.get(("chunk", *key, MAP_CHUNK),
-                                lambda: _mapped(f, MAP_CHUNK, len(fixed)))
-        n_full, rest = divmod(n, MAP_CHUNK)
-        # One split of each argument into its chunks' columns (slices one by one took 0.19 s).
-        offsets = [*range(0, n_full * MAP_CHUNK + 1, MAP_CHUNK), *([n] if rest else [])]
-        pieces = [ca.horzsplit(a, offsets) for a in args]
-        parts = [ca.vec(chunk(*[p[k] for p in pieces], *fixed)) for k in range(n_full)]
-        if rest:
-            tail = f if rest == 1 else _mapped(f, rest, len(fixed))
-            parts.append(ca.vec(tail(*[p[n_full] for p in pieces], *fixed)))
-        return ca.vertcat(*parts)
+    def _mapped_call(self, name: str, inputs: list[tuple[ca.SX, Arg]],
+                     shared: list[tuple[ca.SX, ca.MX]], out: Callable[[], ca.SX], n: int,
+                     compile_: bool = True, signature: bytes = b"",
+                     column: bool = False) -> list[ca.MX]:
+        """``out()`` of one stage over n stages, each SX input of ``inputs`` fed by its
+        argument's n columns in turn, each of ``shared`` by its argument once: the outputs of
+        the pieces it is mapped in (``_mapped_runs``), side by side, or with ``column`` each
+        a column of its stages' outputs stacked stage by stage.
+
+        Empty inputs (no clearance parameters, no midpoint rows) are left out: an empty
+        argument cost a mapped call 15 ms at 12000 samples.
+        """
+        inputs = [(x, a) for x, a in inputs if x.numel()]
+        shared = [(x, a) for x, a in shared if x.numel()]
+        f, key = self._stage_function(name, [x for x, _ in inputs], [x for x, _ in shared],
+                                      out, compile_, signature)
+        return self._mapped_runs([(f, key, n)], [a for _, a in inputs],
+                                 [a for _, a in shared], column)
+
+    def _mapped_runs(self, runs: list[tuple[ca.Function, tuple[object, ...], int]],
+                     args: list[Arg], fixed: list[ca.MX], column: bool) -> list[ca.MX]:
+        """Runs of successive stages, each of its own function (with its key from
+        ``_stage_function``) over its count of stages, fed by the columns of ``args`` in
+        turn (together all of them) and by ``fixed`` once: the outputs piece by piece.
+
+        Each run is mapped in the pieces of :func:`_pieces`, by mapped functions kept in the
+        stage cache per function and size: a new sample count maps no new function. Every
+        argument is split once into the pieces' columns (slices one by one took 0.19 s at
+        12000 samples, 0.14 s at 20000)."""
+        calls = [(f, key, size) for f, key, n in runs for size in _pieces(n)]
+        offsets = np.cumsum([0, *(size for _, _, size in calls)]).tolist()
+        columns = [self._columns(a, offsets) for a in args]
+        out: list[ca.MX] = []
+        for i, (f, key, size) in enumerate(calls):
+            g = self._cache.get(("map", *key, size, column),
+                                partial(_map_of, f, size, len(fixed), column))
+            out.append(g(*[c[i] for c in columns], *fixed))
+        return out
+
+    def _columns(self, arg: Arg, offsets: list[int]) -> list[ca.MX]:
+        """The columns ``offsets[i]:offsets[i + 1]`` of ``arg`` (counted from its first),
+        each part of it split once a build at those offsets (a piece across two parts is
+        their pieces side by side; columns past the last offset are left out)."""
+        if isinstance(arg, _From):
+            offsets = [o + arg.first for o in offsets]
+            arg = arg.arg
+        parts = arg if isinstance(arg, tuple) else (arg,)
+        out: list[list[ca.MX]] = [[] for _ in offsets[:-1]]
+        start = 0
+        for part in parts:
+            end = start + part.size2()
+            if offsets[0] < end and start < offsets[-1]:
+                cuts = sorted({start, end, *(o for o in offsets if start < o < end)})
+                k = (id(part), tuple(cuts))
+                if k not in self._splits:  # the part too, so that its id stays its own
+                    self._splits[k] = (part, ca.horzsplit(part, [c - start for c in cuts])
+                                       if len(cuts) > 2 else [part])
+                for c0, piece in zip(cuts[:-1], self._splits[k][1], strict=True):
+                    if offsets[0] <= c0 < offsets[-1]:
+                        out[bisect.bisect_right(offsets, c0) - 1].append(piece)
+            start = end
+        assert start >= offsets[-1], "the argument has a column for every stage"
+        return [p[0] if len(p) == 1 else ca.horzcat(*p) for p in out]
 
     def _layout(self, n: int, N: int) -> None:
         """Sizes and where each stage's states and controls sit in the decision vector."""
@@ -724,10 +798,11 @@ class Transcription:
         N = self.N
         node_in, node_shared, ctrl_in, ctrl_shared = self._stage_cost_inputs(st, sym)
         # Not compiled: CasADi's own derivatives (block_derivatives=False) read them.
-        node = self._mapped_call("node_cost", node_in, node_shared, lambda: st.node_cost,
-                                 N + 1, compile_=False)
-        ctrl = self._mapped_call("ctrl_cost", ctrl_in, ctrl_shared, lambda: st.ctrl_cost, N,
-                                 compile_=False)
+        # Each cost's pieces side by side, summed as one row (the sum's order is the NLP's).
+        node = ca.horzcat(*self._mapped_call("node_cost", node_in, node_shared,
+                                             lambda: st.node_cost, N + 1, compile_=False))
+        ctrl = ca.horzcat(*self._mapped_call("ctrl_cost", ctrl_in, ctrl_shared,
+                                             lambda: st.ctrl_cost, N, compile_=False))
         cost = ca.sum2(node) + ca.sum2(ctrl)
         pairs = self._jerk_pairs()
         if pairs.size:
@@ -741,12 +816,9 @@ class Transcription:
         reverse mode through the mapped cost took 32 ms a call at 12000 samples and 0.1 s of
         the build."""
         N, n = self.N, self.n
-        node_in, node_shared, ctrl_in, ctrl_shared = self._stage_cost_inputs(st, sym)
-        GX = self._mapped_call("node_cost_grad", node_in, node_shared,
-                               lambda: ca.gradient(st.node_cost, st.xs), N + 1)
-        GU = self._mapped_call("ctrl_cost_grad", ctrl_in, ctrl_shared,
-                               lambda: ca.gradient(st.ctrl_cost, st.us), N)
+        node_in, node_shared, _, _ = self._stage_cost_inputs(st, sym)
         pairs = self._jerk_pairs()
+        jerk_in: list[tuple[ca.SX, Arg]] = []
         if pairs.size:
             # d/da_k of jerk_wt sum_m s_m |a_m1 - a_m0|^2: +2 jerk_wt s_m d_m where k = m1,
             # -2 jerk_wt s_m d_m where k = m0, gathered by a constant incidence matrix.
@@ -755,9 +827,24 @@ class Transcription:
             m = np.arange(pairs.shape[0])
             incidence = ca.DM.triplet(m.tolist() * 2, pairs[:, 1].tolist() + pairs[:, 0].tolist(),
                                       ca.DM([1.0] * m.size + [-1.0] * m.size), pairs.shape[0], N)
-            GU = GU + ca.vertcat(2.0 * sym.jerk_wt * ca.mtimes(scaled, incidence),
-                                 ca.MX(self.nu - n, N))
-        grad = ca.vertcat(ca.vec(ca.vertcat(GX[:, :N], GU)), GX[:, N])
+            jerk_in = [(ca.SX.sym("g_jerk", n), 2.0 * sym.jerk_wt * ca.mtimes(scaled, incidence))]
+
+        def stage_gradient() -> ca.SX:
+            """(X_k, U_k)'s part of the gradient, its accelerations' with the jerk term's."""
+            g_u = ca.gradient(st.ctrl_cost, st.us)
+            if jerk_in:
+                g_u = ca.vertcat(g_u[:n] + jerk_in[0][0], g_u[n:])
+            return ca.vertcat(ca.gradient(st.node_cost, st.xs), g_u)
+
+        # Stage k's part in its place in the decision vector (the nodes' inputs: N of N + 1
+        # columns), then the last node's.
+        stages = self._mapped_call(
+            "cost_grad", [(st.xs, sym.Xs), (st.us, sym.Us), (st.hs, sym.h), *node_in[1:],
+                          *jerk_in], node_shared, stage_gradient, N,
+            signature=b"jerk" if jerk_in else b"", column=True)
+        last = self._mapped_call("node_cost_grad", [(x, _From(a, N)) for x, a in node_in],
+                                 node_shared, lambda: ca.gradient(st.node_cost, st.xs), 1)
+        grad = ca.vertcat(*stages, *last)
         return ca.Function("nlp_grad_f", [sym.w, sym.p], [cost, grad], ["x", "p"],
                            ["f", "grad_f_x"])
 
@@ -790,8 +877,8 @@ class Transcription:
         self._g_node0, self._n_node = rows, n_node
         if n_node:
             refs = [(st.p_ref, sym.P_ref)] + ([(st.R9, sym.R_refs)] if self.has_ori else [])
-            g.append(self._mapped_call("node_g", [(st.xs, Xs), *refs], [(st.obs, sym.obs)],
-                                       lambda: ca.vertcat(*st.track), N + 1, column=True))
+            g += self._mapped_call("node_g", [(st.xs, Xs), *refs], [(st.obs, sym.obs)],
+                                   lambda: ca.vertcat(*st.track), N + 1, column=True)
             base = rows + np.arange(N + 1)[:, None] * n_node
             n_tr = (4 if self.has_ori else 3) if self.exact else 0
             if self.exact:
@@ -804,9 +891,10 @@ class Transcription:
         # Defects divided by the step length (rates, not increments): with fine time grids the
         # raw increments couple accelerations to positions by h^2 / 2 only, and Ipopt's
         # steps degenerate (650 samples over 14 s took 500+ iterations before this).
-        g.append(self._mapped_call(
-            "defect", [(st.xs, Xs[:, :N]), (st.us, Us), (st.hs, sym.h), (x_next_s, Xs[:, 1:])],
-            [], lambda: (x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs, N, column=True))
+        # The states' inputs: N of their N + 1 columns, X_{k+1} from the second on.
+        g += self._mapped_call(
+            "defect", [(st.xs, Xs), (st.us, Us), (st.hs, sym.h), (x_next_s, _From(Xs, 1))],
+            [], lambda: (x_next_s - st.step(st.xs, st.us, st.hs)) / st.hs, N, column=True)
         self.g_dyn = rows + np.arange(N)[:, None] * nx + np.arange(nx)[None, :]
         rows += nx * N
         n_mid = int(st.mid_rows.numel())
@@ -817,9 +905,9 @@ class Transcription:
         if n_mid:
             refs = ([(st.p_mid, sym.P_mid)]
                     + ([(st.R9_mid, sym.R_mid)] if self.has_ori else [])) if self.between else []
-            g.append(self._mapped_call(
-                "mid_g", [(st.xs, Xs[:, :N]), (st.us, Us), (st.hs, sym.h), *refs],
-                [(st.obs, sym.obs)], lambda: st.mid_rows, N, column=True))
+            g += self._mapped_call(
+                "mid_g", [(st.xs, Xs), (st.us, Us), (st.hs, sym.h), *refs],
+                [(st.obs, sym.obs)], lambda: st.mid_rows, N, column=True)
             self.g_mid = rows + np.arange(N)[:, None] * n_mid + np.arange(n_mid)[None, :]
             if self.between:
                 self.g_mid_pos = self.g_mid[:, :3]
@@ -861,34 +949,36 @@ class Transcription:
         return self._hessian(st, sym), self._jacobian(st, sym, g_all)
 
     def _block_inputs(self, s: _StageSymbols, sym: _NLPSymbols, h_prev: ca.SX,
-                      h_next: ca.SX | None = None) -> list[tuple[ca.SX, ca.MX]]:
+                      h_next: ca.SX | None = None) -> list[tuple[ca.SX, Columns]]:
         """A block's SX inputs with their MX arguments (N+1 columns, block k's in column k):
         state, control, step, ``h_prev`` the step before the block's interval (block 0: the
         last one, the cyclic wrap's), ``h_next`` the one after (block N-1: the first one), the
         node's reference and the interval's midpoint references.
 
         Block N has no control, interval or midpoint: zeros, or the last step (its values
-        read none of them, and nothing divides by zero). References no row reads (rotations
+        read none of them, and nothing divides by zero), beside the others' columns (not
+        concatenated with them: 7 ms each at 20000 samples). References no row reads (rotations
         of a free orientation, midpoints without between-sample rows) are left out: a
         constant placeholder passed to a mapped function cost its call 60-75 ms at 12000
         samples.
         """
         N, h = self.N, sym.h
         last = h[:, N - 1]
-        pairs = [(s.xs, sym.Xs), (s.us, ca.horzcat(sym.Us, ca.MX.zeros(self.nu, 1))),
-                 (s.hs, ca.horzcat(h, last)), (h_prev, ca.horzcat(last, h))]
+        pairs: list[tuple[ca.SX, Columns]] = [
+            (s.xs, sym.Xs), (s.us, (sym.Us, ca.MX.zeros(self.nu, 1))),
+            (s.hs, ca.horzcat(h, last)), (h_prev, ca.horzcat(last, h))]
         if h_next is not None:
             pairs.append((h_next, ca.horzcat(h[:, 1:], h[:, 0], last)))
         pairs.append((s.p_ref, sym.P_ref))
         if self.has_ori:
             pairs.append((s.R9, sym.R_refs))
         if self.between:
-            pairs.append((s.p_mid, ca.horzcat(sym.P_mid, ca.MX.zeros(3, 1))))
+            pairs.append((s.p_mid, (sym.P_mid, ca.MX.zeros(3, 1))))
             if self.has_ori:
-                pairs.append((s.R9_mid, ca.horzcat(sym.R_mid, ca.MX.zeros(9, 1))))
+                pairs.append((s.R9_mid, (sym.R_mid, ca.MX.zeros(9, 1))))
         return pairs
 
-    def _assemble(self, name: str, n_rows: int, e: _BlockEntries, args: list[ca.MX],
+    def _assemble(self, name: str, n_rows: int, e: _BlockEntries, args: list[Columns],
                   shared: list[ca.MX]) -> ca.MX:
         """The n_rows x n_w matrix of ``e``, its nonzeros computed in CasADi's column-major
         order; ``args`` (N+1 columns, block k's in column k) and ``shared`` feed ``e.inputs``
@@ -902,7 +992,7 @@ class Transcription:
         took 0.8 s of a 1.7 s build).
         """
         N, stride = self.N, self.nx + self.nu
-        key = e.cols.astype(np.int64) * n_rows + e.rows
+        key = e.cols.astype(np.int64, copy=False) * n_rows + e.rows
         order = np.argsort(key, kind="stable")
         key, loc = key[order], e.loc[order]
         starts = np.searchsorted(key, np.arange(N + 2) * stride * n_rows)  # of each block
@@ -910,15 +1000,20 @@ class Transcription:
         assert counts.all(), "every block has entries (its defect's or its node's)"
         new = key[1:] != key[:-1]
         rel: np.ndarray | None = None  # each entry's nonzero in its block, if not its place
-        nz_key = key
-        if not new.all():  # positions met twice (one interval, cyclic): summed
+        if new.all():
+            row, per_col = e.rows[order], np.bincount(e.cols, minlength=self.n_w)
+        else:  # positions met twice (one interval, cyclic): summed
             first_of = np.concatenate([[True], new])
             out = np.cumsum(first_of) - 1
-            nz_key = key[first_of]
+            col, row = np.divmod(key[first_of], n_rows)
+            per_col = np.bincount(col, minlength=self.n_w)
             rel = out - np.repeat(out[starts[:-1]], counts)
-        col, row = np.divmod(nz_key, n_rows)
-        sp = ca.Sparsity(n_rows, self.n_w, np.searchsorted(col, np.arange(self.n_w + 1)).tolist(),
-                         row.tolist())
+        # The pattern in CasADi's compressed form (sizes, column offsets, rows), read through
+        # a memoryview of one int64 array: from two lists it took 0.1 s more at 20000 samples
+        # with collision rows (their Python ints alone 120 MB of fresh memory), from numpy
+        # arrays 20x as long.
+        sp = ca.Sparsity.compressed(memoryview(np.concatenate(
+            [[n_rows, self.n_w, 0], np.cumsum(per_col), row], dtype=np.int64)))
         # Runs of blocks: of one size, each matching the one before place by place (same
         # value, same nonzero); sizes compared first, then the entries, a row per block.
         first: list[int] = []
@@ -931,20 +1026,24 @@ class Transcription:
                 nz = rel[span].reshape(g1 - g0, counts[g0])
                 differ |= (nz[1:] != nz[:-1]).any(axis=1)
             first += [g0, *(g0 + 1 + np.flatnonzero(differ)).tolist()]
-        parts: list[ca.MX] = []
+        keep = [i for i, x in enumerate(e.inputs) if x.numel()]  # see _mapped_call
+        keep_shared = [i for i, x in enumerate(e.shared) if x.numel()]
+        runs: list[tuple[ca.Function, tuple[object, ...], int]] = []
         for i, (b0, b1) in enumerate(zip(first, [*first[1:], N + 1], strict=True)):
             e0, e1 = starts[b0], starts[b0 + 1]
             block_loc = loc[e0:e1]
             block_nz = np.arange(e1 - e0) if rel is None else rel[e0:e1]
-            cols = slice(b0, b1) if b1 - b0 > 1 else b0
             # Single blocks compiled too: left to CasADi's SX machine, the first and last ones
             # took a cold ellipse's Jacobian / Hessian evaluations from 36 / 20 to 45 / 28 ms.
-            v = self._mapped_call(
-                f"{name}_{i}", [(x, a[:, cols]) for x, a in zip(e.inputs, args, strict=True)],
-                list(zip(e.shared, shared, strict=True)),
-                partial(_block_values, e.vals, block_loc, block_nz), b1 - b0,
-                signature=block_loc.tobytes() + block_nz.tobytes(), column=True)
-            parts.append(v)
+            f, key = self._stage_function(
+                f"{name}_{i}", [e.inputs[k] for k in keep], [e.shared[k] for k in keep_shared],
+                partial(_block_values, e.vals, block_loc, block_nz), True,
+                block_loc.tobytes() + block_nz.tobytes())
+            runs.append((f, key, b1 - b0))
+        # One concatenation of every run's pieces (per run, then of the runs: 0.1 s more at
+        # 20000 samples with collision rows).
+        parts = self._mapped_runs(runs, [args[k] for k in keep], [shared[k] for k in keep_shared],
+                                  column=True)
         return ca.sparsity_cast(ca.vertcat(*parts), sp)
 
     def _lambda_blocks(self, lam_g: ca.MX, n_node: int, n_mid: int
@@ -980,8 +1079,8 @@ class Transcription:
         Lt, Ld, Lm = self._lambda_blocks(lam_g, n_node, n_mid)
         inputs = [*self._block_inputs(s, sym, hs_.h_prev, hs_.h_next), (s.qref, sym.Q_ref),
                   (s.node_wt, sym.node_wt), (hs_.lam_tr, Lt),
-                  (hs_.lam_dyn, ca.horzcat(Ld, ca.MX.zeros(nx, 1))),
-                  (hs_.lam_mid, ca.horzcat(Lm, ca.MX.zeros(n_mid, 1)))]
+                  (hs_.lam_dyn, (Ld, ca.MX.zeros(nx, 1))),
+                  (hs_.lam_mid, (Lm, ca.MX.zeros(n_mid, 1)))]
         entries = e.build(hs_.vals, [x for x, _ in inputs],
                           [s.wts, s.ori_scale, s.obs, hs_.sigma, hs_.jerk_wt])
         H = self._assemble("hess", self.n_w, entries, [a for _, a in inputs],
