@@ -18,9 +18,9 @@ over the stages, whose outputs are the matrices' nonzeros in CasADi's own order,
 fast as an expanded SX graph (CasADi's own derivatives of the whole NLP took 0.6 s to build at
 N = 100, and above 600 intervals, where the graph had to stay MX, evaluated 3-10x slower). What
 does not depend on N (the stage symbols, their derivatives, the stage functions) is built once
-per structure in a process (``_StageCache``): a new sample count lays out indices and maps
-(bench/builds.py: 12000 samples with collision rows 0.9 s on a loaded machine, 100 samples
-0.013 s).
+per structure in a process (``_StageCache``), with the stage functions mapped over pieces of
+every size a path is cut in (``_pieces``): a new sample count lays out indices and calls them
+(bench/builds.py, collision rows on: 12000 samples 0.35 s, 20000 0.65 s, 100 samples 0.012 s).
 
 Everything that varies between requests of one structure is a parameter (step lengths,
 reference poses, weights) or a bound (limits, tolerances, a fixed start, the winding number of a
@@ -347,7 +347,9 @@ class _StageCache:
     collision rows)."""
 
     # Structures kept (least recently used dropped), as many as a Planner keeps NLPs; one
-    # takes 5-7 MiB (measured with collision rows, an obstacle and between-sample rows).
+    # takes 5-7 MiB (measured with collision rows, an obstacle and between-sample rows), one
+    # of long paths about 3 MiB more for its mapped pieces (the long job's circle, both modes
+    # after 1200-20000 samples: 7.8 -> 13.8 MiB retained for the two).
     SIZE = 16
     _entries: OrderedDict[tuple[object, ...], _StageCache] = OrderedDict()
 

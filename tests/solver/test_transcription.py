@@ -150,9 +150,9 @@ def test_a_sample_count_built_from_the_stage_cache_has_the_cold_builds_derivativ
 
 def test_stage_functions_mapped_in_chunks_give_the_unchunked_values_to_the_last_bit(
         monkeypatch) -> None:
-    # Long paths map their stage functions in chunks of MAP_CHUNK stages and a remainder
-    # (one stage, or several); made small here, a short path has both kinds, and a second
-    # sample count reuses the chunks' mapped functions.
+    # Long paths map their stage functions in chunks of MAP_CHUNK stages and the rest's binary
+    # digits (one stage, or several); made small here, a short path has both kinds, and a
+    # second sample count reuses the pieces' mapped functions.
     def problem(n: int) -> PlanningProblem:
         return _problem(n, True, "full", "exact", seed=5, between_samples=True,
                         weights=Weights(jerk=0.7), environment=Environment(obstacles=(
@@ -184,6 +184,50 @@ def test_stage_functions_mapped_in_chunks_give_the_unchunked_values_to_the_last_
     cold = values(Transcription(StructureKey.of(later), later.robot), later)
     for a, b in zip(cached, cold, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_new_sample_count_of_a_known_structure_maps_no_new_function(monkeypatch) -> None:
+    # Every piece a path is mapped in has a size of its own sample count's making only once a
+    # structure (chunks, the rest's binary digits): CasADi builds a mapped function's
+    # patterns nonzero by nonzero, which a new sample count must not pay again.
+    def problem(n: int) -> PlanningProblem:
+        return _problem(n, True, "full", "exact", seed=5, between_samples=True,
+                        weights=Weights(jerk=0.7), environment=Environment(obstacles=(
+                            Obstacle(ObstacleShape.CYLINDER, (1.2, -0.4, 0.0), radius_m=0.3,
+                                     height_m=1.0),)))
+
+    monkeypatch.setattr(transcription, "MAP_CHUNK", 4)
+    StageCache.clear()
+    for n in (11, 12, 13, 14):  # every remainder of 4, for stage counts N - 2 ... N + 1
+        p = problem(n)
+        Transcription(StructureKey.of(p), p.robot)
+    maps: list[int] = []
+    plain_map = ca.Function.map
+
+    def counted(f: ca.Function, *args: object) -> ca.Function:
+        maps.append(1)
+        return plain_map(f, *args)
+
+    monkeypatch.setattr(ca.Function, "map", counted)
+    p = problem(23)
+    Transcription(StructureKey.of(p), p.robot)
+    assert not maps
+
+
+def test_without_the_jerk_term_the_gradient_equals_casadis_own() -> None:
+    # The gradient's stage function adds the jerk term's part to the accelerations only with
+    # the term (the derivatives test above has it on).
+    for cyclic in (True, False):
+        p = _problem(12, cyclic, "tool_axis", "weighted", seed=2, weights=Weights(jerk=0.0))
+        block = Transcription(StructureKey.of(p), p.robot, block_derivatives=True)
+        auto = Transcription(StructureKey.of(p), p.robot, block_derivatives=False)
+        rng = np.random.default_rng(5)
+        x = rng.standard_normal(block.n_w)
+        par = block.parameters(p, rng.standard_normal((13, 6)))
+        (f_b, g_b), (f_a, g_a) = (t.solver.get_function("nlp_grad_f")(x, par)
+                                  for t in (block, auto))
+        assert abs(float(f_b - f_a)) <= 1e-12 * (1.0 + abs(float(f_a)))
+        assert float(ca.norm_inf(g_b - g_a)) <= 1e-12 * (1.0 + float(ca.norm_inf(g_a)))
 
 
 class _ScalingCompiler:
