@@ -17,7 +17,9 @@ dropped (and collected) before the next, so neither reuses the other's sparsity 
 each repeat plans a sample count of its own (N, N-1, ...). The working tree's is timed twice:
 ``new`` with its stage cache emptied (the first sample count of these modes in a process) and
 ``new_cached`` right after a 100-sample build of the same modes (a new sample count of a known
-structure: the long job's fine level after its coarse one, a service worker's next request).
+structure: the long job's fine level after its coarse one, a service worker's next request),
+and so is the reference's (``ref_cached``) when it has a stage cache: ``ratio_cached`` compares
+those two.
 ``--memory N`` also builds N samples once per variant in a fresh interpreter each and reports its
 peak RSS (``VmHWM``) before and after the build.
 """
@@ -137,6 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     # these modes in the process); "new_cached": after another sample count of the same modes
     # (a coarse level, an earlier request), as a new sample count of a known structure is.
     runs = [(name, module, True) for name, module in variants.items()]
+    if "ref" in variants and hasattr(variants["ref"], "_StageCache"):
+        runs.append(("ref_cached", variants["ref"], False))
     runs.append(("new_cached", current, False))
     for coll in args.collision:
         for n in args.samples:
@@ -158,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
                 row[f"{name}_median_s"] = statistics.median(times[name])
             if "ref" in variants:
                 row["ratio"] = row["new_median_s"] / row["ref_median_s"]
-                row["ratio_cached"] = row["new_cached_median_s"] / row["ref_median_s"]
+                row["ratio_cached"] = row["new_cached_median_s"] / row.get(
+                    "ref_cached_median_s", row["ref_median_s"])
                 row["same_nnz"] = nnz["ref"] == nnz["new"]
             out["cases"].append(row)
             print(f"{n:>6} collision={coll:<3} " + "  ".join(
