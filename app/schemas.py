@@ -484,8 +484,8 @@ class EndEffector(BaseModel):
 class AttemptInfo(BaseModel):
     """One solve of the planner: which strategy, how it ended, what it cost."""
 
-    strategy: str = Field(description="warm, coarse_to_fine, follow, line, park, "
-                          "follow_tool_yaw, last_resort_coarse, last_resort_open, "
+    strategy: str = Field(description="warm, coarse_to_fine, coarse_repair, follow, line, "
+                          "park, follow_tool_yaw, last_resort_coarse, last_resort_open, "
                           "last_resort_no_singularity, between_samples or "
                           "singularity_margins")
     status: str

@@ -114,6 +114,8 @@ class Strategy(str, Enum):
 
     WARM = "warm"  # from a previous plan's primal and dual values
     COARSE_TO_FINE = "coarse_to_fine"  # refined from a plan of every few samples
+    # the stretches where that plan, resampled, breaks a row of the full grid planned again
+    COARSE_REPAIR = "coarse_repair"
     FOLLOW = "follow"  # cold, base heading along the path tangent
     LINE = "line"  # cold, constant heading along the path's principal direction
     PARK = "park"  # cold, base standing still

@@ -82,7 +82,7 @@ from solver.transcription import (
     Transcription,
     elbow_enters_margin,
 )
-from solver.tuning import TUNING, Tuning
+from solver.tuning import TUNING, Repair, Tuning
 
 _FAILURE_WHY = {
     Status.INFEASIBLE: "no plan satisfies the limits and tolerances",
@@ -103,6 +103,8 @@ class _Start:
     lam_x0: np.ndarray | None = None
     lam_g0: np.ndarray | None = None
     ik_error_m: np.ndarray | None = None
+    # Indices of decision variables held at their x0 values (a stretch's edges, _repair).
+    held: np.ndarray | None = None
 
 
 class _Built:
@@ -442,7 +444,8 @@ class Planner:
         tr = built.tr
         start = _Start(tr.pack(guess.X, guess.U), guess.winding, guess.X[:, : tr.n],
                        rc.solve_time_s + time.perf_counter() - t0, ik_error_m=guess.ik_error_m)
-        result = self._solve(run, built, start, strategy)
+        result = (self._repair(run, built, start) if rc.success else None) or self._solve(
+            run, built, start, strategy)
         if not (result.success or result.status is Status.TIME_LIMIT):
             if strategy is Strategy.COARSE_TO_FINE:
                 run.notes.append(f"after a coarse-to-fine attempt that failed in "
@@ -452,6 +455,71 @@ class Planner:
         run.notes.append(f"refined from {unfinished or 'a '}plan of {idx.size} samples, "
                          f"{rc.iterations} iterations")
         return result
+
+    def _repair(self, run: _Run, built: _Built, start: _Start) -> PlanResult | None:
+        """The resampled coarse plan ``start`` kept where it meets every row of the full grid
+        (``built``'s NLP), the stretches round the samples whose rows it breaks planned again
+        on their own, each from its start with its first and last states and commands held
+        (so the rows that tie it to the kept plan hold); None when those stretches would be
+        too many (``tuning.repair``), a row it breaks ties distant samples (a cyclic path's
+        wrap), a stretch fails, or the spliced plan fails a row or a check: then the full
+        grid is planned as before. Its optimality holds on the stretches; elsewhere it is
+        the coarse plan's (a long path's fine level only fixes the tracking between coarse
+        samples: the 12000-sample job's breaks 97 of 252k rows, all near one reversal)."""
+        problem, tr = run.problem, built.tr
+        lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding, None)
+        x0, par = np.clip(start.x0, lbx, ubx), tr.parameters(problem, start.q_posture)
+        first, last = _row_samples(tr)
+        broken = _broken_rows(tr, x0, par, lbg, ubg)
+        if np.any(first[broken] < 0):
+            return None
+        stretches = _stretches(first[broken], last[broken], problem.n_intervals,
+                               self.tuning.repair)
+        if stretches is None:
+            return None
+        X, U = tr.unpack(x0)
+        iterations = 0
+        for a, b in stretches:
+            sub = self._stretch(run, problem, a, b, X, U, start)
+            if sub is None:
+                return None
+            X[a:b + 1], U[a:b] = sub[0], sub[1]
+            iterations += sub[2]
+        w = tr.pack(X, U)
+        if np.any(_broken_rows(tr, w, par, lbg, ubg)):
+            return None
+        result, run.dense_done = _result(problem, tr, w, Status.SOLVED, "Solve_Succeeded",
+                                         iterations, start, run.dense)
+        if not result.success:
+            return None
+        run.notes.append(_repair_note(problem, stretches))
+        run.started[id(result)] = (built, start)
+        return dataclasses.replace(
+            result, objective=float(tr.solver.get_function("nlp_f")(w, par)),
+            # No multipliers of the full grid: a warm start from this plan begins at zero.
+            warm_start=WarmStart(tr.key, w, np.zeros(tr.n_w), np.zeros(tr.n_g),
+                                 start.q_posture))
+
+    def _stretch(self, run: _Run, problem: PlanningProblem, a: int, b: int, X: np.ndarray,
+                 U: np.ndarray, start: _Start) -> tuple[np.ndarray, np.ndarray, int] | None:
+        """Samples a..b of ``problem`` planned again from the states ``X`` (N+1, nx) and
+        controls ``U`` (N, nu), its first and last states and commands held; its states,
+        controls and iterations, or None if it does not solve."""
+        sub = _stretch_problem(problem, a, b)
+        srun = _Run(sub, run.budget, dense=False)
+        built = self._get(StructureKey.of(sub), srun, "refine")
+        tr = built.tr
+        Xh, Uh = np.zeros((b - a + 1, tr.nx)), np.zeros((b - a, tr.nu))
+        Xh[[0, -1]] = Uh[[0, -1]] = 1.0
+        held = np.flatnonzero(tr.pack(Xh, Uh))
+        result = self._solve(srun, built, _Start(tr.pack(X[a:b + 1], U[a:b]), 0,
+                                                 start.q_posture[a:b + 1], 0.0, held=held),
+                             Strategy.COARSE_REPAIR)
+        run.attempts.extend(srun.attempts)
+        if not result.success or result.warm_start is None:
+            return None
+        Xs, Us = tr.unpack(result.warm_start.x)
+        return Xs, Us, result.iterations
 
     def _close_open_plan(self, run: _Run, key: StructureKey) -> PlanResult | None:
         """Last resort for a cyclic plan: plan the path open, then close that plan's loop.
@@ -520,6 +588,8 @@ class Planner:
             if problem.start is not None and problem.start.q_rad is not None:
                 q_side[0] = problem.start.q_rad  # sample 0 is held there (a warm plan's may not)
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding, q_side)
+        if start.held is not None:
+            lbx[start.held] = ubx[start.held] = start.x0[start.held]
         zeros_x, zeros_g = np.zeros(tr.n_w), np.zeros(tr.n_g)
         result_s = self.tuning.result_s_per_sample * (problem.n_intervals + 1)
         left_s = run.budget.left_s() if time_s is None else min(run.budget.left_s(), time_s)
@@ -633,6 +703,85 @@ def _held_between(problem: PlanningProblem) -> PlanningProblem:
         return problem
     return dataclasses.replace(problem, tracking=dataclasses.replace(
         tol, between_samples=BetweenSamples.ON))
+
+
+# A row broken by more than this is planned again (_repair): Ipopt's acceptable constraint
+# violation, 10x what a converged solve meets; the kept plan's rounding reaches ~2e-9 (the
+# 12000-sample job's cyclic wrap: its base x after 12000 integrated arcs).
+_REPAIR_VIOLATION = 1e-8
+
+
+def _broken_rows(tr: Transcription, w: np.ndarray, par: np.ndarray, lbg: np.ndarray,
+                 ubg: np.ndarray) -> np.ndarray:
+    """Which rows of ``tr``'s NLP the point ``w`` breaks by more than _REPAIR_VIOLATION."""
+    g = np.asarray(tr.solver.get_function("nlp_g")(w, par)).ravel()
+    return np.maximum(lbg - g, g - ubg) > _REPAIR_VIOLATION
+
+
+def _row_samples(tr: Transcription) -> tuple[np.ndarray, np.ndarray]:
+    """The first and last sample each row of ``tr``'s NLP ties (n_g,) each; -1 for a row
+    that ties distant samples (a cyclic path's wrap) or is not mapped here."""
+    first, last = np.full(tr.n_g, -1), np.full(tr.n_g, -1)
+    k_node, k_int = np.arange(tr.N + 1), np.arange(tr.N)
+    for rows, k, span in ((tr.g_pos, k_node, 0), (tr.g_ori[:, None], k_node, 0),
+                          (tr.g_clr, k_node, 0), (tr.g_dyn, k_int, 1), (tr.g_mid, k_int, 1),
+                          (tr.g_acc, k_int[:-1], 2)):  # acc: the commands of k and k+1
+        rows = np.asarray(rows)
+        if rows.size == 0:
+            continue
+        rows = rows.reshape(len(k), -1)
+        ks = np.broadcast_to(k[:, None], rows.shape)
+        valid = rows >= 0
+        first[rows[valid]] = ks[valid]
+        last[rows[valid]] = ks[valid] + span
+    return first, last
+
+
+def _stretches(first: np.ndarray, last: np.ndarray, n_intervals: int, repair: Repair
+               ) -> list[tuple[int, int]] | None:
+    """Sample ranges (a, b), inclusive, covering the broken rows' samples ``first``..``last``
+    with ``repair.pad_samples`` either side, each rounded up to a multiple of
+    ``repair.round_to`` samples and merged where they overlap; None when they would cover
+    more than ``repair.max_share`` of the samples."""
+    n = n_intervals + 1
+    cover = np.zeros(n + 1, dtype=int)
+    np.add.at(cover, np.maximum(first - repair.pad_samples, 0), 1)
+    np.add.at(cover, np.minimum(last + repair.pad_samples + 1, n), -1)
+    bad = np.cumsum(cover[:-1]) > 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.view(np.int8), [0]])))
+    out: list[tuple[int, int]] = []
+    for a, end in zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True):
+        size = min(-(-(end - a) // repair.round_to) * repair.round_to, n)
+        a = max(min(a, n - size), 0)
+        if out and a <= out[-1][1] + 1:  # touches the one before: one stretch
+            out[-1] = (out[-1][0], max(out[-1][1], a + size - 1))
+        else:
+            out.append((a, a + size - 1))
+    if sum(b - a + 1 for a, b in out) > repair.max_share * n:
+        return None
+    return out
+
+
+def _stretch_problem(problem: PlanningProblem, a: int, b: int) -> PlanningProblem:
+    """Samples a..b of ``problem`` as a path of their own: open, free at both ends (the
+    caller holds its edges), with no fixed start."""
+    orientations = (None if problem.orientations_xyzw is None
+                    else problem.orientations_xyzw[a:b + 1])
+    tracked = None if problem.tracked is None else problem.tracked_mask[a:b + 1]
+    return dataclasses.replace(problem, t_s=problem.t_s[a:b + 1],
+                               positions_world_m=problem.positions_world_m[a:b + 1],
+                               orientations_xyzw=orientations, tracked=tracked, cyclic=False,
+                               boundary=Boundary.FREE, start=None)
+
+
+def _repair_note(problem: PlanningProblem, stretches: list[tuple[int, int]]) -> str:
+    """What the message says of a repaired refinement: where the full grid was planned."""
+    t = problem.t_s
+    spans = ", ".join(f"{t[a]:.2f} .. {t[b]:.2f}" for a, b in stretches[:3])
+    more = f" and {len(stretches) - 3} more stretches" if len(stretches) > 3 else ""
+    n = sum(b - a + 1 for a, b in stretches)
+    return (f"refined only at t = {spans} s{more} ({n} of {t.size} samples; elsewhere the "
+            f"coarse plan resampled meets every row of the full grid)")
 
 
 def _coarse_problem(problem: PlanningProblem, idx: np.ndarray,

@@ -20,6 +20,19 @@ class CoarseGrid:
 
 
 @dataclass(frozen=True)
+class Repair:
+    """Refining a coarse plan by planning again only where it falls short: the samples whose
+    rows the resampled plan breaks on the full grid, ``pad_samples`` either side, each stretch
+    rounded up to a multiple of ``round_to`` samples (so that stretches of similar length
+    share one built NLP); the full refinement instead once the stretches would cover more than
+    ``max_share`` of the samples."""
+
+    pad_samples: int
+    round_to: int
+    max_share: float
+
+
+@dataclass(frozen=True)
 class Tuning:
     """How the planner spends a request's budget across its strategies."""
 
@@ -64,6 +77,10 @@ class Tuning:
     # median 0.84x their time; base paths and errors between samples within -17..+23 % and
     # -10..+7 %), the 12000-sample job 18.7 -> 17.2 s with a 12 % lower cost.
     refine: CoarseGrid = CoarseGrid(min_intervals=300, max_step_s=0.85, factors=(4, 3, 2))
+    # Where the resampled coarse plan breaks few rows of the full grid (the 12000-sample job:
+    # 97 tracking rows of 252k, 1.3e-5 at worst, all near one base reversal), only those
+    # stretches are planned again, the rest kept (solver.solve._repair).
+    repair: Repair = Repair(pad_samples=20, round_to=32, max_share=0.25)
     # The last resort for shorter paths whose guesses all fail (robustness case 088): every
     # other sample first. It lands in another local optimum than the direct plan (a weaker
     # posture pull towards the coarse plan); smoothness and base path are within 20 %.

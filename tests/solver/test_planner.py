@@ -30,11 +30,19 @@ from solver.budget import StopCallback
 from solver.coarse import coarse_indices, from_coarse_plan
 from solver.guess import guess_strategies, initial_guess
 from solver.metrics import ee_poses_world
-from solver.problem import SINGULARITY_MARGIN, Collision, rotation_angle_deg
+from solver.problem import (
+    SINGULARITY_MARGIN,
+    Collision,
+    Environment,
+    Obstacle,
+    ObstacleShape,
+    rotation_angle_deg,
+)
 from solver.result import Strategy
-from solver.solve import MARGINS_ADOPTED, MARGINS_FAILED, Planner
+from solver.solve import MARGINS_ADOPTED, MARGINS_FAILED, Planner, _row_samples, _stretches
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line, triangle
-from solver.tuning import TUNING
+from solver.transcription import StructureKey, Transcription
+from solver.tuning import TUNING, Repair
 
 
 @pytest.fixture(scope="module", params=sorted(SEED_TRAJECTORIES))
@@ -297,6 +305,57 @@ def test_a_long_trajectory_planned_coarse_to_fine_holds_every_constraint() -> No
     assert r.metrics is not None and r.metrics.cyclic_residual <= 1e-6
 
 
+def test_broken_rows_are_covered_by_padded_rounded_stretches_merged_where_they_touch() -> None:
+    repair = Repair(pad_samples=20, round_to=32, max_share=0.25)
+    # rows of samples 100..101 and 105..106: padded to 80..126, rounded up to 64 samples
+    assert _stretches(np.array([100, 105]), np.array([101, 106]), 11999, repair) == [(80, 143)]
+    # near the start: clamped at sample 0; two padded ranges 32 samples apart stay apart
+    assert _stretches(np.array([5, 60]), np.array([6, 61]), 11999, repair) == [(0, 31),
+                                                                               (40, 103)]
+    # at the end: shifted left to keep its rounded size
+    assert _stretches(np.array([11995]), np.array([11999]), 11999, repair) == [(11968, 11999)]
+    # padded 80..120 and 140..180, rounded to 80..143 and 140..203: they overlap, one stretch
+    assert _stretches(np.array([100, 160]), np.array([100, 160]), 11999, repair) == [(80, 203)]
+    # rows all along the path: more than a quarter of it, planned in full instead
+    every = np.arange(0, 12000, 100)
+    assert _stretches(every, every + 1, 11999, repair) is None
+
+
+def test_every_row_but_a_cyclic_wrap_is_tied_to_the_samples_it_spans() -> None:
+    t, p, o = ellipse(n_samples=12)
+    problem = PlanningProblem(t, p, o, cyclic=True, environment=Environment(obstacles=(
+        Obstacle(ObstacleShape.SPHERE, (0.0, -1.0, 1.0), radius_m=0.2),)))
+    tr = Transcription(StructureKey.of(problem), problem.robot)
+    first, last = _row_samples(tr)
+    wrap = np.concatenate([tr.g_cyc, tr.g_acc_wrap])
+    assert np.all(first[wrap] == -1)
+    rest = np.setdiff1d(np.arange(tr.n_g), wrap)
+    assert np.all(first[rest] >= 0) and np.all(last[rest] <= tr.N)
+    assert np.all(first[tr.g_dyn[4]] == 4) and np.all(last[tr.g_dyn[4]] == 5)
+    assert np.all(first[tr.g_clr[7]] == 7) and np.all(last[tr.g_clr[7]] == 7)
+    assert np.all(first[tr.g_acc[2]] == 2) and np.all(last[tr.g_acc[2]] == 4)
+
+
+def test_a_slow_long_path_is_refined_only_where_its_coarse_plan_falls_short() -> None:
+    # A ten-minute circle at 4 Hz, tool down: its plan of every third sample, resampled,
+    # breaks the full grid's tracking rows only round the base's two reversals. Those
+    # stretches are planned again and the rest kept: every constraint holds, and the cost
+    # is within 2 % of the full refinement's (0.3633 against 0.3603, 2.7 s against 4.6 s).
+    t, p, o = horizontal_circle(center_m=(0.0, 0.0, 0.8), radius_m=1.5, duration_s=600.0,
+                                n_samples=2400)
+    problem = PlanningProblem(t, p, o, cyclic=True, collision=Collision(enabled=False))
+    r = Planner().plan(problem)
+    assert r.success, r.message
+    assert plan_violations(problem, r) == []
+    stretches = [a for a in r.attempts if a.strategy is Strategy.COARSE_REPAIR]
+    assert stretches and sum(a.n_samples for a in stretches) < 0.25 * t.size
+    assert "refined only at t = " in r.message
+    full = Planner(tuning=dataclasses.replace(TUNING, repair=dataclasses.replace(
+        TUNING.repair, max_share=0.0))).plan(problem)
+    assert full.success and Strategy.COARSE_REPAIR not in {a.strategy for a in full.attempts}
+    assert r.objective <= 1.02 * full.objective
+
+
 def _saved_case(name: str) -> PlanningProblem:
     """A robustness case saved under bench/cases, as the benchmark planned it when it was
     saved: 60 s budget, the thesis' +-pi joint ranges, no collision rows, no bound on the
@@ -311,13 +370,26 @@ def _saved_case(name: str) -> PlanningProblem:
                         limits=thesis, weights=Weights(singularity=0.0))
 
 
-def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_last() -> None:
+def test_a_short_path_whose_cold_guesses_all_fail_is_planned_coarse_to_fine_at_last(
+        monkeypatch) -> None:
     # robustness case 088: a full-orientation floor polygon whose tool yaw turns at the
-    # corners; every cold guess ends infeasible, a plan from every other sample solves
+    # corners; its cold guesses ended infeasible, a plan from every other sample solved. How
+    # its guesses end is at the mercy of rounding (since the guess's IK runs in machine code,
+    # the follow guess solves it in 327 iterations): here they are made to fail (3
+    # iterations each at the full 154 samples, the coarse level's own as they come).
     problem = _saved_case("088-floor_polygon")
     assert coarse_indices(problem, TUNING.refine) is None  # too short for the usual coarse-to-fine
     idx = coarse_indices(problem, TUNING.last_resort)
     assert idx is not None and idx.size == 78
+    solve_once = Planner._solve
+    cold = {Strategy.FOLLOW, Strategy.LINE, Strategy.PARK, Strategy.FOLLOW_TOOL_YAW}
+
+    def failing(self, run, built, start, strategy, max_iterations=None, time_s=None, **kw):
+        if strategy in cold and run.problem.n_intervals == problem.n_intervals:
+            max_iterations = 3
+        return solve_once(self, run, built, start, strategy, max_iterations, time_s, **kw)
+
+    monkeypatch.setattr(Planner, "_solve", failing)
     r = Planner().plan(problem)
     assert r.success, r.message
     assert "refined from a plan of 78 samples" in r.message
