@@ -777,6 +777,8 @@ def _stretch_problem(problem: PlanningProblem, a: int, b: int) -> PlanningProble
 def _repair_note(problem: PlanningProblem, stretches: list[tuple[int, int]]) -> str:
     """What the message says of a repaired refinement: where the full grid was planned."""
     t = problem.t_s
+    if not stretches:
+        return "refined by resampling alone: the coarse plan meets every row of the full grid"
     spans = ", ".join(f"{t[a]:.2f} .. {t[b]:.2f}" for a, b in stretches[:3])
     more = f" and {len(stretches) - 3} more stretches" if len(stretches) > 3 else ""
     n = sum(b - a + 1 for a, b in stretches)
