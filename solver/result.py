@@ -107,6 +107,10 @@ class WarmStart:
     lam_x: np.ndarray
     lam_g: np.ndarray
     q_posture: np.ndarray  # the posture reference the solve used
+    # False for a plan refined in stretches (solver.solve._repair): its multipliers are
+    # zeros, and a warm start from them took 3x a cold plan (2400 samples: 33 iterations,
+    # 4.7 s against 1.6 s), so such a plan seeds nothing and a re-plan goes cold.
+    multipliers: bool = True
 
 
 class Strategy(str, Enum):

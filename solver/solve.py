@@ -212,6 +212,11 @@ class Planner:
             return _no_plan(problem, Status.IN_COLLISION, inside, budget)
         run = _Run(problem, budget, dense)
         key = StructureKey.of(problem)
+        warm_note = ""
+        if warm_start is not None and not warm_start.multipliers:
+            warm_note = ("the given plan was refined in stretches and has no multipliers of "
+                         "its full grid: planned cold")
+            warm_start = None
         if warm_start is not None and warm_start_fits(problem, warm_start):
             wrun = run if warm_start.key == key else _Run(_held_between(problem), budget, dense)
             warm = self._warm(wrun, warm_start.key, warm_start)
@@ -227,8 +232,6 @@ class Planner:
             # A warm start from a plan too different to help: plan cold.
             warm_note = f"the warm start ended {warm.status.value}: planned cold"
             run.attempts, run.guess_time_s = wrun.attempts, wrun.guess_time_s
-        else:
-            warm_note = ""
         idx = coarse_indices(problem, self.tuning.refine)
         result = self._coarse_to_fine(run, key, idx, Strategy.COARSE_TO_FINE)
         if result is None:
@@ -496,9 +499,10 @@ class Planner:
         run.started[id(result)] = (built, start)
         return dataclasses.replace(
             result, objective=float(tr.solver.get_function("nlp_f")(w, par)),
-            # No multipliers of the full grid: a warm start from this plan begins at zero.
+            # No multipliers of the full grid: its primal point serves a second plan
+            # (_hold_between, _hold_margins), not a warm re-plan (WarmStart.multipliers).
             warm_start=WarmStart(tr.key, w, np.zeros(tr.n_w), np.zeros(tr.n_g),
-                                 start.q_posture))
+                                 start.q_posture, multipliers=False))
 
     def _stretch(self, run: _Run, problem: PlanningProblem, a: int, b: int, X: np.ndarray,
                  U: np.ndarray, start: _Start) -> tuple[np.ndarray, np.ndarray, int] | None:

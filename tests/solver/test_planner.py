@@ -354,6 +354,11 @@ def test_a_slow_long_path_is_refined_only_where_its_coarse_plan_falls_short() ->
         TUNING.repair, max_share=0.0))).plan(problem)
     assert full.success and Strategy.COARSE_REPAIR not in {a.strategy for a in full.attempts}
     assert r.objective <= 1.02 * full.objective
+    # Its multipliers are not the full grid's: a re-plan from it goes cold and says so.
+    assert r.warm_start is not None and not r.warm_start.multipliers
+    again = Planner().plan(problem, warm_start=r)
+    assert again.success and not again.warm_started
+    assert "has no multipliers of its full grid: planned cold" in again.message
 
 
 def _saved_case(name: str) -> PlanningProblem:
