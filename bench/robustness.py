@@ -171,9 +171,10 @@ def exact_clearance(case: Case, problem: PlanningProblem, result: PlanResult,
 
 def executed(problem: PlanningProblem, result: PlanResult, physics: bool) -> dict:
     """What the robot executes of a returned plan (module doc), as a JSON row part: the tool's
-    largest position (m) and orientation (deg) errors against the request's interpolant, at
-    1 kHz and at the samples, with the base's ramp lag (m) and, with ``physics``, the same in
-    MuJoCo with the largest joint torque over its rating. A replay that raises says so."""
+    largest position (m) and orientation (deg) errors against the request's interpolant over
+    the 1 kHz grid (which holds the samples), with the base's ramp lag (m) and, with
+    ``physics``, the same in MuJoCo with the largest joint torque over its rating. A replay
+    that raises says so."""
     try:
         motion = motion_from_answer(result_to_body(result, problem)[1])
         ref = sampled_reference(problem)
@@ -306,12 +307,12 @@ def summarise_executed(plans: list[dict]) -> dict:
                        ("physics", lambda r: r["executed"].get("physics"))):
         done = [(r, part(r)) for r in plans if r.get("executed") and "error" not in r["executed"]
                 and part(r)]
-        ratio = {r["case_id"]: e["position_error_max_m"] / r["between"]["position_tolerance_m"]
-                 for r, e in done}
-        beyond = [r["case_id"] for r, e in done
-                  if ratio[r["case_id"]] > 2.0 or e["orientation_error_max_deg"]
+        ratio = [e["position_error_max_m"] / r["between"]["position_tolerance_m"]
+                 for r, e in done]
+        beyond = [r["case_id"] for (r, e), x in zip(done, ratio, strict=True)
+                  if x > 2.0 or e["orientation_error_max_deg"]
                   > 2.0 * r["between"]["orientation_tolerance_deg"]]
-        q = np.quantile(list(ratio.values()), [0.5, 0.9, 1.0]).round(3).tolist() if done else None
+        q = np.quantile(ratio, [0.5, 0.9, 1.0]).round(3).tolist() if done else None
         out[f"{name}_evaluated"] = len(done)
         out[f"{name}_within_2x_tolerance"] = len(done) - len(beyond)
         out[f"{name}_beyond_2x_cases"] = beyond

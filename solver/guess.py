@@ -347,7 +347,9 @@ class _IKEvaluator:
                  R_cols: np.ndarray) -> None:
         self._p = np.array(p_ref, dtype=float)  # (n_samples, 3)
         self._R = np.array(R_cols, dtype=float)  # (n_samples, 9), column-major
-        self._f = _ik_function(kin, mode, 128 if len(self._p) > 1 else 1)
+        # Chunks of at most 128 samples; a shorter path (or one sample) maps its own size
+        # rather than a padded 128 (2 samples: 5 -> 48 us a call).
+        self._f = _ik_function(kin, mode, min(128, len(self._p)))
 
     def set_targets(self, p_ref: np.ndarray, R_cols: np.ndarray) -> None:
         """New target positions (n_samples, 3) and column-major rotations (n_samples, 9)."""

@@ -81,6 +81,7 @@ from solver.transcription import (
     StructureKey,
     Transcription,
     elbow_enters_margin,
+    shoulder_enters_margin,
 )
 from solver.tuning import TUNING, Repair, Tuning
 
@@ -107,11 +108,23 @@ class _Start:
     held: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class _Stretch:
+    """A stretch of a refinement planned again (Planner._stretch): its states (M+1, nx),
+    controls (M, nu), iterations and status."""
+
+    X: np.ndarray
+    U: np.ndarray
+    iterations: int
+    status: Status
+
+
 class _Built:
     """A built NLP and the stop callback its solver carries."""
 
     def __init__(self, key: StructureKey, robot: RobotModel, start: str,
                  compiler: StageCompiler) -> None:
+        self.start = start  # how its solves begin: cold, warm or refine
         self.tr = Transcription(key, robot, start=start, callback_factory=StopCallback,
                                 compiler=compiler)
         assert isinstance(self.tr.callback, StopCallback)
@@ -261,14 +274,18 @@ class Planner:
         if not result.success or problem.weights.singularity == 0 or entry is None:
             return result
         built, start = entry
-        X0, _ = built.tr.unpack(start.x0)
-        if not elbow_enters_margin(X0[:, :built.tr.n], result.q_rad):
+        q_start = built.tr.unpack(start.x0)[0][:, :built.tr.n]
+        shoulder = shoulder_enters_margin(problem.robot, q_start, result.q_rad)
+        if not (shoulder or elbow_enters_margin(q_start, result.q_rad)):
             return result
+        if shoulder:  # its margin needs rows of its own: the same NLP with them
+            built = self._get(dataclasses.replace(built.tr.key, shoulder_rows=True), run,
+                              built.start)
         again = self._solve(run, built, start, Strategy.SINGULARITY_MARGINS,
                             min(problem.max_iterations, self.tuning.margins_max_iterations),
                             run.budget.share_s(self.tuning.margins_budget_share), margins=True)
         if again.success:
-            run.notes.append(MARGINS_ADOPTED)
+            run.notes.append(MARGINS_ADOPTED + (SHOULDER_TOO if shoulder else ""))
             return again
         run.notes.append(f"{MARGINS_FAILED} {again.status.value}: the plan passes closer")
         return result
@@ -481,49 +498,64 @@ class Planner:
         if stretches is None:
             return None
         X, U = tr.unpack(x0)
-        iterations = 0
+        iterations, acceptable = 0, False
         for a, b in stretches:
             sub = self._stretch(run, problem, a, b, X, U, start)
             if sub is None:
                 return None
-            X[a:b + 1], U[a:b] = sub[0], sub[1]
-            iterations += sub[2]
+            X[a:b + 1], U[a:b] = sub.X, sub.U
+            iterations += sub.iterations
+            acceptable |= sub.status is Status.SOLVED_ACCEPTABLE
         w = tr.pack(X, U)
         if np.any(_broken_rows(tr, w, par, lbg, ubg)):
             return None
-        result, run.dense_done = _result(problem, tr, w, Status.SOLVED, "Solve_Succeeded",
-                                         iterations, start, run.dense)
+        status = Status.SOLVED_ACCEPTABLE if acceptable else Status.SOLVED
+        result, run.dense_done = _result(
+            problem, tr, w, status,
+            "Solved_To_Acceptable_Level" if acceptable else "Solve_Succeeded", iterations,
+            start, run.dense)
         if not result.success:
             return None
         run.notes.append(_repair_note(problem, stretches))
-        run.started[id(result)] = (built, start)
-        return dataclasses.replace(
+        run.guess_time_s += start.guess_time_s
+        result = dataclasses.replace(
             result, objective=float(tr.solver.get_function("nlp_f")(w, par)),
             # No multipliers of the full grid: its primal point serves a second plan
             # (_hold_between, _hold_margins), not a warm re-plan (WarmStart.multipliers).
             warm_start=WarmStart(tr.key, w, np.zeros(tr.n_w), np.zeros(tr.n_g),
                                  start.q_posture, multipliers=False))
+        run.started[id(result)] = (built, start)
+        return result
 
     def _stretch(self, run: _Run, problem: PlanningProblem, a: int, b: int, X: np.ndarray,
-                 U: np.ndarray, start: _Start) -> tuple[np.ndarray, np.ndarray, int] | None:
+                 U: np.ndarray, start: _Start) -> _Stretch | None:
         """Samples a..b of ``problem`` planned again from the states ``X`` (N+1, nx) and
-        controls ``U`` (N, nu), its first and last states and commands held; its states,
-        controls and iterations, or None if it does not solve."""
+        controls ``U`` (N, nu), its first and last states and base commands held, and its
+        first and last arm accelerations too unless they are the path's own ends (an open
+        path's first and last samples tie to nothing beyond: held, a broken row beside them
+        could not be mended); None if it does not solve within its share of the budget and
+        ``tuning.alternative_max_iterations``."""
         sub = _stretch_problem(problem, a, b)
         srun = _Run(sub, run.budget, dense=False)
         built = self._get(StructureKey.of(sub), srun, "refine")
         tr = built.tr
         Xh, Uh = np.zeros((b - a + 1, tr.nx)), np.zeros((b - a, tr.nu))
-        Xh[[0, -1]] = Uh[[0, -1]] = 1.0
+        Xh[[0, -1]] = 1.0
+        Uh[[0, -1], tr.n:] = 1.0
+        open_ends = not problem.cyclic
+        Uh[0, :tr.n] = 0.0 if open_ends and a == 0 else 1.0
+        Uh[-1, :tr.n] = 0.0 if open_ends and b == problem.n_intervals else 1.0
         held = np.flatnonzero(tr.pack(Xh, Uh))
         result = self._solve(srun, built, _Start(tr.pack(X[a:b + 1], U[a:b]), 0,
                                                  start.q_posture[a:b + 1], 0.0, held=held),
-                             Strategy.COARSE_REPAIR)
+                             Strategy.COARSE_REPAIR,
+                             min(problem.max_iterations, self.tuning.alternative_max_iterations),
+                             run.budget.share_s(self.tuning.coarse_budget_share))
         run.attempts.extend(srun.attempts)
         if not result.success or result.warm_start is None:
             return None
         Xs, Us = tr.unpack(result.warm_start.x)
-        return Xs, Us, result.iterations
+        return _Stretch(Xs, Us, result.iterations, result.status)
 
     def _close_open_plan(self, run: _Run, key: StructureKey) -> PlanResult | None:
         """Last resort for a cyclic plan: plan the path open, then close that plan's loop.
@@ -616,8 +648,8 @@ class Planner:
                                          start, run.dense)
         result = dataclasses.replace(
             result, objective=float(sol["f"]),
-            warm_start=WarmStart(tr.key, w, np.asarray(sol["lam_x"]).ravel(),
-                                 np.asarray(sol["lam_g"]).ravel(), start.q_posture))
+            warm_start=_warm_start(tr, w, np.asarray(sol["lam_x"]).ravel(),
+                                   np.asarray(sol["lam_g"]).ravel(), start.q_posture))
         run.guess_time_s += start.guess_time_s
         run.attempts.append(Attempt(strategy, result.status, iterations,
                                     time.perf_counter() - t0 + start.guess_time_s,
@@ -628,6 +660,7 @@ class Planner:
 
 # The notes a plan's message carries of what its second plan for the elbow's margin did.
 MARGINS_ADOPTED = "planned again holding the elbow off its singularity where its start was"
+SHOULDER_TOO = " (and the wrist off the shoulder's axis)"
 MARGINS_FAILED = "planning again holding the elbow off its singularity ended"
 
 # The notes a plan's message carries of what tracking.between_samples auto did with it.
@@ -649,6 +682,18 @@ def _out_of_time(problem: PlanningProblem, result: PlanResult) -> PlanResult:
     rest = result.message.removeprefix(prefix) if result.message.startswith(prefix) \
         else f": {result.message}"
     return dataclasses.replace(result, status=Status.TIME_LIMIT, message=why + rest)
+
+
+def _warm_start(tr: Transcription, w: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray,
+                q_posture: np.ndarray) -> WarmStart:
+    """A solve's primal and dual values to warm-start re-plans, in the structure a request
+    has: a second plan's shoulder rows (:meth:`Planner._hold_margins`) and their multipliers
+    left out, the other rows keep their order. (Kept, the rows free, the seed triangle 1 cm
+    higher took 44 iterations instead of 23; held again, 102.)"""
+    if not tr.key.shoulder_rows:
+        return WarmStart(tr.key, w, lam_x, lam_g, q_posture)
+    return WarmStart(dataclasses.replace(tr.key, shoulder_rows=False), w, lam_x,
+                     np.delete(lam_g, tr.g_sh), q_posture)
 
 
 def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:
@@ -719,7 +764,7 @@ def _broken_rows(tr: Transcription, w: np.ndarray, par: np.ndarray, lbg: np.ndar
                  ubg: np.ndarray) -> np.ndarray:
     """Which rows of ``tr``'s NLP the point ``w`` breaks by more than _REPAIR_VIOLATION."""
     g = np.asarray(tr.solver.get_function("nlp_g")(w, par)).ravel()
-    return np.maximum(lbg - g, g - ubg) > _REPAIR_VIOLATION
+    return ~(np.maximum(lbg - g, g - ubg) <= _REPAIR_VIOLATION)  # NaN: broken
 
 
 def _row_samples(tr: Transcription) -> tuple[np.ndarray, np.ndarray]:
@@ -745,8 +790,9 @@ def _stretches(first: np.ndarray, last: np.ndarray, n_intervals: int, repair: Re
                ) -> list[tuple[int, int]] | None:
     """Sample ranges (a, b), inclusive, covering the broken rows' samples ``first``..``last``
     with ``repair.pad_samples`` either side, each rounded up to a multiple of
-    ``repair.round_to`` samples and merged where they overlap; None when they would cover
-    more than ``repair.max_share`` of the samples."""
+    ``repair.round_to`` samples (so that stretches share built NLPs), merged where they touch
+    and rounded again; None when they would cover more than ``repair.max_share`` of the
+    samples."""
     n = n_intervals + 1
     cover = np.zeros(n + 1, dtype=int)
     np.add.at(cover, np.maximum(first - repair.pad_samples, 0), 1)
@@ -755,12 +801,13 @@ def _stretches(first: np.ndarray, last: np.ndarray, n_intervals: int, repair: Re
     edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.view(np.int8), [0]])))
     out: list[tuple[int, int]] = []
     for a, end in zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True):
-        size = min(-(-(end - a) // repair.round_to) * repair.round_to, n)
-        a = max(min(a, n - size), 0)
-        if out and a <= out[-1][1] + 1:  # touches the one before: one stretch
-            out[-1] = (out[-1][0], max(out[-1][1], a + size - 1))
-        else:
-            out.append((a, a + size - 1))
+        while True:  # rounded, then merged with the one before it touches, rounded again
+            size = min(-(-(end - a) // repair.round_to) * repair.round_to, n)
+            a = max(min(a, n - size), 0)
+            if not (out and a <= out[-1][1] + 1):
+                break
+            a, end = out.pop()[0], max(end, a + size)
+        out.append((a, a + size - 1))
     if sum(b - a + 1 for a, b in out) > repair.max_share * n:
         return None
     return out

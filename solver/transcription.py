@@ -45,6 +45,7 @@ from robots.model import RobotModel
 from solver.clearance import ClearanceKey, ClearanceModel
 from solver.compiled import StageCompiler
 from solver.corners import sharp_corners
+from solver.metrics import shoulder_distances_m
 from solver.problem import (
     SHOULDER_MARGIN_M,
     SINGULARITY_MARGIN,
@@ -227,6 +228,34 @@ def elbow_enters_margin(q_side_rad: np.ndarray, q_rad: np.ndarray) -> bool:
     lo, hi = singularity_margin_bounds(q_side_rad, np.full_like(q_side_rad, -INF),
                                        np.full_like(q_side_rad, INF))
     return bool(np.any(q_rad < lo - MARGIN_SLACK_RAD) or np.any(q_rad > hi + MARGIN_SLACK_RAD))
+
+
+def shoulder_margin_bounds(kin: RobotModel, q_side_rad: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds (N+1,) each, m, on the shoulder's rows (:meth:`RobotModel.shoulder_distance_sx`,
+    signed) that keep the wrist at least SHOULDER_MARGIN_M off the shoulder's axis on the
+    side the posture ``q_side_rad`` (N+1, n), the solve's start, takes at each sample where it
+    is that clear; free elsewhere, and everywhere when the start itself crosses the axis
+    (clear samples on both sides), as :func:`singularity_margin_bounds` does for the elbow."""
+    d = shoulder_distances_m(kin, q_side_rad)
+    lo, hi = np.full(d.size, -INF), np.full(d.size, INF)
+    clear = np.abs(d) >= SHOULDER_MARGIN_M
+    if np.any(d[clear] > 0) and np.any(d[clear] < 0):
+        return lo, hi
+    lo[clear & (d > 0)] = SHOULDER_MARGIN_M
+    hi[clear & (d < 0)] = -SHOULDER_MARGIN_M
+    return lo, hi
+
+
+def shoulder_enters_margin(kin: RobotModel, q_side_rad: np.ndarray, q_rad: np.ndarray
+                           ) -> bool:
+    """Whether the plan's joints ``q_rad`` (N+1, n) bring the wrist within the shoulder's
+    margin (by more than 1 mm), or across its axis, at a sample where the start
+    ``q_side_rad`` keeps it clear on one side: where :func:`shoulder_margin_bounds` would
+    bind."""
+    lo, hi = shoulder_margin_bounds(kin, q_side_rad)
+    d = shoulder_distances_m(kin, q_rad)
+    return bool(np.any(d < lo - 1e-3) or np.any(d > hi + 1e-3))
 
 
 @dataclass(frozen=True)
@@ -457,6 +486,9 @@ class StructureKey:
     # The jerk term (weights.jerk > 0): it couples successive controls in the Hessian, entries
     # that at weight 0 would only be zeros for MUMPS to factorise.
     jerk: bool = False
+    # The shoulder singularity measure as a row at every node (free unless a second plan
+    # holds its margin: solver.solve._hold_margins); never from a request alone.
+    shoulder_rows: bool = False
 
     @staticmethod
     def of(problem: PlanningProblem) -> StructureKey:
@@ -722,6 +754,8 @@ class Transcription:
             ep_m, eo_m = self._tracking_errors(kin, x_mid, p_mid, R9_mid)
             mid = [ep_m, eo_m] if self.has_ori else [ep_m]
         n_mid_curved = sum(int(m.numel()) for m in mid)
+        if self.key.shoulder_rows:  # before the clearance rows: it keeps its curvature
+            track.append(kin.shoulder_distance_sx(q))
         if self.clearance.n_nlp_rows:
             clr = self.clearance.nlp_function()
             track.append(clr(xs, obs))
@@ -875,6 +909,7 @@ class Transcription:
         self.g_pos = np.zeros((N + 1, 3), dtype=int) - 1
         self.g_ori = np.zeros(N + 1, dtype=int) - 1
         self.g_clr = np.zeros((N + 1, 0), dtype=int)
+        self.g_sh = np.zeros(0, dtype=int)
         n_node = sum(int(t.numel()) for t in st.track)
         self._g_node0, self._n_node = rows, n_node
         if n_node:
@@ -887,6 +922,9 @@ class Transcription:
                 self.g_pos = base + np.arange(3)[None, :]
                 if self.has_ori:
                     self.g_ori = base[:, 0] + 3
+            if self.key.shoulder_rows:
+                self.g_sh = base[:, 0] + n_tr
+                n_tr += 1
             self.g_clr = base + n_tr + np.arange(self.clearance.n_nlp_rows)[None, :]
             rows += n_node * (N + 1)
         x_next_s = ca.SX.sym("x_next", nx)
@@ -1284,7 +1322,9 @@ class Transcription:
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """lbx, ubx, lbg, ubg for one request (limits, tolerances, start, boundary, winding);
         with ``q_side_rad`` (N+1, n), the elbow held off its singularity on that posture's
-        side where it is clear of it (:func:`singularity_margin_bounds`; a second plan's)."""
+        side where it is clear of it (:func:`singularity_margin_bounds`; a second plan's), and
+        with the shoulder's rows the wrist off the shoulder's axis likewise
+        (:func:`shoulder_margin_bounds`)."""
         n, N = self.n, self.N
         lim = problem.limits
         assert lim is not None
@@ -1356,6 +1396,11 @@ class Transcription:
             ubg[self.g_mid_pos[corner].ravel()] = INF
             if self.has_ori:
                 ubg[self.g_mid_ori[mid_free]] = INF
+        if self.key.shoulder_rows:
+            lbg[self.g_sh], ubg[self.g_sh] = -INF, INF
+            if q_side_rad is not None:
+                lbg[self.g_sh], ubg[self.g_sh] = shoulder_margin_bounds(problem.robot,
+                                                                        q_side_rad)
         if self.clearance.n_nlp_rows:
             nodes, mids = self.clearance.lower_bounds(problem)
             lbg[self.g_clr] = nodes

@@ -29,8 +29,9 @@ from solver import (
 from solver.budget import StopCallback
 from solver.coarse import coarse_indices, from_coarse_plan
 from solver.guess import guess_strategies, initial_guess
-from solver.metrics import ee_poses_world
+from solver.metrics import ee_poses_world, shoulder_distances_m
 from solver.problem import (
+    SHOULDER_MARGIN_M,
     SINGULARITY_MARGIN,
     Collision,
     Environment,
@@ -39,7 +40,14 @@ from solver.problem import (
     rotation_angle_deg,
 )
 from solver.result import Strategy
-from solver.solve import MARGINS_ADOPTED, MARGINS_FAILED, Planner, _row_samples, _stretches
+from solver.solve import (
+    MARGINS_ADOPTED,
+    MARGINS_FAILED,
+    SHOULDER_TOO,
+    Planner,
+    _row_samples,
+    _stretches,
+)
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line, triangle
 from solver.transcription import StructureKey, Transcription
 from solver.tuning import TUNING, Repair
@@ -314,8 +322,9 @@ def test_broken_rows_are_covered_by_padded_rounded_stretches_merged_where_they_t
                                                                                (40, 103)]
     # at the end: shifted left to keep its rounded size
     assert _stretches(np.array([11995]), np.array([11999]), 11999, repair) == [(11968, 11999)]
-    # padded 80..120 and 140..180, rounded to 80..143 and 140..203: they overlap, one stretch
-    assert _stretches(np.array([100, 160]), np.array([100, 160]), 11999, repair) == [(80, 203)]
+    # padded 80..120 and 140..180, rounded to 80..143 and 140..203: they overlap, one
+    # stretch 80..203, rounded again to 128 samples (stretches share built NLPs by size)
+    assert _stretches(np.array([100, 160]), np.array([100, 160]), 11999, repair) == [(80, 207)]
     # rows all along the path: more than a quarter of it, planned in full instead
     every = np.arange(0, 12000, 100)
     assert _stretches(every, every + 1, 11999, repair) is None
@@ -336,7 +345,8 @@ def test_every_row_but_a_cyclic_wrap_is_tied_to_the_samples_it_spans() -> None:
     assert np.all(first[tr.g_acc[2]] == 2) and np.all(last[tr.g_acc[2]] == 4)
 
 
-def test_a_slow_long_path_is_refined_only_where_its_coarse_plan_falls_short() -> None:
+def test_a_slow_long_path_is_refined_only_where_its_coarse_plan_falls_short(
+        monkeypatch) -> None:
     # A ten-minute circle at 4 Hz, tool down: its plan of every third sample, resampled,
     # breaks the full grid's tracking rows only round the base's two reversals. Those
     # stretches are planned again and the rest kept: every constraint holds, and the cost
@@ -344,7 +354,15 @@ def test_a_slow_long_path_is_refined_only_where_its_coarse_plan_falls_short() ->
     t, p, o = horizontal_circle(center_m=(0.0, 0.0, 0.8), radius_m=1.5, duration_s=600.0,
                                 n_samples=2400)
     problem = PlanningProblem(t, p, o, cyclic=True, collision=Collision(enabled=False))
+    hold_margins, second_plan_from = Planner._hold_margins, []
+
+    def recorded(self, run, result):  # the returned plan's start, for a second plan
+        second_plan_from.append(run.started.get(id(result)))
+        return hold_margins(self, run, result)
+
+    monkeypatch.setattr(Planner, "_hold_margins", recorded)
     r = Planner().plan(problem)
+    assert second_plan_from[-1] is not None
     assert r.success, r.message
     assert plan_violations(problem, r) == []
     stretches = [a for a in r.attempts if a.strategy is Strategy.COARSE_REPAIR]
@@ -359,6 +377,12 @@ def test_a_slow_long_path_is_refined_only_where_its_coarse_plan_falls_short() ->
     again = Planner().plan(problem, warm_start=r)
     assert again.success and not again.warm_started
     assert "has no multipliers of its full grid: planned cold" in again.message
+    # Open, from rest to rest: its first and last samples' rows break too, and the stretches
+    # at the path's ends leave their arm accelerations free to mend them.
+    rest = Planner().plan(dataclasses.replace(problem, cyclic=False))
+    assert rest.success, rest.message
+    assert "refined only at t = 0.00 .. " in rest.message
+    assert plan_violations(dataclasses.replace(problem, cyclic=False), rest) == []
 
 
 def _saved_case(name: str) -> PlanningProblem:
@@ -618,6 +642,11 @@ def test_a_plan_crossing_the_elbow_singularity_its_guess_kept_clear_of_is_planne
     assert [a.strategy for a in r.attempts][-1] is Strategy.SINGULARITY_MARGINS
     assert MARGINS_ADOPTED in r.message
     assert np.abs(np.sin(r.q_rad[:, 2])).min() >= SINGULARITY_MARGIN - 1e-6
+    # Its wrist also came within 17 mm of the shoulder's axis (the guess: 170 mm); the
+    # second plan holds the shoulder's margin too, by rows of its own.
+    assert SHOULDER_TOO in r.message
+    assert np.abs(shoulder_distances_m(problem.robot, r.q_rad)).min() >= (
+        SHOULDER_MARGIN_M - 1e-6)
     short = Planner(tuning=dataclasses.replace(TUNING, margins_max_iterations=3)).plan(problem)
     assert short.success and MARGINS_FAILED in short.message
     assert short.attempts[-1].strategy is Strategy.SINGULARITY_MARGINS

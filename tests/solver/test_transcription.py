@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
 
 import solver.guess as guess
 import solver.transcription as transcription
+from robots.model import load_robot
 from solver import PlanningProblem, explain
 from solver.compiled import CompilerSettings
 from solver.metrics import shoulder_distances_m
@@ -28,6 +31,8 @@ from solver.transcription import (
     StructureKey,
     Transcription,
     _singularity_penalty,
+    shoulder_enters_margin,
+    shoulder_margin_bounds,
     singularity_margin_bounds,
 )
 from solver.transcription import _StageCache as StageCache
@@ -92,6 +97,56 @@ def test_block_gradient_hessian_and_jacobian_equal_casadis_own_derivatives(
         assert abs(float(f_block - f_auto)) <= 1e-12 * (1.0 + abs(float(f_auto)))
         assert float(ca.norm_inf(grad_block - grad_auto)) <= 1e-12 * (
             1.0 + float(ca.norm_inf(grad_auto)))
+
+
+@pytest.mark.parametrize("cyclic", [True, False])
+def test_the_shoulder_rows_derivatives_equal_casadis_own(cyclic: bool) -> None:
+    # The second plan's rows holding the wrist off the shoulder's axis keep their curvature.
+    problem = _problem(5, cyclic, "full", "exact", seed=5, environment=Environment(
+        obstacles=(Obstacle(ObstacleShape.SPHERE, (1.0, 0.5, 0.4), radius_m=0.3),)))
+    key = dataclasses.replace(StructureKey.of(problem), shoulder_rows=True)
+    block = Transcription(key, problem.robot, block_derivatives=True)
+    auto = Transcription(key, problem.robot, block_derivatives=False)
+    assert block.g_sh.shape == (6,) and block.n_g == Transcription(
+        StructureKey.of(problem), problem.robot).n_g + 6
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal(block.n_w)
+    par = block.parameters(problem, rng.standard_normal((6, 6)))
+    lam_g = rng.standard_normal(block.n_g)
+    lam_g[_clearance_rows(block)] = 0.0
+    H_block = ca.DM(block.solver.get_function("nlp_hess_l")(x, par, 0.7, lam_g))
+    H_auto = ca.DM(auto.solver.get_function("nlp_hess_l")(x, par, 0.7, lam_g))
+    assert float(ca.norm_inf(ca.densify(H_block - H_auto))) <= 1e-12 * (
+        1.0 + float(ca.norm_inf(H_auto)))
+    g_block, J_block = block.solver.get_function("nlp_jac_g")(x, par)
+    g_auto, J_auto = auto.solver.get_function("nlp_jac_g")(x, par)
+    assert float(ca.norm_inf(ca.densify(ca.DM(J_block) - ca.DM(J_auto)))) <= 1e-12 * (
+        1.0 + float(ca.norm_inf(ca.DM(J_auto))))
+    # the rows are the shoulder's measure at each node
+    X, _ = block.unpack(x)
+    np.testing.assert_allclose(np.asarray(g_block).ravel()[block.g_sh],
+                               shoulder_distances_m(problem.robot, X[:, :6]), atol=1e-12)
+
+
+def test_shoulder_rows_hold_the_margin_on_the_starts_side_where_it_is_clear() -> None:
+    kin = load_robot("ur5e_mir100")
+    q = np.tile([0.0, -1.2, 1.5, -1.9, -1.5, 0.0], (5, 1))
+    d = shoulder_distances_m(kin, q)
+    assert abs(d[0]) > SHOULDER_MARGIN_M
+    lo, hi = shoulder_margin_bounds(kin, q)
+    side = np.sign(d[0])
+    assert np.all((lo if side > 0 else -hi) == SHOULDER_MARGIN_M)
+    assert np.all((hi if side > 0 else -lo) == np.inf)
+    # a plan that comes within 1 mm more than the margin enters it; one at it does not
+    assert not shoulder_enters_margin(kin, q, q)
+    # a start on both sides of the axis holds nothing
+    q2 = q.copy()
+    q2[3:, 1] = -1.2 + np.pi  # the upper arm over to the other side
+    d2 = shoulder_distances_m(kin, q2)
+    assert np.sign(d2[0]) != np.sign(d2[-1]) and np.all(np.abs(d2) > SHOULDER_MARGIN_M)
+    lo2, hi2 = shoulder_margin_bounds(kin, q2)
+    assert np.all(lo2 == -np.inf) and np.all(hi2 == np.inf)
+    assert shoulder_enters_margin(kin, q, q2[[0, 0, 0, 3, 4]])
 
 
 @pytest.mark.parametrize("cyclic", [True, False])
