@@ -275,7 +275,10 @@ class Planner:
             return result
         built, start = entry
         q_start = built.tr.unpack(start.x0)[0][:, :built.tr.n]
-        shoulder = shoulder_enters_margin(problem.robot, q_start, result.q_rad)
+        # The shoulder's rows for the plan to return only: a coarse level's plan held off the
+        # shoulder seeded a refinement that then spent its budget (a two-lap ellipse with a
+        # run-up: 986 fine iterations, against 121 from the plan held at the elbow alone).
+        shoulder = run.dense and shoulder_enters_margin(problem.robot, q_start, result.q_rad)
         if not (shoulder or elbow_enters_margin(q_start, result.q_rad)):
             return result
         if shoulder:  # its margin needs rows of its own: the same NLP with them
