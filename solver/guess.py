@@ -336,7 +336,10 @@ def _ik_residual(kin: RobotModel, mode: OrientationMode) -> ca.Function:
 def _ik_function(kin: RobotModel, mode: OrientationMode, chunk: int) -> Batched:
     """``_ik_residual`` at many samples at once, in machine code once the process's compiler
     has it: a guess's IK evaluates it some hundred times (101 samples: 0.20 -> 0.10 ms a call,
-    the seed ellipse's guess 38 -> 27 ms; the same values to 1e-13)."""
+    the seed ellipse's guess 38 -> 27 ms; the same values to 1e-13). One per process, like the
+    metrics' and the clearance's, so not reentrant: one planning thread at a time (a service
+    worker plans one request at a time); one sample costs ~12 us a call against 3 us with a
+    buffer of its own (the sequential repair IK)."""
     return Batched(_ik_residual(kin, mode), chunk=chunk)
 
 
