@@ -284,7 +284,9 @@ class Planner:
         if shoulder:  # its margin needs rows of its own: the same NLP with them
             built = self._get(dataclasses.replace(built.tr.key, shoulder_rows=True), run,
                               built.start)
-        again = self._solve(run, built, start, Strategy.SINGULARITY_MARGINS,
+        # The same start, whose guess (or coarse plan) the first solve has counted already.
+        again = self._solve(run, built, dataclasses.replace(start, guess_time_s=0.0),
+                            Strategy.SINGULARITY_MARGINS,
                             min(problem.max_iterations, self.tuning.margins_max_iterations),
                             run.budget.share_s(self.tuning.margins_budget_share), margins=True)
         if again.success:
@@ -776,7 +778,8 @@ def _row_samples(tr: Transcription) -> tuple[np.ndarray, np.ndarray]:
     first, last = np.full(tr.n_g, -1), np.full(tr.n_g, -1)
     k_node, k_int = np.arange(tr.N + 1), np.arange(tr.N)
     for rows, k, span in ((tr.g_pos, k_node, 0), (tr.g_ori[:, None], k_node, 0),
-                          (tr.g_clr, k_node, 0), (tr.g_dyn, k_int, 1), (tr.g_mid, k_int, 1),
+                          (tr.g_sh, k_node, 0), (tr.g_clr, k_node, 0), (tr.g_dyn, k_int, 1),
+                          (tr.g_mid, k_int, 1),
                           (tr.g_acc, k_int[:-1], 2)):  # acc: the commands of k and k+1
         rows = np.asarray(rows)
         if rows.size == 0:

@@ -504,10 +504,11 @@ class StructureKey:
 class _StageSymbols:
     """The SX pieces of one stage that the block derivatives are built from.
 
-    ``node_rows``: the constraint rows at a node (tracking in exact mode, then clearance), a
-    function of the state; ``mid_rows``: the rows at the interval's midpoint state (tracking
-    against the request's interpolant there, then clearance), a function of the state,
-    control and step; the first ``n_mid_curved`` of them keep their curvature.
+    ``node_rows``: the constraint rows at a node (tracking in exact mode, the shoulder's
+    measure with ``shoulder_rows``, then clearance), a function of the state; ``mid_rows``:
+    the rows at the interval's midpoint state (tracking against the request's interpolant
+    there, then clearance), a function of the state, control and step; the first
+    ``n_mid_curved`` of them keep their curvature.
     """
 
     xs: ca.SX
@@ -1144,7 +1145,7 @@ class Transcription:
         z = ca.vertcat(xs, us)
         node = ca.vertcat(*s.track) if s.track else ca.SX(0, 1)
         n_node, n_mid = int(node.numel()), int(s.mid_rows.numel())
-        n_curved = n_node - self.clearance.n_nlp_rows  # tracking rows, which keep their curvature
+        n_curved = n_node - self.clearance.n_nlp_rows  # tracking (and shoulder) rows: curved
         defect = -s.step(xs, us, hs) / hs  # the stage's nonlinear part of (X_{k+1} - step) / h
         sigma = ca.SX.sym("sigma")
         lam_tr = ca.SX.sym("lam_tr", n_node)

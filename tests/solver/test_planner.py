@@ -343,6 +343,13 @@ def test_every_row_but_a_cyclic_wrap_is_tied_to_the_samples_it_spans() -> None:
     assert np.all(first[tr.g_dyn[4]] == 4) and np.all(last[tr.g_dyn[4]] == 5)
     assert np.all(first[tr.g_clr[7]] == 7) and np.all(last[tr.g_clr[7]] == 7)
     assert np.all(first[tr.g_acc[2]] == 2) and np.all(last[tr.g_acc[2]] == 4)
+    # a second plan's shoulder rows, one per node
+    sh = Transcription(dataclasses.replace(StructureKey.of(problem), shoulder_rows=True),
+                       problem.robot)
+    first, last = _row_samples(sh)
+    assert np.all(first[sh.g_sh] == np.arange(sh.N + 1)) and np.all(last[sh.g_sh] == first[
+        sh.g_sh])
+    assert np.all(first[np.setdiff1d(np.arange(sh.n_g), np.r_[sh.g_cyc, sh.g_acc_wrap])] >= 0)
 
 
 def test_a_slow_long_path_is_refined_only_where_its_coarse_plan_falls_short(
