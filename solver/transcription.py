@@ -72,6 +72,9 @@ WARM_START_OPTIONS: dict[str, object] = {
     "ipopt.warm_start_bound_push": 1e-9,
     "ipopt.warm_start_mult_bound_push": 1e-9,
     "ipopt.mu_init": 1e-6,
+    # The inequality rows' slacks would otherwise be pushed 1e-3 inside their bounds (Ipopt's
+    # default), a step off the previous plan that the first iterations spend undoing.
+    "ipopt.warm_start_slack_bound_push": 1e-5,
 }
 
 # Refining a plan interpolated from a coarser grid: the start is near the optimum but has no
