@@ -508,6 +508,7 @@ def _answer(result: PlanResult, problem: PlanningProblem, ros: RosOptions | None
         "robot": spec.name,
         "joint_names": names,
         "times": _rows(result.t_s),
+        "inserted_samples": inserted_samples(result),
         "joints": {"positions": _rows(result.q_rad), "velocities": _rows(result.qdot_rad_s),
                    "accelerations": _rows(result.qddot_rad_s2)},
         "base": {"poses": _rows(result.base_pose_world), "velocities": _rows(result.base_cmd)},
@@ -519,6 +520,15 @@ def _answer(result: PlanResult, problem: PlanningProblem, ros: RosOptions | None
         "ros": ros_messages(result, names, base_frame(spec), ros, spec, problem.limits),
     }
     return 200, body
+
+
+def inserted_samples(result: PlanResult) -> list[int]:
+    """Indices into the answer's times of the samples the plan inserted on the request's
+    interpolant (tracking.between_samples auto); empty when it inserted none."""
+    planned = result.problem
+    if planned is None or planned.inserted is None:
+        return []
+    return [int(k) for k in np.flatnonzero(planned.inserted_mask)]
 
 
 def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,

@@ -97,13 +97,14 @@ class TrackingIn(_Strict):
     position_tolerance_m: Positive | None = Field(None, description="per-axis position bound (m)")
     orientation_tolerance_deg: Positive | None = Field(None, description="orientation bound (deg)")
     between_samples: Literal["off", "auto", "on"] | bool | None = Field(
-        None, description="exact mode, between samples: 'on' holds twice the tolerances at "
-        "each interval's midpoint too, against the request's own interpolant (linear "
-        "positions, slerp orientations), except next to corners the tool cannot round (the "
-        "plan names them); 'auto' plans the samples first and, if the plan strays beyond twice "
-        "the tolerances between them away from such corners, plans again holding the "
-        "midpoints, keeping the first plan if that fails or passes closer to a singularity; "
-        "'off' (default) the samples only. true / false mean on / off")
+        None, description="exact mode, between samples, against the request's own interpolant "
+        "(linear positions, slerp orientations): 'auto' (default) plans the samples first and, "
+        "where the plan strays beyond twice the tolerances between them, inserts samples of "
+        "the interpolant there and plans again from it (up to three rounds), keeping the plan "
+        "before if that fails or passes closer to a singularity: the answer's times then "
+        "include the inserted samples (listed in 'inserted_samples'); 'on' holds twice the "
+        "tolerances at each interval's midpoint too, except next to corners the tool cannot "
+        "round (the plan names them); 'off' the samples only. true / false mean on / off")
 
 
 class LimitsIn(_Strict):
@@ -516,13 +517,20 @@ class DiagnosticOut(BaseModel):
 
 
 class PlanResponse(BaseModel):
-    """A plan: arrays have one row per time stamp of the request."""
+    """A plan: arrays have one row per time stamp of ``times``: the request's (with each lap's,
+    a run-up's and a run-out's), and samples inserted on its interpolant where the plan
+    would stray between the request's (``inserted_samples``)."""
 
     status: str = Field(description="'solved' or 'solved_acceptable'")
     message: str
     robot: str
     joint_names: list[str]
     times: list[float]
+    inserted_samples: list[int] = Field(
+        default_factory=list, description="indices into times of the samples inserted on "
+        "the request's interpolant (linear positions, slerp orientations) where a plan of its "
+        "samples alone strayed beyond twice the tolerances between them (tracking."
+        "between_samples 'auto'); tracked like the request's own; empty when none")
     joints: Joints
     base: Base
     end_effector: EndEffector

@@ -82,6 +82,9 @@ def run_case(case: Case, max_solve_time_s: float = 60.0, replay: Replay = Replay
     try:
         problem = case.problem(max_solve_time_s=max_solve_time_s)
         r = plan(problem)
+        # The plan's own samples (the case's, with any it inserted between them): the
+        # checks and replays pair the plan with them.
+        problem = r.problem if r.problem is not None else problem
     except Exception as exc:  # a crash is a finding, not the end of the run
         row.update(success=False, solved=False, status="exception", iterations=0,
                    solve_time_s=time.perf_counter() - t0, build_time_s=0.0,
@@ -100,6 +103,7 @@ def run_case(case: Case, max_solve_time_s: float = 60.0, replay: Replay = Replay
         row["max_orientation_error_deg"] = float(r.metrics.orientation_error_max_deg)
         row["base_path_length_m"] = float(r.metrics.base_path_length_m)
         row["base_rotation_rad"] = float(r.metrics.base_rotation_rad)
+        row["inserted_samples"] = int(problem.inserted_mask.sum())
         row.update(_fidelity(problem, r))
     violations: list[str] | None = None
     if r.success:
@@ -285,6 +289,9 @@ def summarise_fidelity(rows: list[dict], margin: float = 0.15) -> dict:
             for r in beyond),
         "between_second_plan": {name: [r["case_id"] for r in solved if _second_plan(r) == name]
                                 for name, _ in _SECOND_PLAN},
+        "between_plans_with_inserted_samples": sum(bool(r.get("inserted_samples"))
+                                                   for r in solved),
+        "between_inserted_samples_total": sum(r.get("inserted_samples") or 0 for r in solved),
         "between_position_error_over_tolerance_median": (
             round(statistics.median(ratios), 3) if ratios else None),
         "between_position_error_over_tolerance_max": round(ratios[-1], 3) if ratios else None,

@@ -115,8 +115,10 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
     if np.any(np.abs(cmd[:-1, 1]) > lim.omega_max_rad_s + eps):
         out.append("base turn rate limit")
     if t.size > 2:
-        hm = 0.5 * (h[:-1] + h[1:])
-        acc = np.diff(cmd[:-1], axis=0) / hm[:, None]
+        # a step ramped at the limit must fit the shorter interval beside it (else the base
+        # driver's ramps overlap and it lags)
+        h_side = np.minimum(h[:-1], h[1:])
+        acc = np.diff(cmd[:-1], axis=0) / h_side[:, None]
         if np.any(np.abs(acc[:, 0]) > lim.v_accel_max_m_s2 + 1e-5):
             out.append("base acceleration limit")
         if np.any(np.abs(acc[:, 1]) > lim.omega_accel_max_rad_s2 + 1e-5):

@@ -106,9 +106,14 @@ def seed_problem(name: str, n_samples: int = N_SEED_GRID, *,
                  tracking: Tracking | None = None, weights: Weights | None = None
                  ) -> PlanningProblem:
     t, p, o = TRAJECTORIES[name](n_samples=n_samples)
+    # The samples alone (between_samples off): the seed is measured against its analytic
+    # path, from which the 0.2 s chords of the ellipse lie up to 1.2 mm, twelve times the
+    # 0.1 mm tolerance; 'auto' would follow the chords instead (0.19 mm off them between
+    # samples, 1.26 mm off the analytic path: measured at the fourteenth session).
     return PlanningProblem(t_s=t, positions_world_m=p, orientations_xyzw=o, cyclic=True,
                            tracking=tracking or Tracking(position_tolerance_m=
-                                                         POSITION_TOLERANCE_M),
+                                                         POSITION_TOLERANCE_M,
+                                                         between_samples="off"),
                            weights=weights or Weights())
 
 
@@ -243,9 +248,12 @@ def run_trajectory(name: str, quick: bool, physics: bool = False
 
     log(f"{name}: mmplan on {problem.t_s.size} samples")
     mm = run_mmplan(problem)
-    execute("mmplan", problem, mm)
+    # mmplan's own samples: the request's and any it inserted between them (the thesis'
+    # method and the replays' reference are the request's interpolant either way).
+    mm_problem = mm.problem or problem
+    execute("mmplan", mm_problem, mm)
     t0 = time.perf_counter()
-    fid = fidelity_entry(name, problem, mm, physics)
+    fid = fidelity_entry(name, mm_problem, mm, physics)
     out["mmplan"]["fidelity"] = fid  # type: ignore[index]
     log(f"{name} mmplan fidelity{' and physics' if physics else ''}: between samples "
         f"{_f(fid.get('between_samples_max_m'), 1e3)} mm, ramped base "
@@ -256,14 +264,15 @@ def run_trajectory(name: str, quick: bool, physics: bool = False
     else:
         fine = seed_problem(name, N_FINE_GRID)
         log(f"{name}: mmplan_fine on {fine.t_s.size} samples")
-        execute("mmplan_fine", fine, run_mmplan(fine))
+        fine_plan = run_mmplan(fine)
+        execute("mmplan_fine", fine_plan.problem or fine, fine_plan)
         log(f"{name}: thesis_slsqp (99 Bernstein coefficients, SLSQP, maxiter 600)")
         execute("thesis_slsqp", problem, solve_thesis_slsqp(problem, label=name))
     if mm.has_trajectory:
         log(f"{name}: ik_per_waypoint on mmplan's base path")
-        ik = solve_ik_per_waypoint(problem, mm.base_pose_world, mm.base_cmd,
+        ik = solve_ik_per_waypoint(mm_problem, mm.base_pose_world, mm.base_cmd,
                                    q_seed=mm.q_rad[0], progress=True, label=name)
-        execute("ik_per_waypoint", problem, ik)
+        execute("ik_per_waypoint", mm_problem, ik)
     else:
         out["ik_per_waypoint"] = skipped_entry("mmplan has no base path to follow")
     slsqp = out["thesis_slsqp"]
@@ -338,7 +347,8 @@ def cyclicity(n_paths: int, with_slsqp: bool) -> list[dict[str, object]]:
     rows = []
     for name, (t, p, o) in list(closed_trajectories().items())[:n_paths]:
         problem = PlanningProblem(t_s=t, positions_world_m=p, orientations_xyzw=o, cyclic=True,
-                                  tracking=Tracking(position_tolerance_m=POSITION_TOLERANCE_M))
+                                  tracking=Tracking(position_tolerance_m=POSITION_TOLERANCE_M,
+                                                    between_samples="off"))
         mm = run_mmplan(problem)
         row: dict[str, object] = {"trajectory": name, "n_samples": int(t.size),
                                   "mmplan": {"status": mm.status.value,

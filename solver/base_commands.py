@@ -31,7 +31,8 @@ The stream (which and why)
     plans of 100 to 5000 samples.
 
     Increments: ramps of width |du_k| / a centred on the samples do not overlap when the plan
-    keeps its acceleration limit (|du_k| <= a (h_k-1 + h_k) / 2) on an even grid, so the rise
+    keeps its acceleration limit over the shorter interval beside each step
+    (|du_k| <= a min(h_k-1, h_k), the NLP's bound: on an even grid the mean step's), so the rise
     density is at most a and every |D_j| <= a dt: the stream asks for no more than the driver's
     acceleration. :func:`command_stream` reports the largest ratio it asks for.
 
@@ -170,7 +171,27 @@ def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float,
         if new_change >= change:  # not contracting: halve the step (never needed on plans)
             damping *= 0.5
         shift, change = shift + damping * (target - shift), new_change
-    return _totals(_shares(du, t_k, half_s, shift, tick_s, accel, dt), at, n_ticks)
+    return _capped(_totals(_shares(du, t_k, half_s, shift, tick_s, accel, dt), at, n_ticks),
+                   accel * dt)
+
+
+def _capped(increments: np.ndarray, cap: float) -> np.ndarray:
+    """``increments`` with none above ``cap`` (a dt): each excess handed half to the tick
+    before and half to the one after, which keeps their sum and first moment (so the
+    driver's distance after the ramps), until none is left. Needed where the shifts push
+    two ramps into one tick: the seed triangle with samples inserted beside its corners (an
+    uneven grid) asked 2.14 m/s^2 of a 2.0 driver without it."""
+    d = increments.copy()
+    for _ in range(_MAX_SWEEPS * 10):
+        excess = np.sign(d) * np.maximum(np.abs(d) - cap, 0.0)
+        if not np.any(excess):
+            break
+        d -= excess
+        d[1:] += 0.5 * excess[:-1]
+        d[:-1] += 0.5 * excess[1:]
+        d[0] += 0.5 * excess[0]  # the first tick's share before it stays with it
+        d[-1] += 0.5 * excess[-1]
+    return d
 
 
 def _totals(share: np.ndarray, at: np.ndarray, n_ticks: int) -> np.ndarray:

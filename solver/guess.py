@@ -967,7 +967,7 @@ def _first_two(problem: PlanningProblem) -> PlanningProblem:
                                positions_world_m=problem.positions_world_m[[0, 0]],
                                orientations_xyzw=None if problem.orientations_xyzw is None
                                else problem.orientations_xyzw[[0, 0]], cyclic=False,
-                               tracked=None, start=None)
+                               tracked=None, start=None, inserted=None)
 
 
 def _from_start_posture(problem: PlanningProblem, Z: np.ndarray, pos_err: np.ndarray,

@@ -301,7 +301,9 @@ def check_plan(problem: PlanningProblem, q_rad: np.ndarray, qdot_rad_s: np.ndarr
     limit("base_turn_rate_limit", base_cmd[:-1, 1], -lim.omega_max_rad_s, lim.omega_max_rad_s,
           t[:-1])
     if h.size >= 2:
-        hm = 0.5 * (h[:-1] + h[1:])
+        # over the shorter interval beside each step: the NLP's bound (a ramp at the limit
+        # stays inside it, solver/base_commands.py)
+        hm = np.minimum(h[:-1], h[1:])
         dv = np.diff(base_cmd[:-1], axis=0) / hm[:, None]
         limit("base_acceleration_limit", dv[:, 0], -lim.v_accel_max_m_s2, lim.v_accel_max_m_s2,
               t[1:-1])
@@ -383,12 +385,20 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
 
 
 def _slerped_targets(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:
-    """The request's target rotations (K, 3, 3) at times ``t_s`` (clipped to the path):
-    slerp between the target quaternions of the samples either side, the shorter way (what
-    scipy's ``Slerp`` gives, in plain numpy: it cost ~2 ms an answer at 100 samples)."""
-    t = problem.t_s
+    """The request's target rotations (K, 3, 3) at times ``t_s`` (clipped to the path), see
+    :func:`slerped_quats_xyzw`; identities when the request has no orientations."""
     if problem.orientations_xyzw is None:
         return np.repeat(np.eye(3)[None], t_s.size, axis=0)
+    return quat_xyzw_to_matrix(slerped_quats_xyzw(problem, t_s))
+
+
+def slerped_quats_xyzw(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:
+    """The request's target quaternions (K, 4, xyzw, unit) at times ``t_s`` (clipped to the
+    path): slerp between the samples' quaternions either side, the shorter way (what scipy's
+    ``Slerp`` gives, in plain numpy: it cost ~2 ms an answer at 100 samples); requires
+    orientations."""
+    t = problem.t_s
+    assert problem.orientations_xyzw is not None
     quat = np.asarray(problem.orientations_xyzw, dtype=float)
     quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
     tq = np.clip(t_s, t[0], t[-1])
@@ -404,7 +414,7 @@ def _slerped_targets(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:
     wa = np.where(near, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
     wb = np.where(near, s, np.sin(s * angle) / safe)
     q = wa * qa + wb * qb
-    return quat_xyzw_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
 # A sample tracked right at the tolerance wobbles a little past it between samples: only 5 %
@@ -453,7 +463,8 @@ def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, 
     sub = dataclasses.replace(problem, t_s=problem.t_s[sl],
                               positions_world_m=problem.positions_world_m[sl],
                               orientations_xyzw=None if o is None else o[sl],
-                              tracked=tracked if tracks else None, cyclic=False, start=None)
+                              tracked=tracked if tracks else None, cyclic=False, start=None,
+                              inserted=None)
     return sub, tracks
 
 

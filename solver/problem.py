@@ -40,16 +40,18 @@ class TrackingMode(str, Enum):
 
 
 class BetweenSamples(str, Enum):
-    """Exact tracking between samples: at each interval's midpoint too, within twice the
-    tolerances, against the request's own interpolant (linear positions, slerp orientations);
-    next to a corner the tool cannot round (:mod:`solver.corners`) the samples alone hold."""
+    """Exact tracking between samples, within twice the tolerances, against the request's own
+    interpolant (linear positions, slerp orientations)."""
 
     OFF = "off"  # the samples only
-    # The samples first; a plan that strays beyond twice the tolerance between them, away
-    # from such corners, is planned again from itself holding the midpoints too; the first
-    # plan stays if that fails or passes closer to a singularity.
+    # The samples first; where that plan strays beyond twice the tolerance between them,
+    # samples of the interpolant inserted and the plan refined onto them from itself, round
+    # after round (solver/subdivide.py, Planner._hold_between); the plan before stays if that
+    # fails or passes closer to a singularity. The answer has the inserted samples too.
     AUTO = "auto"
-    ON = "on"  # the midpoints too, from the start
+    # Each interval's midpoint held too, from the start, but next to a corner the tool
+    # cannot round (:mod:`solver.corners`), where the samples alone hold.
+    ON = "on"
 
 
 class Boundary(str, Enum):
@@ -128,13 +130,11 @@ class Tracking:
     mode: TrackingMode = TrackingMode.EXACT
     position_tolerance_m: float = 1.0e-3
     orientation_tolerance_deg: float = 0.5
-    # Exact mode: between samples too (see BetweenSamples). Off by default, measured (bench/
-    # ROBUSTNESS.md): with auto, 29 of 183 robustness plans strayed beyond twice the tolerance
-    # away from corners; 8 were planned again (2 then within it everywhere, the others still
-    # beyond it beside corners or between midpoints), 19 not within 150 iterations, and the
-    # suite took 1154 s of plan time instead of 752; the seed triangle's second plan passes
-    # the wrist singularity.
-    between_samples: BetweenSamples = BetweenSamples.OFF
+    # Exact mode: between samples too (see BetweenSamples). Auto by default: samples inserted
+    # where a plan strays (solver/subdivide.py). Holding the midpoints instead (auto until
+    # the fourteenth session) kept 2 of 29 straying robustness plans within twice the
+    # tolerance; inserting samples, 17 of 30 (and the seed triangle: 7.7 -> 1.55 mm).
+    between_samples: BetweenSamples = BetweenSamples.AUTO
 
     def __post_init__(self) -> None:
         # True / False (the library's and the service's earlier boolean) mean on / off.
@@ -283,6 +283,10 @@ class PlanningProblem:
     # run-up from rest, a run-out to rest, see solver/schedule.py) keep every limit and
     # clearance but no tracking.
     tracked: np.ndarray | None = None
+    # (N+1,) which samples are not the request's own but inserted on its interpolant where a
+    # plan strayed between them (tracking.between_samples auto, solver/subdivide.py); None:
+    # none. Only a label: they are planned and tracked like the others.
+    inserted: np.ndarray | None = None
     max_solve_time_s: float = 60.0
     max_iterations: int = 1000
 
@@ -366,6 +370,11 @@ class PlanningProblem:
                 # to an untracked sample's placeholder.
                 raise ProblemError("tracked", "untracked samples need tracking.mode 'exact'")
             self.tracked = mask
+        if self.inserted is not None:
+            marks = np.asarray(self.inserted, dtype=bool).ravel()
+            if marks.shape != t.shape:
+                raise ProblemError("inserted", f"needs {t.size} flags")
+            self.inserted = marks
         if not (0 < self.max_solve_time_s <= 3600):
             raise ProblemError("max_solve_time_s", "must be in (0, 3600] s")
 
@@ -418,6 +427,12 @@ class PlanningProblem:
         """(N+1,) True at the samples the end effector must follow."""
         return (np.ones(self.t_s.size, dtype=bool) if self.tracked is None
                 else np.asarray(self.tracked, dtype=bool))
+
+    @property
+    def inserted_mask(self) -> np.ndarray:
+        """(N+1,) True at the samples inserted on the request's interpolant."""
+        return (np.zeros(self.t_s.size, dtype=bool) if self.inserted is None
+                else np.asarray(self.inserted, dtype=bool))
 
     @property
     def n_intervals(self) -> int:

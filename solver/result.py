@@ -15,6 +15,8 @@ from enum import Enum
 
 import numpy as np
 
+from solver.problem import PlanningProblem
+
 
 class Status(str, Enum):
     SOLVED = "solved"
@@ -111,6 +113,10 @@ class WarmStart:
     # zeros, and a warm start from them took 3x a cold plan (2400 samples: 33 iterations,
     # 4.7 s against 1.6 s), so such a plan seeds nothing and a re-plan goes cold.
     multipliers: bool = True
+    # The times (s) of the samples its plan inserted on the request's interpolant
+    # (tracking.between_samples auto): a re-plan of a request on the same time stamps inserts
+    # them too, so that it has this plan's structure.
+    inserted_t_s: np.ndarray | None = None
 
 
 class Strategy(str, Enum):
@@ -195,6 +201,10 @@ class PlanResult:
     warm_start: WarmStart | None = None  # this plan's values, to warm-start a re-plan
     warm_started: bool = False  # whether this plan came from a given warm start
     joint_names: tuple[str, ...] = ()
+    # The problem whose samples the plan's rows are: the one given, with the samples it
+    # inserted on the request's interpolant if any (tracking.between_samples auto); set on
+    # every result a Planner returns. Pair the plan with it, not with the given problem.
+    problem: PlanningProblem | None = None
 
     @property
     def has_trajectory(self) -> bool:

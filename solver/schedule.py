@@ -127,4 +127,4 @@ def scheduled(problem: PlanningProblem, schedule: Schedule) -> PlanningProblem:
     return dataclasses.replace(
         problem, t_s=times, positions_world_m=positions, orientations_xyzw=orientations,
         cyclic=cyclic, boundary=Boundary.REST if not cyclic else problem.boundary,
-        tracked=tracked)
+        tracked=tracked, inserted=None)

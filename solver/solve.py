@@ -43,7 +43,6 @@ from solver.clearance import (
 )
 from solver.coarse import coarse_indices, from_coarse_plan
 from solver.compiled import StageCompiler, default_compiler
-from solver.corners import sharp_corners
 from solver.explain import (
     binding_limits,
     failure_hints,
@@ -76,6 +75,7 @@ from solver.result import (
     WarmStart,
     status_from_ipopt,
 )
+from solver.subdivide import inserted, parts_for, split_times
 from solver.transcription import (
     BETWEEN_SAMPLES_TOLERANCE_FACTOR,
     StructureKey,
@@ -174,7 +174,8 @@ class _Run:
             attempts=tuple(self.attempts),
             iterations=sum(a.iterations for a in self.attempts),
             guess_time_s=self.guess_time_s, build_time_s=self.budget.build_s,
-            solve_time_s=self.budget.spent_s(), warm_started=warm_started)
+            solve_time_s=self.budget.spent_s(), warm_started=warm_started,
+            problem=self.problem)
 
 
 class Planner:
@@ -199,7 +200,9 @@ class Planner:
             warm_start = warm_start.warm_start
         self._progress = progress
         try:
-            return self._plan(problem, warm_start, Budget(problem.max_solve_time_s))
+            result = self._plan(problem, warm_start, Budget(problem.max_solve_time_s))
+            return result if result.problem is not None else dataclasses.replace(
+                result, problem=problem)
         finally:
             self._progress = None
 
@@ -230,17 +233,18 @@ class Planner:
             warm_note = ("the given plan was refined in stretches and has no multipliers of "
                          "its full grid: planned cold")
             warm_start = None
-        if warm_start is not None and warm_start_fits(problem, warm_start):
-            wrun = run if warm_start.key == key else _Run(_held_between(problem), budget, dense)
+        warm_problem = None if warm_start is None else _warm_problem(problem, warm_start)
+        if warm_start is not None and warm_problem is not None:
+            wrun = run if warm_problem is problem else _Run(warm_problem, budget, dense)
             warm = self._warm(wrun, warm_start.key, warm_start)
             if warm.success or warm.status is Status.TIME_LIMIT:
-                # A warm re-plan keeps its plan's way of tracking: no second plan (the
-                # triangle's would cost a cold solve at every layer of a print).
+                # A warm re-plan keeps its plan's samples: no second plan (a round of them
+                # would cost a refinement at every layer of a print).
                 wrun.notes.append("warm-started from the given plan")
-                if (wrun is run and _held_between(problem) is not problem
-                        and _strays_between(run, warm)):
-                    run.notes.append("a warm re-plan is not planned again between samples "
-                                     "(tracking.between_samples 'on' holds them)")
+                if _auto_between(problem) and _straying(wrun, warm) is not None:
+                    wrun.notes.append(
+                        "a warm re-plan keeps the samples of the plan it starts from: none "
+                        "inserted where it strays between them (plan cold to insert them)")
                 return wrun.finish(warm, warm_started=True)
             # A warm start from a plan too different to help: plan cold.
             warm_note = f"the warm start ended {warm.status.value}: planned cold"
@@ -296,39 +300,70 @@ class Planner:
         return result
 
     def _hold_between(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
-        """``tracking.between_samples`` auto: a returned plan that strays beyond twice the
-        tolerances between samples planned again from its own optimum with the midpoints
-        held too (:attr:`BetweenSamples.ON`), on what is left of the budget; the run and
-        result to return (the first ones when that plan is not needed or fails)."""
-        problem, tuning = run.planned, self.tuning
-        held = _held_between(problem)
-        if held is problem or not _strays_between(run, result):
+        """``tracking.between_samples`` auto: where a returned plan strays beyond twice the
+        tolerances between samples (away from the corners the tool cannot round), samples
+        inserted on the request's interpolant (:func:`~solver.subdivide.inserted`) and the
+        plan refined onto them from itself, on a share of what is left of the budget; round
+        after round (``tuning.between_samples_rounds``) while it strays. The run and result
+        to return: the last round's that succeeds and passes no closer to a singularity,
+        else the ones before it."""
+        tuning = self.tuning
+        if not _auto_between(run.problem):
             return run, result
-        time_s = run.budget.share_s(tuning.between_samples_budget_share)
-        if time_s < tuning.between_samples_min_s:
-            run.notes.append(f"{HELD_SKIPPED}: {time_s:.1f} s of the budget left")
-            return run, result
-        assert result.warm_start is not None and result.trajectory is not None
-        hrun = _Run(held, run.budget, True)
+        for _ in range(tuning.between_samples_rounds):
+            parts = _straying(run, result, tuning.between_samples_max_parts)
+            if parts is None:
+                break
+            time_s = run.budget.share_s(tuning.between_samples_budget_share)
+            if time_s < tuning.between_samples_min_s:
+                run.notes.append(f"{HELD_SKIPPED}: {time_s:.1f} s of the budget left")
+                break
+            times = split_times(run.planned, parts)
+            hrun, again = self._onto_inserted(run, result, times, time_s)
+            closer = (_closer_to_singularities(run.problem, result, again) if again.success
+                      else "")
+            if not again.success or closer:
+                run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
+                run.notes.append(
+                    f"{HELD_REFUSED} {closer}" if closer
+                    else f"{HELD_FAILED} {again.status.value}: the plan holds its samples")
+                break
+            hrun.notes.append(f"{HELD_ADOPTED} ({times.size} samples inserted on the "
+                              f"request's interpolant where it strayed between them)")
+            run, result = hrun, again
+        return run, result
+
+    def _onto_inserted(self, run: _Run, result: PlanResult, times: np.ndarray, time_s: float
+                       ) -> tuple[_Run, PlanResult]:
+        """``run``'s plan ``result`` refined onto its samples and samples inserted at
+        ``times`` (s): resampled exactly (its held accelerations and arcs split), kept where
+        it meets every row and planned again round the new samples (:meth:`_repair`), else
+        refined whole within ``time_s``; the run of the new samples and its result."""
+        sub = inserted(run.planned, times)
+        hrun = _Run(sub, run.budget, True)
         hrun.attempts, hrun.guess_time_s = run.attempts, run.guess_time_s
         hrun.notes = list(run.notes)
-        built = self._get(StructureKey.of(held), hrun, "cold")
-        ws = result.warm_start
-        start = _Start(ws.x, laps(result.trajectory.base_pose_world[:, 2]), ws.q_posture, 0.0)
-        again = self._solve(hrun, built, start, Strategy.BETWEEN_SAMPLES,
-                            min(problem.max_iterations, tuning.between_samples_max_iterations),
-                            time_s)
-        # The request's weights: a plan made without the term still owes it its margins.
-        closer = (_closer_to_singularities(run.problem, result, again) if again.success
-                  else "")
-        if again.success and not closer:
-            hrun.notes.append(HELD_ADOPTED)
-            return hrun, again
-        run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
-        run.notes.append(
-            f"{HELD_REFUSED} {closer} (tracking.between_samples 'on' returns such a plan)"
-            if closer else f"{HELD_FAILED} {again.status.value}: the plan holds the samples")
-        return run, result
+        tr_plan = result.trajectory
+        assert tr_plan is not None
+        winding = laps(tr_plan.base_pose_world[:, 2]) if sub.cyclic else 0
+        idx = np.searchsorted(sub.t_s, run.planned.t_s)
+        guess = from_coarse_plan(sub, idx, tr_plan.q_rad, tr_plan.qdot_rad_s,
+                                 tr_plan.base_pose_world, tr_plan.qddot_rad_s2,
+                                 tr_plan.base_cmd, winding)
+        # A plan held off the singularities (_hold_margins) stays so: the same rows and bounds
+        # (else it came closer and was refused: 3 of the robustness plans that strayed).
+        entry = run.started.get(id(result))
+        shoulder = entry is not None and entry[0].tr.key.shoulder_rows
+        key = dataclasses.replace(StructureKey.of(sub), shoulder_rows=shoulder)
+        built = self._get(key, hrun, "refine")
+        tr = built.tr
+        start = _Start(tr.pack(guess.X, guess.U), guess.winding, guess.X[:, :tr.n], 0.0,
+                       ik_error_m=guess.ik_error_m)
+        again = self._repair(hrun, built, start, margins=True) or self._solve(
+            hrun, built, start, Strategy.BETWEEN_SAMPLES,
+            min(sub.max_iterations, self.tuning.between_samples_max_iterations), time_s,
+            margins=True)
+        return hrun, again
 
     def _warm(self, run: _Run, key: StructureKey, ws: WarmStart) -> PlanResult:
         built = self._get(key, run, "warm")
@@ -481,7 +516,8 @@ class Planner:
                          f"{rc.iterations} iterations")
         return result
 
-    def _repair(self, run: _Run, built: _Built, start: _Start) -> PlanResult | None:
+    def _repair(self, run: _Run, built: _Built, start: _Start, margins: bool = False
+                ) -> PlanResult | None:
         """The resampled coarse plan ``start`` kept where it meets every row of the full grid
         (``built``'s NLP), the stretches round the samples whose rows it breaks planned again
         on their own, each from its start with its first and last states and commands held
@@ -490,7 +526,9 @@ class Planner:
         wrap), a stretch fails, or the spliced plan fails a row or a check: then the full
         grid is planned as before. Its optimality holds on the stretches; elsewhere it is
         the coarse plan's (a long path's fine level only fixes the tracking between coarse
-        samples: the 12000-sample job's breaks 97 of 252k rows, all near one reversal)."""
+        samples: the 12000-sample job's breaks 97 of 252k rows, all near one reversal).
+        With ``margins`` the stretches hold the elbow off its singularity where their start
+        is clear (:meth:`_solve`)."""
         problem, tr = run.problem, built.tr
         lbx, ubx, lbg, ubg = tr.bounds(problem, start.winding, None)
         x0, par = np.clip(start.x0, lbx, ubx), tr.parameters(problem, start.q_posture)
@@ -505,7 +543,7 @@ class Planner:
         X, U = tr.unpack(x0)
         iterations, acceptable = 0, False
         for a, b in stretches:
-            sub = self._stretch(run, problem, a, b, X, U, start)
+            sub = self._stretch(run, problem, a, b, X, U, start, margins)
             if sub is None:
                 return None
             X[a:b + 1], U[a:b] = sub.X, sub.U
@@ -533,7 +571,7 @@ class Planner:
         return result
 
     def _stretch(self, run: _Run, problem: PlanningProblem, a: int, b: int, X: np.ndarray,
-                 U: np.ndarray, start: _Start) -> _Stretch | None:
+                 U: np.ndarray, start: _Start, margins: bool = False) -> _Stretch | None:
         """Samples a..b of ``problem`` planned again from the states ``X`` (N+1, nx) and
         controls ``U`` (N, nu), its first and last states and base commands held, and its
         first and last arm accelerations too unless they are the path's own ends (an open
@@ -555,7 +593,7 @@ class Planner:
                                                  start.q_posture[a:b + 1], 0.0, held=held),
                              Strategy.COARSE_REPAIR,
                              min(problem.max_iterations, self.tuning.alternative_max_iterations),
-                             run.budget.share_s(self.tuning.coarse_budget_share))
+                             run.budget.share_s(self.tuning.coarse_budget_share), margins)
         run.attempts.extend(srun.attempts)
         if not result.success or result.warm_start is None:
             return None
@@ -654,7 +692,8 @@ class Planner:
         result = dataclasses.replace(
             result, objective=float(sol["f"]),
             warm_start=_warm_start(tr, w, np.asarray(sol["lam_x"]).ravel(),
-                                   np.asarray(sol["lam_g"]).ravel(), start.q_posture))
+                                   np.asarray(sol["lam_g"]).ravel(), start.q_posture,
+                                   problem))
         run.guess_time_s += start.guess_time_s
         run.attempts.append(Attempt(strategy, result.status, iterations,
                                     time.perf_counter() - t0 + start.guess_time_s,
@@ -690,37 +729,65 @@ def _out_of_time(problem: PlanningProblem, result: PlanResult) -> PlanResult:
 
 
 def _warm_start(tr: Transcription, w: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray,
-                q_posture: np.ndarray) -> WarmStart:
+                q_posture: np.ndarray, problem: PlanningProblem) -> WarmStart:
     """A solve's primal and dual values to warm-start re-plans, in the structure a request
     has: a second plan's shoulder rows (:meth:`Planner._hold_margins`) and their multipliers
     left out, the other rows keep their order. (Kept, the rows free, the seed triangle 1 cm
-    higher took 44 iterations instead of 23; held again, 102.)"""
+    higher took 44 iterations instead of 23; held again, 102.) The samples ``problem`` (the
+    solve's) inserted go with it, for a re-plan to insert them too."""
+    t_ins = None if problem.inserted is None else problem.t_s[problem.inserted_mask]
     if not tr.key.shoulder_rows:
-        return WarmStart(tr.key, w, lam_x, lam_g, q_posture)
+        return WarmStart(tr.key, w, lam_x, lam_g, q_posture, inserted_t_s=t_ins)
     return WarmStart(dataclasses.replace(tr.key, shoulder_rows=False), w, lam_x,
-                     np.delete(lam_g, tr.g_sh), q_posture)
+                     np.delete(lam_g, tr.g_sh), q_posture, inserted_t_s=t_ins)
 
 
 def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:
-    """Whether ``warm_start`` can seed ``problem``: a plan of its structure, or for
-    ``tracking.between_samples`` auto one that held the midpoints (:func:`_held_between`)."""
-    return warm_start.key in (StructureKey.of(problem),
-                              StructureKey.of(_held_between(problem)))
+    """Whether ``warm_start`` can seed ``problem``: a plan of its structure, or of it with the
+    samples that plan inserted (:func:`_warm_problem`)."""
+    return _warm_problem(problem, warm_start) is not None
 
 
-def _strays_between(run: _Run, result: PlanResult) -> bool:
-    """Whether ``result``, a plan ``run`` may return, strays beyond twice the tolerances
-    between samples (from its dense evaluation) where holding the midpoints can help: not
-    beside a corner the tool cannot round (:mod:`solver.corners`), which the midpoints leave
-    to the samples. Of 30 robustness plans that strayed, most on sparse samples of curves
-    whose chords turn at every sample, 19 planned again in vain (99 s in all) when corners
-    counted too."""
+def _warm_problem(problem: PlanningProblem, warm_start: WarmStart) -> PlanningProblem | None:
+    """The problem a warm start from ``warm_start`` plans: ``problem``, or it with the samples
+    the warm start's plan inserted (tracking.between_samples auto) where they fall inside its
+    intervals; None when neither has the warm start's structure."""
+    if warm_start.key == StructureKey.of(problem):
+        return problem
+    t_ins = warm_start.inserted_t_s
+    if t_ins is None or not t_ins.size or problem.inserted is not None:
+        return None
+    t = problem.t_s
+    if t_ins[0] <= t[0] or t_ins[-1] >= t[-1] or np.any(np.isin(t_ins, t)):
+        return None
+    try:
+        sub = inserted(problem, t_ins)
+    except ValueError:  # closer to a sample than samples may be
+        return None
+    return sub if warm_start.key == StructureKey.of(sub) else None
+
+
+def _auto_between(problem: PlanningProblem) -> bool:
+    """Whether ``problem`` asks for tracking between samples ``auto`` (in exact mode)."""
+    tol = problem.tracking
+    return tol.between_samples is BetweenSamples.AUTO and tol.mode is TrackingMode.EXACT
+
+
+def _straying(run: _Run, result: PlanResult,
+              max_parts: int = TUNING.between_samples_max_parts) -> np.ndarray | None:
+    """In how many parts (N,) to split each interval of ``run``'s samples where ``result``,
+    a plan ``run`` may return, strays beyond twice the tolerances between them (from its
+    dense evaluation; :func:`~solver.subdivide.parts_for`), None where it strays nowhere:
+    not counting the intervals beside a corner the tool cannot round (:mod:`solver.corners`),
+    where no sample helps (such a corner needs more acceleration than the tool has)."""
     if not (run.dense and result.success):
-        return False
+        return None
     ratio = run.dense_for(result).metrics.between_ratio_by_interval
     assert ratio is not None
-    beside = sharp_corners(run.problem).interval_mask(run.problem.n_intervals)
-    return bool(np.any(ratio[~beside] > BETWEEN_SAMPLES_TOLERANCE_FACTOR))
+    straying = ratio > BETWEEN_SAMPLES_TOLERANCE_FACTOR
+    if not straying.any():
+        return None
+    return parts_for(ratio, straying, max_parts)
 
 
 def _closer_to_singularities(problem: PlanningProblem, first: PlanResult,
@@ -747,16 +814,6 @@ def _closer_to_singularities(problem: PlanningProblem, first: PlanResult,
         if min(was, margin) - now > 0.1 * margin:
             out.append(f"{name} ({unit.format(now)}, was {unit.format(was)})")
     return ", ".join(out)
-
-
-def _held_between(problem: PlanningProblem) -> PlanningProblem:
-    """``problem`` with tracking held between samples if it is ``auto`` (exact mode), else
-    ``problem`` itself."""
-    tol = problem.tracking
-    if tol.between_samples is not BetweenSamples.AUTO or tol.mode is not TrackingMode.EXACT:
-        return problem
-    return dataclasses.replace(problem, tracking=dataclasses.replace(
-        tol, between_samples=BetweenSamples.ON))
 
 
 # A row broken by more than this is planned again (_repair): Ipopt's acceptable constraint
@@ -828,7 +885,13 @@ def _stretch_problem(problem: PlanningProblem, a: int, b: int) -> PlanningProble
     return dataclasses.replace(problem, t_s=problem.t_s[a:b + 1],
                                positions_world_m=problem.positions_world_m[a:b + 1],
                                orientations_xyzw=orientations, tracked=tracked, cyclic=False,
-                               boundary=Boundary.FREE, start=None)
+                               boundary=Boundary.FREE, start=None,
+                               inserted=_sliced(problem.inserted, slice(a, b + 1)))
+
+
+def _sliced(marks: np.ndarray | None, which: slice | np.ndarray) -> np.ndarray | None:
+    """A problem's per-sample labels (``inserted``) for the samples ``which`` of it."""
+    return None if marks is None else np.asarray(marks)[which]
 
 
 def _repair_note(problem: PlanningProblem, stretches: list[tuple[int, int]]) -> str:
@@ -853,7 +916,7 @@ def _coarse_problem(problem: PlanningProblem, idx: np.ndarray,
     return dataclasses.replace(problem, t_s=problem.t_s[idx],
                                positions_world_m=problem.positions_world_m[idx],
                                orientations_xyzw=orientations, tracked=tracked,
-                               max_solve_time_s=budget_s)
+                               max_solve_time_s=budget_s, inserted=_sliced(problem.inserted, idx))
 
 
 def _no_plan(problem: PlanningProblem, status: Status, why: Diagnostic,

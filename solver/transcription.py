@@ -1413,17 +1413,21 @@ class Transcription:
             ubg[self.g_mid_clr] = INF
         step = command_step_bounds(problem)
         if N >= 2:
-            h_mid = 0.5 * (h[:-1] + h[1:])
+            # A step ramped at the limit takes |du| / a, centred on its sample: within the
+            # shorter interval beside it, ramps never overlap (solver/base_commands.py) on an
+            # uneven grid either (samples inserted between others; on an even one this is
+            # the mean step's bound).
+            h_side = np.minimum(h[:-1], h[1:])
             a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
-            lbg[self.g_acc] = -np.minimum(h_mid[:, None] * a, step)
-            ubg[self.g_acc] = np.minimum(h_mid[:, None] * a, step)
+            lbg[self.g_acc] = -np.minimum(h_side[:, None] * a, step)
+            ubg[self.g_acc] = np.minimum(h_side[:, None] * a, step)
         if self.key.cyclic:
             offset = np.zeros(self.nx)
             offset[-1] = 2.0 * np.pi * winding
             lbg[self.g_cyc] = offset
             ubg[self.g_cyc] = offset
             a = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
-            hw = 0.5 * (h[0] + h[-1])
+            hw = min(h[0], h[-1])
             lbg[self.g_acc_wrap] = -np.minimum(hw * a, step)
             ubg[self.g_acc_wrap] = np.minimum(hw * a, step)
         return lbx, ubx, lbg, ubg

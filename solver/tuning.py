@@ -43,10 +43,16 @@ class Tuning:
     first_guess_max_iterations: int = 400
     # Alternatives get a bounded effort: where they help they converge quickly.
     alternative_max_iterations: int = 250
-    # tracking.between_samples auto: planning again from a plan that strays between samples.
-    # The seed triangle takes 77 iterations; robustness case 081 (planned without the
-    # singularity term) spent 247 and ended at the cap: a bounded effort, the first plan stays.
-    between_samples_max_iterations: int = 150
+    # tracking.between_samples auto: planning again, with samples inserted where a plan
+    # strays between samples (solver/subdivide.py), from that plan: a bounded effort, the
+    # first plan is in hand.
+    between_samples_max_iterations: int = 300
+    # ... round after round (a round's plan may stray still, less), each interval split in
+    # at most this many parts a round. On the 30 robustness plans that strayed (with 150
+    # iterations, 2 rounds of up to 6 parts: 13 then within twice the tolerance; 3 of 3: 13;
+    # 300 iterations, 3 rounds of 4: 17, and 4 more within 2.1).
+    between_samples_rounds: int = 3
+    between_samples_max_parts: int = 4
     # ... and at most this share of the budget left (the first plan is in hand), not tried
     # below this many seconds of it (its NLP build alone takes ~1.7 s at 12000 samples).
     between_samples_budget_share: float = 0.5

@@ -42,7 +42,7 @@ def _show(label: str, case: Case, **kw: object) -> None:
         span = f"t = {d.t_s[0]:.3f} .. {d.t_s[-1]:.3f} s" if d.t_s else ""
         print(f"    - {d.kind}: {span} value={d.value} limit={d.limit}")
     if r.success:
-        print(f"    re-check: {plan_violations(problem, r) or 'passes'}")
+        print(f"    re-check: {plan_violations(r.problem or problem, r) or 'passes'}")
 
 
 def main() -> int:

@@ -92,7 +92,9 @@ def test_plan_writes_the_plan_beside_the_request_by_default(request_file, capsys
     assert code == cli.EXIT_OK
     written = request_file.with_name("ellipse.plan.json")
     plan = json.loads(written.read_text())
-    assert plan["status"].startswith("solved") and len(plan["times"]) == 34
+    # the request's 34 samples and any the plan inserted between them
+    assert plan["status"].startswith("solved")
+    assert len(plan["times"]) == 34 + len(plan["inserted_samples"])
     assert f"written to: {written}" in err
     assert "\r" not in err  # stderr is not a terminal here: no progress line
 

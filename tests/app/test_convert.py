@@ -83,7 +83,12 @@ def test_result_to_body_holds_plain_lists_and_numbers(planned):
         return x is None or type(x) in (str, int, float, bool)
 
     assert plain(body)
-    assert len(body["times"]) == problem.t_s.size
+    # the request's samples, and those the plan inserted between them (their indices)
+    inserted = body["inserted_samples"]
+    assert len(body["times"]) == problem.t_s.size + len(inserted)
+    assert all(isinstance(k, int) and 0 < k < len(body["times"]) - 1 for k in inserted)
+    assert [t for k, t in enumerate(body["times"]) if k not in set(inserted)] == (
+        pytest.approx(problem.t_s.tolist()))
 
 
 def _standard_library_plain(x: object) -> object:
@@ -111,7 +116,7 @@ def test_the_whole_answer_parses_to_what_the_standard_library_writes(planned):
     assert json.loads(dumps(body)) == expected
 
 
-@pytest.mark.parametrize("given,expected", [(None, "off"), ("auto", "auto"), ("on", "on"),
+@pytest.mark.parametrize("given,expected", [(None, "auto"), ("auto", "auto"), ("on", "on"),
                                             ("off", "off"), (True, "on"), (False, "off")])
 def test_between_samples_reads_off_auto_on_and_the_earlier_booleans(given, expected):
     from solver.problem import BetweenSamples

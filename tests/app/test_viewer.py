@@ -97,8 +97,12 @@ def test_base_body_is_the_plans_base_pose_on_the_floor(planned):
 def test_tracking_error_series_is_the_distance_to_the_request(planned):
     plan, request = planned
     series = scene_data(plan, request)["series"]
-    expected_mm = 1e3 * np.linalg.norm(np.asarray(plan["end_effector"]["positions"])
-                                       - np.asarray(request["trajectory"]["positions"]), axis=1)
+    # against the request's interpolant at the plan's times (it may insert samples)
+    t_req = np.asarray(request["trajectory"]["times"])
+    p_req = np.asarray(request["trajectory"]["positions"])
+    wanted = np.column_stack([np.interp(plan["times"], t_req, p_req[:, i]) for i in range(3)])
+    expected_mm = 1e3 * np.linalg.norm(np.asarray(plan["end_effector"]["positions"]) - wanted,
+                                       axis=1)
     assert series["position_error_mm"] == pytest.approx(expected_mm, abs=1e-3)
     assert max(series["position_error_mm"]) <= 1.0 + 1e-3  # the plan holds 1 mm
     assert "position_error_mm" not in scene_data(plan, None)["series"]  # needs the request

@@ -51,7 +51,7 @@ def _assert_plan_or_typed_failure(problem, r) -> None:
     assert isinstance(r.status, Status)
     if r.success:
         assert r.status in (Status.SOLVED, Status.SOLVED_ACCEPTABLE)
-        assert plan_violations(problem, r) == []
+        assert plan_violations(r.problem, r) == []  # its samples, any inserted too
     else:
         assert r.status is not Status.SOLVED
         assert r.message.strip(), "a failure must say why"
@@ -330,7 +330,7 @@ def test_a_real_planners_note_is_read_as_what_auto_did() -> None:
     r = Planner().plan(PlanningProblem(t, p, o, cyclic=True,
                                        tracking=Tracking(between_samples="auto")))
     row = {**_fidelity_row("tri", 7.6, True, 0.5, False), "message": r.message}
-    assert summarise_fidelity([row])["between_second_plan"]["refused_singularity"] == ["tri"]
+    assert summarise_fidelity([row])["between_second_plan"]["adopted"] == ["tri"]
 
 
 def test_a_planned_case_reports_its_between_sample_errors_and_singularity_margins() -> None:

@@ -64,7 +64,7 @@ def test_seed_trajectory_plans_exactly_and_cyclically(seed_plan) -> None:
     name, problem, r = seed_plan
     assert r.success, f"{name}: {r.message}"
     assert r.status is Status.SOLVED
-    assert plan_violations(problem, r) == []
+    assert plan_violations(r.problem, r) == []  # its samples, with any it inserted
     assert r.metrics is not None
     assert r.metrics.position_error_norm_max_m <= 1e-3 * (1 + 1e-4)
     assert r.metrics.orientation_error_max_deg <= 0.5 * (1 + 1e-4)
@@ -82,7 +82,8 @@ def test_seed_plan_beats_the_seed_planned_errors_and_keeps_the_tool_orientation(
 
 def test_seed_plan_result_rows_follow_the_zero_order_hold_contract(seed_plan) -> None:
     _, problem, r = seed_plan
-    n = problem.t_s.size
+    n = r.problem.t_s.size  # the request's samples and any it inserted (the triangle's)
+    assert n >= problem.t_s.size and r.t_s.size == n
     for arr, cols in ((r.q_rad, 6), (r.qdot_rad_s, 6), (r.qddot_rad_s2, 6),
                       (r.base_pose_world, 3), (r.base_cmd, 2), (r.ee_position_world_m, 3),
                       (r.ee_orientation_xyzw, 4)):
@@ -623,8 +624,9 @@ def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> N
     # not along the sides). The jerk term's own effect, singularity term off: 31 flips
     # without it, 16 at jerk = 0.1 (measured at this commit; with the default singularity
     # weight 26 -> 19, and the wrist then gives up its margin).
+    # On the request's samples alone (tracking.between_samples off), to compare like with like.
     t, p, o = SEED_TRAJECTORIES["triangle"]()
-    problem = PlanningProblem(t, p, o, cyclic=True)
+    problem = PlanningProblem(t, p, o, cyclic=True, tracking=Tracking(between_samples="off"))
     default = plan(problem)
     assert default.success
     assert acceleration_sign_flip_run(default.trajectory.qddot_rad_s2) <= 6
@@ -641,9 +643,10 @@ def test_a_plan_crossing_the_elbow_singularity_its_guess_kept_clear_of_is_planne
         ) -> None:
     # The seed triangle: from a guess at |sin q3| >= 0.75 its elbow went through sin q3 = 0
     # twice under the cost term alone; planned again with the margin as bounds, it keeps
-    # 0.15; a second plan cut short keeps the first plan and says so.
+    # 0.15; a second plan cut short keeps the first plan and says so (no samples inserted
+    # after it: tracking.between_samples off).
     t, p, o = triangle()
-    problem = PlanningProblem(t, p, o, cyclic=True)
+    problem = PlanningProblem(t, p, o, cyclic=True, tracking=Tracking(between_samples="off"))
     r = Planner().plan(problem)
     assert r.success
     assert [a.strategy for a in r.attempts][-1] is Strategy.SINGULARITY_MARGINS
@@ -679,4 +682,4 @@ def test_the_seed_paths_keep_the_wrist_and_the_elbow_off_their_singularities(nam
     assert r.metrics.elbow_singularity_margin_min >= SINGULARITY_MARGIN
     kinds = {d.kind for d in r.diagnostics}
     assert not kinds & {"near_wrist_singularity", "near_elbow_singularity"}
-    assert plan_violations(PlanningProblem(t, p, o, cyclic=True), r) == []
+    assert plan_violations(r.problem, r) == []

@@ -76,8 +76,10 @@ def test_a_run_up_long_enough_for_coarse_to_fine_plans_on_the_coarse_grid_too() 
     r = plan(problem)
     assert r.success, r.message
     assert "refined from a plan of" in r.message
-    err = np.linalg.norm(r.ee_position_world_m - problem.positions_world_m, axis=1)
-    assert err[problem.tracked_mask].max() <= 1e-3 + 1e-6
+    planned = r.problem  # with any samples it inserted on the path between its own
+    assert planned is not None and planned.t_s[first] == problem.t_s[first]
+    err = np.linalg.norm(r.ee_position_world_m - planned.positions_world_m, axis=1)
+    assert err[planned.tracked_mask].max() <= 1e-3 + 1e-6
     assert err[:first].max() > 1e-2  # the run-up is free, not tracked to the first sample
 
 

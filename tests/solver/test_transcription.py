@@ -400,10 +400,13 @@ def test_the_cost_keeps_the_margin_the_advisories_name() -> None:
 def test_the_default_singularity_weight_keeps_the_triangles_wrist_off_its_singularity(
 ) -> None:
     # Without the singularity term (weight 0) the triangle's wrist comes down to
-    # |sin q5| = 0.0003, under the margin at 17 samples; the default weight keeps it off.
+    # |sin q5| = 0.0003, under the margin at 17 samples; the default weight keeps it off (on
+    # the request's samples alone: samples inserted after the plan move the wrist too).
     t, p, o = triangle()
-    off = plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0)))
-    r = plan(PlanningProblem(t, p, o, cyclic=True))
+    samples = Tracking(between_samples="off")
+    off = plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0),
+                               tracking=samples))
+    r = plan(PlanningProblem(t, p, o, cyclic=True, tracking=samples))
     assert off.success and r.success
     assert np.min(np.abs(np.sin(off.q_rad[:, 4]))) < SINGULARITY_MARGIN
     assert np.min(np.abs(np.sin(r.q_rad[:, 4]))) >= SINGULARITY_MARGIN

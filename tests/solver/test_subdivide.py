@@ -1,0 +1,101 @@
+"""Samples inserted on the request's interpolant: where they lie, what they are marked, and
+that the interpolant of the new samples is the request's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation, Slerp
+
+from solver import PlanningProblem
+from solver.schedule import Schedule, scheduled
+from solver.subdivide import inserted, parts_for, split_times
+from solver.trajectories import SEED_TRAJECTORIES
+
+
+def _triangle() -> PlanningProblem:
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+    return PlanningProblem(t, p, o, cyclic=True)
+
+
+def test_inserted_samples_lie_on_the_chords_and_slerps_of_the_request() -> None:
+    request = _triangle()
+    rng = np.random.default_rng(0)
+    times = np.sort(rng.uniform(request.t_s[0], request.t_s[-1], 40))
+    out = inserted(request, times)
+    mask = out.inserted_mask
+    assert mask.sum() == 40 and out.t_s.size == request.t_s.size + 40
+    np.testing.assert_array_equal(out.t_s[~mask], request.t_s)
+    np.testing.assert_array_equal(out.positions_world_m[~mask], request.positions_world_m)
+    np.testing.assert_array_equal(out.t_s[mask], times)
+    for i in range(3):  # positions linear in time between the request's samples
+        np.testing.assert_allclose(out.positions_world_m[mask, i], np.interp(
+            times, request.t_s, request.positions_world_m[:, i]), atol=1e-12)
+    want = Slerp(request.t_s, Rotation.from_quat(request.orientations_xyzw))(times)
+    got = Rotation.from_quat(out.orientations_xyzw[mask])
+    assert (want.inv() * got).magnitude().max() < 1e-9
+
+
+def test_the_interpolant_of_the_new_samples_is_the_requests() -> None:
+    # Why tracking the new samples' interpolant is tracking the request's: chords split at
+    # points on them, slerps split at their own parameter.
+    request = _triangle()
+    out = inserted(request, split_times(request, np.full(request.n_intervals, 3)))
+    instants = np.linspace(request.t_s[0], request.t_s[-1], 2001)
+    for i in range(3):
+        np.testing.assert_allclose(np.interp(instants, out.t_s, out.positions_world_m[:, i]),
+                                   np.interp(instants, request.t_s,
+                                             request.positions_world_m[:, i]), atol=1e-12)
+    a = Slerp(request.t_s, Rotation.from_quat(request.orientations_xyzw))(instants)
+    b = Slerp(out.t_s, Rotation.from_quat(out.orientations_xyzw))(instants)
+    assert (a.inv() * b).magnitude().max() < 1e-9
+
+
+def test_a_path_without_orientations_gets_none_and_a_second_insertion_keeps_the_marks() -> None:
+    t = np.linspace(0.0, 4.0, 5)
+    p = np.column_stack([0.8 + 0.1 * t, 0.2 + 0 * t, 0.9 + 0 * t])
+    once = inserted(PlanningProblem(t, p), np.array([0.5]))
+    assert once.orientations_xyzw is None
+    twice = inserted(once, np.array([0.25, 2.5]))
+    np.testing.assert_array_equal(twice.t_s, [0.0, 0.25, 0.5, 1.0, 2.0, 2.5, 3.0, 4.0])
+    np.testing.assert_array_equal(twice.inserted_mask,
+                                  [False, True, True, False, False, True, False, False])
+
+
+def test_a_sample_inserted_beside_a_run_up_is_not_tracked() -> None:
+    t = np.linspace(0.0, 4.0, 5)
+    p = np.column_stack([0.8 + 0.1 * t, 0.2 + 0 * t, 0.9 + 0 * t])
+    run = scheduled(PlanningProblem(t, p), Schedule(approach_s=2.0))
+    assert not run.tracked_mask[0]
+    out = inserted(run, np.array([run.t_s[0] + 0.5, 0.5]))
+    k_run_up = int(np.searchsorted(out.t_s, run.t_s[0] + 0.5))
+    k_path = int(np.searchsorted(out.t_s, 0.5))
+    assert not out.tracked_mask[k_run_up] and out.tracked_mask[k_path]
+
+
+@pytest.mark.parametrize("times", [[-1.0], [0.0], [1.0], [4.0], [1.0 + 1e-6]])
+def test_samples_outside_the_intervals_or_on_a_sample_are_refused(times: list[float]) -> None:
+    t = np.linspace(0.0, 4.0, 5)
+    p = np.column_stack([0.8 + 0.1 * t, 0.2 + 0 * t, 0.9 + 0 * t])
+    with pytest.raises(ValueError):
+        inserted(PlanningProblem(t, p), np.array(times))
+
+
+def test_no_samples_to_insert_leave_the_problem_itself() -> None:
+    request = _triangle()
+    assert inserted(request, np.zeros(0)) is request
+
+
+def test_split_times_divide_each_interval_evenly_and_never_too_close() -> None:
+    t = np.array([0.0, 1.0, 1.0003, 2.0])
+    p = np.column_stack([0.8 + 0.1 * t, 0.2 + 0 * t, 0.9 + 0 * t])
+    got = split_times(PlanningProblem(t, p), np.array([4, 8, 1]))
+    # the 0.3 ms interval can take 3 parts of 0.1 ms, not 8
+    np.testing.assert_allclose(got, [0.25, 0.5, 0.75, 1.0001, 1.0002], atol=1e-12)
+
+
+def test_parts_grow_with_the_error_and_stay_within_bounds() -> None:
+    ratio = np.array([0.5, 2.5, 8.0, 100.0, 3.0])
+    straying = np.array([False, True, True, True, False])
+    np.testing.assert_array_equal(parts_for(ratio, straying, 4), [1, 3, 4, 4, 1])
+    np.testing.assert_array_equal(parts_for(ratio, straying, 2), [1, 2, 2, 2, 1])
