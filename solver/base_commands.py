@@ -176,22 +176,28 @@ def _ramped_ticks(t_rel_s: np.ndarray, u: np.ndarray, accel: float, dt: float,
 
 
 def _capped(increments: np.ndarray, cap: float) -> np.ndarray:
-    """``increments`` with none above ``cap`` (a dt): each excess handed half to the tick
-    before and half to the one after, which keeps their sum and first moment (so the
-    driver's distance after the ramps), until none is left. Needed where the shifts push
-    two ramps into one tick: the seed triangle with samples inserted beside its corners (an
-    uneven grid) asked 2.14 m/s^2 of a 2.0 driver without it."""
-    d = increments.copy()
+    """``increments`` with none above ``cap`` (a dt) by more than rounding: each excess
+    handed half to the tick before and half to the one after, which keeps their sum and
+    first moment (so the driver's distance after the ramps), until none is left; two ticks
+    of padding after the last take what spills past it (at the first tick, whose shares
+    before it are already its own, the backward half stays). Needed where the shifts push two
+    ramps into one tick: the seed triangle with samples inserted beside its corners (an
+    uneven grid) asked 2.14 m/s^2 of a 2.0 driver without it. Bounded: a run of ticks at the
+    cap around a large excess may keep some (``BaseCommandStream.acceleration_ratio_max``
+    reports it)."""
+    if not np.any(np.abs(increments) > cap * (1.0 + 1e-12)):
+        return increments
+    d = np.concatenate([increments, np.zeros(2)])
     for _ in range(_MAX_SWEEPS * 10):
         excess = np.sign(d) * np.maximum(np.abs(d) - cap, 0.0)
-        if not np.any(excess):
+        if not np.any(np.abs(excess) > cap * 1e-12):
             break
         d -= excess
         d[1:] += 0.5 * excess[:-1]
         d[:-1] += 0.5 * excess[1:]
-        d[0] += 0.5 * excess[0]  # the first tick's share before it stays with it
+        d[0] += 0.5 * excess[0]
         d[-1] += 0.5 * excess[-1]
-    return d
+    return np.trim_zeros(d, "b") if d[-2:].any() else d[:-2]
 
 
 def _totals(share: np.ndarray, at: np.ndarray, n_ticks: int) -> np.ndarray:

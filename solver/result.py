@@ -113,10 +113,11 @@ class WarmStart:
     # zeros, and a warm start from them took 3x a cold plan (2400 samples: 33 iterations,
     # 4.7 s against 1.6 s), so such a plan seeds nothing and a re-plan goes cold.
     multipliers: bool = True
-    # The times (s) of the samples its plan inserted on the request's interpolant
-    # (tracking.between_samples auto): a re-plan of a request on the same time stamps inserts
-    # them too, so that it has this plan's structure.
-    inserted_t_s: np.ndarray | None = None
+    # Where its plan inserted samples on the request's interpolant (tracking.between_samples
+    # auto): (M, 2) rows of the request's interval (index) and the fraction of it. A re-plan
+    # of a request with as many samples inserts them at the same places of its own intervals,
+    # so that it has this plan's structure (its clock may differ: a later layer of a print).
+    inserted_at: np.ndarray | None = None
 
 
 class Strategy(str, Enum):

@@ -12,9 +12,10 @@ build. The strategies, in the order they are tried (see :class:`~solver.result.S
 4. last resorts when every guess failed: the path without the singularity term,
    coarse-to-fine from every other sample for a shorter path, and for a cyclic one the open
    path's plan closed into a loop;
-5. ``between_samples`` (``tracking.between_samples`` auto): a plan that strays beyond twice
-   the tolerance between samples planned again from itself holding the midpoints too, kept
-   unless it fails or passes closer to a singularity.
+5. ``between_samples`` (``tracking.between_samples`` auto, the default): where a plan strays
+   beyond twice the tolerance between samples, samples inserted on the request's interpolant
+   and the plan refined onto them from itself, round after round, each kept unless it fails
+   or passes closer to a singularity (the result's ``problem`` has the inserted samples).
 
 The :class:`~solver.budget.Budget` owns the clock: sub-plans get a share of what is left and
 their NLP builds are not charged to it. The figures behind the caps and shares are in
@@ -301,26 +302,39 @@ class Planner:
 
     def _hold_between(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
         """``tracking.between_samples`` auto: where a returned plan strays beyond twice the
-        tolerances between samples (away from the corners the tool cannot round), samples
-        inserted on the request's interpolant (:func:`~solver.subdivide.inserted`) and the
-        plan refined onto them from itself, on a share of what is left of the budget; round
-        after round (``tuning.between_samples_rounds``) while it strays. The run and result
-        to return: the last round's that succeeds and passes no closer to a singularity,
-        else the ones before it."""
+        tolerances between samples, samples inserted on the request's interpolant there
+        (:func:`~solver.subdivide.inserted`) and the plan refined onto them from itself, on
+        a share of what is left of the budget; round after round
+        (``tuning.between_samples_rounds``) while it strays, up to
+        ``tuning.between_samples_max_growth`` times the request's samples (and
+        ``between_samples_max_samples``). The run and
+        result to return: the last round's that succeeds and passes no closer to a
+        singularity than the request's plan did, else the ones before it."""
         tuning = self.tuning
         if not _auto_between(run.problem):
             return run, result
+        first = result
+        limit = min(int(tuning.between_samples_max_growth * run.problem.t_s.size),
+                    tuning.between_samples_max_samples)
         for _ in range(tuning.between_samples_rounds):
             parts = _straying(run, result, tuning.between_samples_max_parts)
             if parts is None:
+                break
+            times = split_times(run.planned, parts)
+            if run.planned.t_s.size + times.size > limit:  # then only the midpoints
+                times = split_times(run.planned, np.minimum(parts, 2))
+            if times.size == 0 or run.planned.t_s.size + times.size > limit:
+                run.notes.append(f"{HELD_SKIPPED}: the plan would have more than {limit} "
+                                 "samples" if times.size else f"{HELD_SKIPPED}: its intervals "
+                                 "are too short to split")
                 break
             time_s = run.budget.share_s(tuning.between_samples_budget_share)
             if time_s < tuning.between_samples_min_s:
                 run.notes.append(f"{HELD_SKIPPED}: {time_s:.1f} s of the budget left")
                 break
-            times = split_times(run.planned, parts)
             hrun, again = self._onto_inserted(run, result, times, time_s)
-            closer = (_closer_to_singularities(run.problem, result, again) if again.success
+            # Against the request's plan: rounds must not creep closer one by one.
+            closer = (_closer_to_singularities(run.problem, first, again) if again.success
                       else "")
             if not again.success or closer:
                 run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
@@ -328,8 +342,7 @@ class Planner:
                     f"{HELD_REFUSED} {closer}" if closer
                     else f"{HELD_FAILED} {again.status.value}: the plan holds its samples")
                 break
-            hrun.notes.append(f"{HELD_ADOPTED} ({times.size} samples inserted on the "
-                              f"request's interpolant where it strayed between them)")
+            hrun.notes.append(f"{HELD_ADOPTED} ({times.size} samples inserted)")
             run, result = hrun, again
         return run, result
 
@@ -338,15 +351,19 @@ class Planner:
         """``run``'s plan ``result`` refined onto its samples and samples inserted at
         ``times`` (s): resampled exactly (its held accelerations and arcs split), kept where
         it meets every row and planned again round the new samples (:meth:`_repair`), else
-        refined whole within ``time_s``; the run of the new samples and its result."""
-        sub = inserted(run.planned, times)
-        hrun = _Run(sub, run.budget, True)
+        refined whole within ``time_s``; the run of the new samples and its result. The run's
+        problem is the request's with the samples (its weights: a plan made without the
+        singularity term still owes it its margins), its ``planned`` the planned one's."""
+        hrun = _Run(inserted(run.problem, times), run.budget, True)
+        if run.planned is not run.problem:
+            hrun.planned = inserted(run.planned, times)
         hrun.attempts, hrun.guess_time_s = run.attempts, run.guess_time_s
         hrun.notes = list(run.notes)
+        sub = hrun.problem
         tr_plan = result.trajectory
         assert tr_plan is not None
         winding = laps(tr_plan.base_pose_world[:, 2]) if sub.cyclic else 0
-        idx = np.searchsorted(sub.t_s, run.planned.t_s)
+        idx = np.searchsorted(sub.t_s, run.problem.t_s)
         guess = from_coarse_plan(sub, idx, tr_plan.q_rad, tr_plan.qdot_rad_s,
                                  tr_plan.base_pose_world, tr_plan.qddot_rad_s2,
                                  tr_plan.base_cmd, winding)
@@ -565,8 +582,10 @@ class Planner:
             result, objective=float(tr.solver.get_function("nlp_f")(w, par)),
             # No multipliers of the full grid: its primal point serves a second plan
             # (_hold_between, _hold_margins), not a warm re-plan (WarmStart.multipliers).
-            warm_start=WarmStart(tr.key, w, np.zeros(tr.n_w), np.zeros(tr.n_g),
-                                 start.q_posture, multipliers=False))
+            # In the request's structure, with where it inserted samples, as every solve's.
+            warm_start=dataclasses.replace(
+                _warm_start(tr, w, np.zeros(tr.n_w), np.zeros(tr.n_g), start.q_posture,
+                            problem), multipliers=False))
         run.started[id(result)] = (built, start)
         return result
 
@@ -708,10 +727,10 @@ SHOULDER_TOO = " (and the wrist off the shoulder's axis)"
 MARGINS_FAILED = "planning again holding the elbow off its singularity ended"
 
 # The notes a plan's message carries of what tracking.between_samples auto did with it.
-HELD_ADOPTED = "planned again holding twice the tolerance between samples"
-HELD_REFUSED = "planning again holding twice the tolerance between samples passed closer to"
-HELD_FAILED = "planning again holding twice the tolerance between samples ended"
-HELD_SKIPPED = "no second plan holding twice the tolerance between samples"
+HELD_ADOPTED = "planned again with samples inserted where it strayed between samples"
+HELD_REFUSED = "planning again with samples inserted where it strayed passed closer to"
+HELD_FAILED = "planning again with samples inserted where it strayed ended"
+HELD_SKIPPED = "no samples inserted where it strays between samples"
 
 
 def _out_of_time(problem: PlanningProblem, result: PlanResult) -> PlanResult:
@@ -733,13 +752,24 @@ def _warm_start(tr: Transcription, w: np.ndarray, lam_x: np.ndarray, lam_g: np.n
     """A solve's primal and dual values to warm-start re-plans, in the structure a request
     has: a second plan's shoulder rows (:meth:`Planner._hold_margins`) and their multipliers
     left out, the other rows keep their order. (Kept, the rows free, the seed triangle 1 cm
-    higher took 44 iterations instead of 23; held again, 102.) The samples ``problem`` (the
-    solve's) inserted go with it, for a re-plan to insert them too."""
-    t_ins = None if problem.inserted is None else problem.t_s[problem.inserted_mask]
+    higher took 44 iterations instead of 23; held again, 102.) Where ``problem`` (the
+    solve's) inserted samples goes with it, for a re-plan to insert them too."""
+    at = _inserted_at(problem)
     if not tr.key.shoulder_rows:
-        return WarmStart(tr.key, w, lam_x, lam_g, q_posture, inserted_t_s=t_ins)
+        return WarmStart(tr.key, w, lam_x, lam_g, q_posture, inserted_at=at)
     return WarmStart(dataclasses.replace(tr.key, shoulder_rows=False), w, lam_x,
-                     np.delete(lam_g, tr.g_sh), q_posture, inserted_t_s=t_ins)
+                     np.delete(lam_g, tr.g_sh), q_posture, inserted_at=at)
+
+
+def _inserted_at(problem: PlanningProblem) -> np.ndarray | None:
+    """(M, 2) the request's interval and the fraction of it where each of ``problem``'s
+    inserted samples lies; None when it has none."""
+    if problem.inserted is None or not problem.inserted_mask.any():
+        return None
+    t_req = problem.t_s[~problem.inserted_mask]
+    t_ins = problem.t_s[problem.inserted_mask]
+    k = np.searchsorted(t_req, t_ins, side="right") - 1
+    return np.column_stack([k, (t_ins - t_req[k]) / (t_req[k + 1] - t_req[k])])
 
 
 def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:
@@ -749,19 +779,21 @@ def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:
 
 
 def _warm_problem(problem: PlanningProblem, warm_start: WarmStart) -> PlanningProblem | None:
-    """The problem a warm start from ``warm_start`` plans: ``problem``, or it with the samples
-    the warm start's plan inserted (tracking.between_samples auto) where they fall inside its
-    intervals; None when neither has the warm start's structure."""
+    """The problem a warm start from ``warm_start`` plans: ``problem``, or, with
+    tracking.between_samples auto, it with samples inserted where the warm start's plan
+    inserted them (the same fractions of the same intervals); None when neither has the warm
+    start's structure."""
     if warm_start.key == StructureKey.of(problem):
         return problem
-    t_ins = warm_start.inserted_t_s
-    if t_ins is None or not t_ins.size or problem.inserted is not None:
+    at = warm_start.inserted_at
+    if at is None or problem.inserted is not None or not _auto_between(problem):
+        return None
+    k = at[:, 0].astype(int)
+    if k.max() >= problem.n_intervals:
         return None
     t = problem.t_s
-    if t_ins[0] <= t[0] or t_ins[-1] >= t[-1] or np.any(np.isin(t_ins, t)):
-        return None
     try:
-        sub = inserted(problem, t_ins)
+        sub = inserted(problem, t[k] + at[:, 1] * (t[k + 1] - t[k]))
     except ValueError:  # closer to a sample than samples may be
         return None
     return sub if warm_start.key == StructureKey.of(sub) else None
@@ -777,9 +809,10 @@ def _straying(run: _Run, result: PlanResult,
               max_parts: int = TUNING.between_samples_max_parts) -> np.ndarray | None:
     """In how many parts (N,) to split each interval of ``run``'s samples where ``result``,
     a plan ``run`` may return, strays beyond twice the tolerances between them (from its
-    dense evaluation; :func:`~solver.subdivide.parts_for`), None where it strays nowhere:
-    not counting the intervals beside a corner the tool cannot round (:mod:`solver.corners`),
-    where no sample helps (such a corner needs more acceleration than the tool has)."""
+    dense evaluation; :func:`~solver.subdivide.parts_for`), None where it strays nowhere.
+    Intervals beside the corners :mod:`solver.corners` calls too sharp count too: its bound is
+    rough, and samples inserted beside them let a plan round them (a 0.4 m square's 90-degree
+    corners at 0.2 m/s: 1.48 mm between samples)."""
     if not (run.dense and result.success):
         return None
     ratio = run.dense_for(result).metrics.between_ratio_by_interval

@@ -53,6 +53,11 @@ class Tuning:
     # 300 iterations, 3 rounds of 4: 17, and 4 more within 2.1).
     between_samples_rounds: int = 3
     between_samples_max_parts: int = 4
+    # ... and never more samples than this many times the request's (its NLP builds are not
+    # charged to the budget, and the service sizes its timeouts on the request): the 30
+    # straying robustness plans took at most 3.0x (070-low_spline, 53 -> 160).
+    between_samples_max_growth: float = 4.0
+    between_samples_max_samples: int = 20000  # the service's own limit on a request
     # ... and at most this share of the budget left (the first plan is in hand), not tried
     # below this many seconds of it (its NLP build alone takes ~1.7 s at 12000 samples).
     between_samples_budget_share: float = 0.5

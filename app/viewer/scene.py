@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.spatial.transform import Rotation, Slerp
 
 # Playback needs no more than this: the page interpolates between frames.
 MAX_FRAME_RATE_HZ = 25.0
@@ -183,7 +184,9 @@ def _stride(n: int, cap: int = MAX_SERIES_POINTS) -> int:
 
 def _requested_at(plan_t_s: np.ndarray, request: dict[str, Any] | None
                   ) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """The request's positions (and quaternions) at the plan's time stamps, when they match."""
+    """The request's positions (and quaternions) at the plan's time stamps: its own where the
+    stamps match, else its interpolant (linear positions, slerp; a plan may insert samples
+    between the request's, and a run-up's lie before them: clamped to its ends)."""
     traj = (request or {}).get("trajectory") or {}
     if not traj.get("positions") or not traj.get("times"):
         return None, None
@@ -192,8 +195,11 @@ def _requested_at(plan_t_s: np.ndarray, request: dict[str, Any] | None
     quats = traj.get("orientations")
     if len(req_t_s) == len(plan_t_s) and np.allclose(req_t_s, plan_t_s, atol=1e-6):
         return req_p, (np.asarray(quats, float) if quats else None)
-    # another sampling: positions interpolated; orientations only compared on equal stamps
-    return np.column_stack([np.interp(plan_t_s, req_t_s, req_p[:, k]) for k in range(3)]), None
+    p = np.column_stack([np.interp(plan_t_s, req_t_s, req_p[:, k]) for k in range(3)])
+    if not quats or len(req_t_s) < 2:
+        return p, None
+    slerp = Slerp(req_t_s, Rotation.from_quat(np.asarray(quats, float)))
+    return p, slerp(np.clip(plan_t_s, req_t_s[0], req_t_s[-1])).as_quat()
 
 
 def _angle_deg(q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:

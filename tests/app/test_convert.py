@@ -131,8 +131,9 @@ def test_between_samples_reads_off_auto_on_and_the_earlier_booleans(given, expec
 
 
 def test_a_plan_held_between_samples_warm_starts_the_next_request_through_plan_job():
-    # 'auto' held the triangle's midpoints (singularity term off: nothing refuses it), so its
-    # warm start has the held structure; the next layer, an 'auto' request, must take it.
+    # 'auto' inserted samples between the triangle's (singularity term off: nothing refuses
+    # it), so its warm start has their structure; the next layer, an 'auto' request on the
+    # same samples, must take it (inserting them too) and answer with them.
     from solver.trajectories import SEED_TRAJECTORIES
 
     t, p, o = SEED_TRAJECTORIES["triangle"]()
@@ -146,10 +147,12 @@ def test_a_plan_held_between_samples_warm_starts_the_next_request_through_plan_j
         return request_to_problem(req, max_samples=20000, max_solve_time_s=120)
 
     first = plan_job(problem_at(0.0), plan_id="a" * 32, max_warm_start_bytes=2**30)
-    assert "planned again holding" in json.loads(first.body)["message"]
+    first_body = json.loads(first.body)
+    assert "planned again with samples inserted" in first_body["message"]
     again = plan_job(problem_at(0.01), warm_start=first.warm_start)
-    message = json.loads(again.body)["message"]
-    assert again.warm_started and "warm start ignored" not in message
+    body = json.loads(again.body)
+    assert again.warm_started and "warm start ignored" not in body["message"]
+    assert body["inserted_samples"] == first_body["inserted_samples"] != []
 
 
 @pytest.mark.parametrize(("extra", "run_out_samples"), [

@@ -152,3 +152,28 @@ def test_a_driver_that_steps_at_its_ticks_is_covered_by_the_unshifted_stream() -
         lead_m[continuous] = np.abs(np.interp(mid, ticks, error)).max()
     assert lead_m[False] < 1e-9
     assert lead_m[True] > 1e-3
+
+
+def test_capping_spreads_an_excess_to_the_neighbouring_ticks_keeping_sum_and_moment() -> None:
+    from solver.base_commands import _capped
+
+    d = np.array([0.0, 0.01, 0.02, 0.035, 0.02, 0.0, -0.01, 0.0, 0.0])
+    out = _capped(d, 0.02)
+    assert np.abs(out).max() <= 0.02 * (1 + 1e-9)
+    j = np.arange(out.size)
+    assert out.sum() == pytest.approx(d.sum(), abs=1e-15)
+    assert (out * j).sum() == pytest.approx((d * np.arange(d.size)).sum(), abs=1e-12)
+    assert _capped(d, 0.05) is d  # nothing over: untouched
+
+
+def test_a_stream_on_an_uneven_grid_asks_no_more_than_the_limit() -> None:
+    # Steps at the NLP's bound over the shorter interval beside each (samples inserted
+    # between others): the shifted ramps meet in ticks, which the cap evens out.
+    t = np.array([0.0, 0.2, 0.4, 0.4667, 0.5333, 0.6, 0.8, 1.0, 1.0667, 1.1333, 1.2, 1.4])
+    h = np.diff(t)
+    side = np.minimum(h[:-1], h[1:])
+    steps = 2.0 * side * np.where(np.arange(side.size) % 3 == 2, -1.0, 1.0)
+    v = np.concatenate([[0.0], np.cumsum(steps)])
+    cmd = np.column_stack([np.append(v, v[-1]), np.zeros(t.size)])
+    stream = command_stream(t, cmd, 2.0, 2.5)
+    assert stream.acceleration_ratio_max() <= 1.0 + 1e-9

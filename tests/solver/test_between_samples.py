@@ -173,6 +173,25 @@ def test_a_warm_re_plan_inserts_the_samples_of_the_plan_it_starts_from_and_stays
                                triangle_auto.problem.positions_world_m[:, 2] + 0.01, atol=1e-12)
 
 
+def test_a_warm_re_plan_on_a_later_clock_inserts_at_the_same_places_of_its_intervals(
+        planner: Planner, triangle_auto: PlanResult) -> None:
+    later = _seed("triangle", shift_m=0.01)
+    later = dataclasses.replace(later, t_s=later.t_s + 5.0)  # the next layer, 5 s on
+    r = planner.plan(later, warm_start=triangle_auto)
+    assert r.success and r.warm_started
+    np.testing.assert_allclose(r.t_s, triangle_auto.t_s + 5.0, atol=1e-9)
+
+
+def test_a_request_off_between_samples_is_not_given_a_warm_plans_inserted_samples(
+        planner: Planner, triangle_auto: PlanResult) -> None:
+    from solver.solve import warm_start_fits
+
+    off = _seed("triangle", shift_m=0.01, between="off")
+    assert triangle_auto.warm_start is not None
+    assert not warm_start_fits(off, triangle_auto.warm_start)
+    assert warm_start_fits(_seed("triangle", shift_m=0.01), triangle_auto.warm_start)
+
+
 def test_a_warm_re_plan_that_strays_inserts_nothing_and_says_so(planner: Planner) -> None:
     first = planner.plan(_seed("triangle", between="off"))  # strays 7.7 mm, none inserted
     r = planner.plan(_seed("triangle", shift_m=0.01), warm_start=first)
@@ -188,6 +207,13 @@ def test_too_little_budget_left_skips_the_second_plan_and_says_so() -> None:
     assert r.success
     assert Strategy.BETWEEN_SAMPLES not in [a.strategy for a in r.attempts]
     assert HELD_SKIPPED in r.message
+
+
+def test_samples_are_not_inserted_beyond_the_growth_cap_and_the_plan_says_so() -> None:
+    capped = Planner(tuning=dataclasses.replace(TUNING, between_samples_max_growth=1.05))
+    r = capped.plan(_seed("triangle"))
+    assert r.success and r.t_s.size <= 105
+    assert HELD_SKIPPED in r.message and "more than 105 samples" in r.message
 
 
 def test_auto_rounds_the_corners_of_a_square_with_samples_inserted_beside_them(
