@@ -15,9 +15,15 @@ $(STAMP): pyproject.toml
 serve: $(STAMP)
 	$(BIN)/mmplan serve
 
+# Two workers, each test file on one of them (its module fixtures built once): the suite's
+# files ran side by side in two halves all along; serially it took 14 min at b0301c1. The
+# schema fuzzing runs on its own: under xdist schemathesis' parametrize yields one case per
+# run instead of one test per operation.
+FUZZ := tests/app/test_limits_security.py
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --ignore=$(FUZZ)
+	$(BIN)/python -m pytest -q -p no:xdist $(FUZZ)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
