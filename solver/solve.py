@@ -76,7 +76,7 @@ from solver.result import (
     WarmStart,
     status_from_ipopt,
 )
-from solver.subdivide import inserted, parts_for, split_times
+from solver.subdivide import inserted, inserted_as, inserted_at, parts_for, split_times
 from solver.transcription import (
     BETWEEN_SAMPLES_TOLERANCE_FACTOR,
     StructureKey,
@@ -754,22 +754,11 @@ def _warm_start(tr: Transcription, w: np.ndarray, lam_x: np.ndarray, lam_g: np.n
     left out, the other rows keep their order. (Kept, the rows free, the seed triangle 1 cm
     higher took 44 iterations instead of 23; held again, 102.) Where ``problem`` (the
     solve's) inserted samples goes with it, for a re-plan to insert them too."""
-    at = _inserted_at(problem)
+    at = inserted_at(problem)
     if not tr.key.shoulder_rows:
         return WarmStart(tr.key, w, lam_x, lam_g, q_posture, inserted_at=at)
     return WarmStart(dataclasses.replace(tr.key, shoulder_rows=False), w, lam_x,
                      np.delete(lam_g, tr.g_sh), q_posture, inserted_at=at)
-
-
-def _inserted_at(problem: PlanningProblem) -> np.ndarray | None:
-    """(M, 2) the request's interval and the fraction of it where each of ``problem``'s
-    inserted samples lies; None when it has none."""
-    if problem.inserted is None or not problem.inserted_mask.any():
-        return None
-    t_req = problem.t_s[~problem.inserted_mask]
-    t_ins = problem.t_s[problem.inserted_mask]
-    k = np.searchsorted(t_req, t_ins, side="right") - 1
-    return np.column_stack([k, (t_ins - t_req[k]) / (t_req[k + 1] - t_req[k])])
 
 
 def warm_start_fits(problem: PlanningProblem, warm_start: WarmStart) -> bool:
@@ -788,13 +777,9 @@ def _warm_problem(problem: PlanningProblem, warm_start: WarmStart) -> PlanningPr
     at = warm_start.inserted_at
     if at is None or problem.inserted is not None or not _auto_between(problem):
         return None
-    k = at[:, 0].astype(int)
-    if k.max() >= problem.n_intervals:
-        return None
-    t = problem.t_s
     try:
-        sub = inserted(problem, t[k] + at[:, 1] * (t[k + 1] - t[k]))
-    except ValueError:  # closer to a sample than samples may be
+        sub = inserted_as(problem, at)
+    except ValueError:  # another path's intervals, or closer than samples may be
         return None
     return sub if warm_start.key == StructureKey.of(sub) else None
 

@@ -65,6 +65,28 @@ def inserted(problem: PlanningProblem, t_insert_s: np.ndarray) -> PlanningProble
         tracked=None if all_tracked.all() else all_tracked, inserted=marks)
 
 
+def inserted_at(problem: PlanningProblem) -> np.ndarray | None:
+    """(M, 2) where ``problem``'s inserted samples lie: each one's interval of the request's
+    own samples (index) and the fraction of it; None when it has none."""
+    if problem.inserted is None or not problem.inserted_mask.any():
+        return None
+    t_req = problem.t_s[~problem.inserted_mask]
+    t_ins = problem.t_s[problem.inserted_mask]
+    k = np.searchsorted(t_req, t_ins, side="right") - 1
+    return np.column_stack([k, (t_ins - t_req[k]) / (t_req[k + 1] - t_req[k])])
+
+
+def inserted_as(problem: PlanningProblem, at: np.ndarray) -> PlanningProblem:
+    """``problem`` (a request's samples) with samples inserted where ``at`` (an
+    :func:`inserted_at` of another plan) says: the same fractions of the same intervals,
+    whatever its clock. Raises ValueError where they do not fit (an interval it lacks)."""
+    k = np.asarray(at[:, 0]).astype(int)
+    if k.size and (k.min() < 0 or k.max() >= problem.n_intervals):
+        raise ValueError("the inserted samples lie in intervals this path does not have")
+    t = problem.t_s
+    return inserted(problem, t[k] + at[:, 1] * (t[k + 1] - t[k]))
+
+
 def split_times(problem: PlanningProblem, parts: np.ndarray) -> np.ndarray:
     """The times (s) that split interval k of ``problem`` into ``parts[k]`` equal ones (1:
     none), fewer where they would come closer than ``MIN_SAMPLE_SPACING_S``."""

@@ -3,13 +3,15 @@ that the interpolant of the new samples is the request's."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 from solver import PlanningProblem
 from solver.schedule import Schedule, scheduled
-from solver.subdivide import inserted, parts_for, split_times
+from solver.subdivide import inserted, inserted_as, inserted_at, parts_for, split_times
 from solver.trajectories import SEED_TRAJECTORIES
 
 
@@ -99,3 +101,20 @@ def test_parts_grow_with_the_error_and_stay_within_bounds() -> None:
     straying = np.array([False, True, True, True, False])
     np.testing.assert_array_equal(parts_for(ratio, straying, 4), [1, 3, 4, 4, 1])
     np.testing.assert_array_equal(parts_for(ratio, straying, 2), [1, 2, 2, 2, 1])
+
+
+def test_inserted_samples_are_found_again_on_another_clock_at_the_same_fractions() -> None:
+    request = _triangle()
+    out = inserted(request, split_times(request, np.where(np.arange(request.n_intervals) % 7,
+                                                          1, 3)))
+    at = inserted_at(out)
+    assert at is not None and at.shape == (out.inserted_mask.sum(), 2)
+    later = dataclasses.replace(request, t_s=2.0 * request.t_s + 5.0)
+    again = inserted_as(later, at)
+    np.testing.assert_allclose(again.t_s, 2.0 * out.t_s + 5.0, atol=1e-9)
+    np.testing.assert_array_equal(again.inserted_mask, out.inserted_mask)
+    short = dataclasses.replace(request, t_s=request.t_s[:10],
+                                positions_world_m=request.positions_world_m[:10],
+                                orientations_xyzw=request.orientations_xyzw[:10], cyclic=False)
+    with pytest.raises(ValueError):
+        inserted_as(short, at)
