@@ -364,8 +364,7 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     n = problem.robot.n_joints
     p_ee, R_ee = _ee_world_batch(problem.robot, states[:, :n], states[:, 2 * n:])
     t = problem.t_s
-    p_ref = np.column_stack([np.interp(t_dense, t, problem.positions_world_m[:, i])
-                             for i in range(3)])
+    p_ref = interpolated_positions_m(problem, t_dense)
     # Only between two followed samples (not on a run-up or run-out).
     tracked = problem.tracked_mask
     k = np.minimum(np.searchsorted(t, t_dense, side="right") - 1, t.size - 2)
@@ -382,6 +381,14 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     np.maximum.at(by_interval, k, ratio)
     return (float(np.max(e_pos, initial=0.0)), float(np.max(e_ori, initial=0.0)),
             t_dense[beyond], by_interval)
+
+
+def interpolated_positions_m(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:
+    """The request's positions (K, 3, world, m) at times ``t_s``, linear between its samples
+    (held at its ends outside them)."""
+    t = problem.t_s
+    return np.column_stack([np.interp(t_s, t, problem.positions_world_m[:, i])
+                            for i in range(3)])
 
 
 def _slerped_targets(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:

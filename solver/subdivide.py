@@ -17,7 +17,7 @@ import dataclasses
 
 import numpy as np
 
-from solver.metrics import slerped_quats_xyzw
+from solver.metrics import interpolated_positions_m, slerped_quats_xyzw
 from solver.problem import MIN_SAMPLE_SPACING_S, PlanningProblem
 
 
@@ -26,8 +26,7 @@ def interpolant_targets(problem: PlanningProblem, t_s: np.ndarray
     """The request's interpolant at times ``t_s`` (within the path): positions (K, 3) in the
     world (m), linear between samples, and quaternions (K, 4, xyzw) by slerp the shorter way
     between the samples either side (None when the request has none)."""
-    t = problem.t_s
-    p = np.column_stack([np.interp(t_s, t, problem.positions_world_m[:, i]) for i in range(3)])
+    p = interpolated_positions_m(problem, t_s)
     if problem.orientations_xyzw is None:
         return p, None
     return p, slerped_quats_xyzw(problem, t_s)
