@@ -15,8 +15,13 @@ from bench.service import start_service, stop_service
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory):
+    # Compiled stage functions, as the service runs by default (the tests' own default is
+    # off): the budget is checked once an Ipopt iteration, and uncompiled an iteration at
+    # 2400 samples took ~1.1 s on a 2-core AMD EPYC (a 2 s budget ended at 2.5 s; compiled
+    # 1.65-1.71 s, the compile ~30 s once into the disk cache).
     s = start_service(tmp_path_factory.mktemp("load") / "server.log", workers=2,
-                      MMPLAN_RETRY_AFTER_S="1", MMPLAN_LOG_LEVEL="warning")
+                      MMPLAN_RETRY_AFTER_S="1", MMPLAN_LOG_LEVEL="warning",
+                      MMPLAN_COMPILE="sync")
     yield s
     stop_service(s)
 

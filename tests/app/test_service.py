@@ -78,7 +78,9 @@ def test_logs_have_request_id_status_and_solve_time(server):
                    headers={"X-Request-ID": rid})
     assert r.status_code == 200 and r.headers["x-request-id"] == rid
     time.sleep(0.2)
-    lines = [ln for ln in server.log.read_text().splitlines() if f"request_id={rid}" in ln]
+    # One access line (a solve past 2 s also logs its progress, on mmplan.progress).
+    lines = [ln for ln in server.log.read_text().splitlines()
+             if f"request_id={rid}" in ln and " mmplan.http " in ln]
     assert len(lines) == 1, server.log.read_text()[-2000:]
     line = lines[0]
     for key in ("path=/plan", "http_status=200", "plan_status=solved", "solve_time_s=",
