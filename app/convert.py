@@ -509,6 +509,7 @@ def _answer(result: PlanResult, problem: PlanningProblem, ros: RosOptions | None
         "joint_names": names,
         "times": _rows(result.t_s),
         "inserted_samples": inserted_samples(result),
+        "knot_samples": inserted_samples(result, knots=True),
         "joints": {"positions": _rows(result.q_rad), "velocities": _rows(result.qdot_rad_s),
                    "accelerations": _rows(result.qddot_rad_s2)},
         "base": {"poses": _rows(result.base_pose_world), "velocities": _rows(result.base_cmd)},
@@ -522,13 +523,15 @@ def _answer(result: PlanResult, problem: PlanningProblem, ros: RosOptions | None
     return 200, body
 
 
-def inserted_samples(result: PlanResult) -> list[int]:
+def inserted_samples(result: PlanResult, knots: bool = False) -> list[int]:
     """Indices into the answer's times of the samples the plan inserted on the request's
-    interpolant (tracking.between_samples auto); empty when it inserted none."""
+    interpolant and tracks (tracking.between_samples auto), or with ``knots`` of its free
+    knots (tracking.knots auto, untracked); empty when it inserted none."""
     planned = result.problem
     if planned is None or planned.inserted is None:
         return []
-    return [int(k) for k in np.flatnonzero(planned.inserted_mask)]
+    marks = planned.knot_mask if knots else planned.inserted_mask & planned.tracked_mask
+    return [int(k) for k in np.flatnonzero(marks)]
 
 
 def plan_job(problem: PlanningProblem, warm_start: bytes | None = None,

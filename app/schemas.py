@@ -105,6 +105,14 @@ class TrackingIn(_Strict):
         "include the inserted samples (listed in 'inserted_samples'); 'on' holds twice the "
         "tolerances at each interval's midpoint too, except next to corners the tool cannot "
         "round (the plan names them); 'off' the samples only. true / false mean on / off")
+    knots: Literal["off", "auto"] | None = Field(
+        None, description="exact mode: 'auto' (default) plans the samples first and, where "
+        "that plan's held accelerations flip sign 5 or more times running (chatter: at "
+        "tight tolerances a velocity error passes from interval to interval with a factor "
+        "-1), plans again from it with free knots at those intervals' midpoints (untracked, "
+        "listed in 'knot_samples'), keeping the plan before if that fails, chatters as much, "
+        "strays further between samples or passes closer to a singularity; 'off' the "
+        "accelerations change at the samples only")
 
 
 class LimitsIn(_Strict):
@@ -487,7 +495,7 @@ class AttemptInfo(BaseModel):
 
     strategy: str = Field(description="warm, coarse_to_fine, coarse_repair, follow, line, "
                           "park, follow_tool_yaw, last_resort_coarse, last_resort_open, "
-                          "last_resort_no_singularity, between_samples or "
+                          "last_resort_no_singularity, between_samples, knots or "
                           "singularity_margins")
     status: str
     iterations: int
@@ -518,8 +526,9 @@ class DiagnosticOut(BaseModel):
 
 class PlanResponse(BaseModel):
     """A plan: arrays have one row per time stamp of ``times``: the request's (with each lap's,
-    a run-up's and a run-out's), and samples inserted on its interpolant where the plan
-    would stray between the request's (``inserted_samples``)."""
+    a run-up's and a run-out's), samples inserted on its interpolant where the plan would
+    stray between the request's (``inserted_samples``), and free knots where its
+    accelerations would chatter (``knot_samples``)."""
 
     status: str = Field(description="'solved' or 'solved_acceptable'")
     message: str
@@ -531,6 +540,12 @@ class PlanResponse(BaseModel):
         "the request's interpolant (linear positions, slerp orientations) where a plan of its "
         "samples alone strayed beyond twice the tolerances between them (tracking."
         "between_samples 'auto'); tracked like the request's own; empty when none")
+    knot_samples: list[int] = Field(
+        default_factory=list, description="indices into times of the free knots: midpoints "
+        "of intervals where a plan's held accelerations flipped sign interval after interval "
+        "(chatter), inserted so that they may change there too (tracking.knots 'auto'); on "
+        "the request's interpolant, not tracked (measured between samples like the rest); "
+        "empty when none")
     joints: Joints
     base: Base
     end_effector: EndEffector

@@ -53,6 +53,7 @@ from evaluation.recheck import plan_violations
 from evaluation.report import sampled_reference
 from solver import PlanningProblem, PlanResult, Status, plan
 from solver.solve import HELD_ADOPTED, HELD_FAILED, HELD_REFUSED, HELD_SKIPPED
+from solver.tuning import TUNING
 
 BUCKETS = ((50, 100), (101, 300), (301, 1000), (1001, 3000))
 
@@ -80,11 +81,12 @@ def run_case(case: Case, max_solve_time_s: float = 60.0, replay: Replay = Replay
     row["bucket"] = _bucket(case.n_samples)
     t0 = time.perf_counter()
     try:
-        problem = case.problem(max_solve_time_s=max_solve_time_s)
-        r = plan(problem)
+        request = case.problem(max_solve_time_s=max_solve_time_s)
+        r = plan(request)
         # The plan's own samples (the case's, with any it inserted between them): the
-        # checks and replays pair the plan with them.
-        problem = r.problem if r.problem is not None else problem
+        # checks and replays pair the plan with them; the re-check takes the case's own and
+        # checks the plan's against it.
+        problem = r.problem if r.problem is not None else request
     except Exception as exc:  # a crash is a finding, not the end of the run
         row.update(success=False, solved=False, status="exception", iterations=0,
                    solve_time_s=time.perf_counter() - t0, build_time_s=0.0,
@@ -103,12 +105,13 @@ def run_case(case: Case, max_solve_time_s: float = 60.0, replay: Replay = Replay
         row["max_orientation_error_deg"] = float(r.metrics.orientation_error_max_deg)
         row["base_path_length_m"] = float(r.metrics.base_path_length_m)
         row["base_rotation_rad"] = float(r.metrics.base_rotation_rad)
-        row["inserted_samples"] = int(problem.inserted_mask.sum())
+        row["inserted_samples"] = int((problem.inserted_mask & problem.tracked_mask).sum())
+        row["knot_samples"] = int(problem.knot_mask.sum())
         row.update(_fidelity(problem, r))
     violations: list[str] | None = None
     if r.success:
         try:
-            violations = plan_violations(problem, r)
+            violations = plan_violations(request, r)
         except Exception as exc:
             violations = [f"re-check raised {type(exc).__name__}: {exc}"]
     row["recheck"] = violations
@@ -324,6 +327,14 @@ def summarise_executed(plans: list[dict]) -> dict:
         out[f"{name}_within_2x_tolerance"] = len(done) - len(beyond)
         out[f"{name}_beyond_2x_cases"] = beyond
         out[f"{name}_position_error_over_tolerance_median_p90_max"] = q
+    runs = [(r["executed"]["acceleration_sign_flip_run_max"], r["case_id"]) for r in plans
+            if "acceleration_sign_flip_run_max" in (r.get("executed") or {})]
+    # Chatter (tracking.knots): the replayed accelerations' longest run of sign flips.
+    out["acceleration_sign_flip_run_max"] = max(runs)[0] if runs else None
+    out["acceleration_chatter_cases"] = sorted(c for x, c in runs
+                                               if x >= TUNING.knots_min_flip_run)
+    out["knots_plans"] = [r["case_id"] for r in plans if r.get("knot_samples")]
+    out["knots_total"] = sum(r.get("knot_samples") or 0 for r in plans)
     replay_errors = [r["case_id"] for r in plans if "error" in (r.get("executed") or {})]
     torques = [(r["executed"]["physics"]["torque_to_rating_max"], r["case_id"]) for r in plans
                if (r.get("executed") or {}).get("physics")]

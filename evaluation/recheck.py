@@ -9,6 +9,7 @@ planner's own checks or helpers cannot hide.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -70,10 +71,70 @@ def replay_base(pose0: np.ndarray, cmd: np.ndarray, t: np.ndarray, substeps: int
     return np.stack(poses)
 
 
+def _planned(problem: PlanningProblem, r: PlanResult) -> tuple[PlanningProblem, list[str]]:
+    """The problem whose samples ``r``'s rows are: ``problem``, or ``problem`` on the times
+    of the planned one ``r`` carries where it inserted samples (between samples, free
+    knots), its targets recomputed here from ``problem`` (linear positions, slerp the shorter
+    way) and its tracked flags taken from the plan once its own samples are seen to be
+    ``problem``'s (times, marks, tracked or not); what is wrong with the plan's otherwise
+    (its targets off these)."""
+    planned = r.problem
+    if planned is None or planned.t_s.size == problem.t_s.size:
+        return problem, []
+    t, tp = problem.t_s, planned.t_s
+    idx = np.clip(np.searchsorted(tp, t - 1e-9), 0, tp.size - 1)
+    if not np.allclose(tp[idx], t, rtol=0.0, atol=1e-9):
+        return problem, ["the plan's times lack some of the request's samples"]
+    out: list[str] = []
+    own = np.zeros(tp.size, dtype=bool)
+    own[idx] = True
+    if planned.inserted_mask[idx].any() or not planned.inserted_mask[~own].all():
+        out.append("the plan marks other samples as inserted than those it added")
+    if not np.array_equal(planned.tracked_mask[idx], problem.tracked_mask):
+        out.append("the plan follows other samples than the request")
+    positions = np.column_stack([np.interp(tp, t, problem.positions_world_m[:, i])
+                                 for i in range(3)])
+    off = float(np.max(np.linalg.norm(planned.positions_world_m - positions, axis=1)))
+    if off > 1e-9:
+        out.append(f"the plan's targets lie {off:.3g} m off the request's chords")
+    quats = None
+    if problem.orientations_xyzw is not None:
+        quats = _slerp_xyzw(t, np.asarray(problem.orientations_xyzw, dtype=float), tp)
+        assert planned.orientations_xyzw is not None
+        dot = np.abs(np.sum(quats * np.asarray(planned.orientations_xyzw), axis=1))
+        gap = float(np.degrees(2.0 * np.arccos(np.clip(dot.min(), -1.0, 1.0))))
+        if gap > 1e-6:
+            out.append(f"the plan's target orientations lie {gap:.3g} deg off the request's "
+                       "slerps")
+    ours = dataclasses.replace(problem, t_s=tp, positions_world_m=positions,
+                               orientations_xyzw=quats, tracked=planned.tracked,
+                               inserted=planned.inserted)
+    return ours, out
+
+
+def _slerp_xyzw(t_s: np.ndarray, quats_xyzw: np.ndarray, t_new_s: np.ndarray) -> np.ndarray:
+    """Unit quaternions (K, 4, xyzw) at ``t_new_s``: between the samples' either side, the
+    shorter way, at the fraction of the interval."""
+    k = np.clip(np.searchsorted(t_s, t_new_s, side="right") - 1, 0, t_s.size - 2)
+    u = np.clip((t_new_s - t_s[k]) / (t_s[k + 1] - t_s[k]), 0.0, 1.0)
+    a = quats_xyzw[k] / np.linalg.norm(quats_xyzw[k], axis=1, keepdims=True)
+    b = quats_xyzw[k + 1] / np.linalg.norm(quats_xyzw[k + 1], axis=1, keepdims=True)
+    b = np.where(np.sum(a * b, axis=1, keepdims=True) < 0.0, -b, b)
+    cos = np.clip(np.sum(a * b, axis=1), -1.0, 1.0)
+    angle = np.arccos(cos)
+    small = angle < 1e-9
+    sin = np.where(small, 1.0, np.sin(angle))
+    wa = np.where(small, 1.0 - u, np.sin((1.0 - u) * angle) / sin)
+    wb = np.where(small, u, np.sin(u * angle) / sin)
+    out = wa[:, None] * a + wb[:, None] * b
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
 def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | None = None,
                     ori_tol_deg: float | None = None) -> list[str]:
-    """Everything wrong with ``r`` as a plan for ``problem``; empty when it is valid."""
-    out: list[str] = []
+    """Everything wrong with ``r`` as a plan for ``problem`` (the request's, or the planned
+    one with its inserted samples); empty when it is valid."""
+    problem, out = _planned(problem, r)
     lim = problem.limits
     assert lim is not None and r.q_rad is not None
     t = problem.t_s

@@ -388,10 +388,13 @@ def plan_motion(problem: PlanningProblem, result: PlanResult) -> PlanMotion:
 
 
 def sampled_reference(problem: PlanningProblem) -> Reference:
-    """The request as the service sees it: its samples, linear (slerp) between them."""
+    """The request as the service sees it: its own samples (not those a plan inserted on its
+    interpolant, which leave it as it is, nor free knots: untracked), linear (slerp) between
+    them."""
     mode = OrientationMode(problem.orientation)
-    rotations = None if mode is OrientationMode.FREE else problem.target_rotations()
-    return Reference(t_s=problem.t_s, positions_world_m=problem.positions_world_m,
+    own = ~problem.inserted_mask
+    rotations = None if mode is OrientationMode.FREE else problem.target_rotations()[own]
+    return Reference(t_s=problem.t_s[own], positions_world_m=problem.positions_world_m[own],
                      rotations_world=rotations, mode=mode.value,
                      position_tolerance_m=problem.tracking.position_tolerance_m,
                      orientation_tolerance_deg=problem.tracking.orientation_tolerance_deg)

@@ -13,6 +13,7 @@ from solver.problem import (
     BetweenSamples,
     Boundary,
     FixedStart,
+    Knots,
     OrientationMode,
     PlanningProblem,
     ProblemError,
@@ -25,6 +26,7 @@ from solver.solve import Planner, plan  # noqa: E402
 
 __all__ = [
     "BetweenSamples",
+    "Knots",
     "Boundary",
     "FixedStart",
     "Metrics",

@@ -362,8 +362,9 @@ class ClearanceModel:
 
     def task_contacts(self, problem: PlanningProblem) -> np.ndarray:
         """(N+1, n_rows) True where a tool row is waived: the requested tool point is itself
-        within the tool sphere's reach of that obstacle or the floor. Never at an untracked
-        sample (a run-up's, a run-out's): its target is a placeholder, not a contact."""
+        within the tool sphere's reach of that obstacle or the floor. Never at a sample off
+        the path (a run-up's, a run-out's): its target is a placeholder, not a contact; a free
+        knot's is the request's interpolant, as between the samples either side."""
         out = np.zeros((problem.t_s.size, self.n_rows), dtype=bool)
         g = self.geometry
         if g is None:
@@ -379,7 +380,7 @@ class ClearanceModel:
             else:
                 dist = obstacle_distance_m(problem.environment.obstacles[row.b], target)
             out[:, i] = dist < reach[row.a] + margin
-        out[~problem.tracked_mask] = False
+        out[~problem.followed_mask] = False
         return out
 
     def _tool_reach_m(self) -> dict[int, float]:

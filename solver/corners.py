@@ -82,8 +82,9 @@ def sharp_corners(problem: PlanningProblem, share: float = CORNER_ACCEL_SHARE) -
         samples = np.arange(1, t.size - 1)
     dv = np.linalg.norm(np.diff(vel, axis=0), axis=1)
     # Both chords followed: a run-up's or run-out's samples repeat the path's end, and the
-    # chord into it from a sample that is not followed turns nothing that is tracked.
-    tracked = problem.tracked_mask
+    # chord into it from a sample that is not followed turns nothing that is tracked (a free
+    # knot lies on the chords: followed).
+    tracked = problem.followed_mask
     before = np.where(samples == 0, t.size - 2, samples - 1)  # a closed path's wraps
     followed = tracked[before] & tracked[samples] & tracked[samples + 1]
     need = np.where(followed, dv ** 2 / (8.0 * problem.tracking.position_tolerance_m), 0.0)

@@ -365,10 +365,11 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     p_ee, R_ee = _ee_world_batch(problem.robot, states[:, :n], states[:, 2 * n:])
     t = problem.t_s
     p_ref = interpolated_positions_m(problem, t_dense)
-    # Only between two followed samples (not on a run-up or run-out).
-    tracked = problem.tracked_mask
+    # Only between two samples on the path (tracked or free knots; not on a run-up or
+    # run-out).
+    on_path = problem.followed_mask
     k = np.minimum(np.searchsorted(t, t_dense, side="right") - 1, t.size - 2)
-    inside = tracked[k] & tracked[k + 1]
+    inside = on_path[k] & on_path[k + 1]
     e_pos = np.where(inside, np.linalg.norm(p_ee - p_ref, axis=1), 0.0)
     e_ori = np.zeros_like(e_pos)
     if problem.orientation is not OrientationMode.FREE:
@@ -381,6 +382,33 @@ def between_sample_errors(problem: PlanningProblem, t_dense: np.ndarray, states:
     np.maximum.at(by_interval, k, ratio)
     return (float(np.max(e_pos, initial=0.0)), float(np.max(e_ori, initial=0.0)),
             t_dense[beyond], by_interval)
+
+
+def chattering_intervals(qddot_rad_s2: np.ndarray, min_run: int, floor_rad_s2: float,
+                         cyclic: bool = False) -> tuple[np.ndarray, int]:
+    """Chatter of a plan's held accelerations (N+1, n; row k held over interval k, the last
+    row unused): per interval (N,) whether it lies in a run of at least ``min_run``
+    successive sign flips of one joint's acceleration (each above ``floor_rad_s2`` in
+    magnitude, rad/s^2), and the longest such run of any joint (at most N when ``cyclic``:
+    a closed path's runs go on round its wrap, from interval N-1 to 0)."""
+    a = np.asarray(qddot_rad_s2, dtype=float)[:-1]
+    N = a.shape[0]
+    if cyclic:
+        a = np.vstack([a, a])  # a run across the wrap is whole in the second copy's start
+    big = np.abs(a) > floor_rad_s2
+    flips = (a[1:] * a[:-1] < 0) & big[1:] & big[:-1]  # (M-1, n): between j and j+1
+    out = np.zeros(N, dtype=bool)
+    longest = 0
+    for col in flips.T:
+        # Runs of True as [start, end) of the flips; flips j..j+r-1 join intervals j..j+r.
+        edges = np.diff(np.concatenate([[0], col.astype(np.int8), [0]]))
+        for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1),
+                              strict=True):
+            run = min(int(end - start), N)
+            longest = max(longest, run)
+            if run >= min_run:
+                out[np.arange(start, min(end + 1, start + N)) % N] = True
+    return out, longest
 
 
 def interpolated_positions_m(problem: PlanningProblem, t_s: np.ndarray) -> np.ndarray:
@@ -466,12 +494,14 @@ def _window(problem: PlanningProblem, a: int, b: int) -> tuple[PlanningProblem, 
     sl = slice(a, b + 1)
     o = problem.orientations_xyzw
     tracked = None if problem.tracked is None else problem.tracked[sl]
+    # The inserted marks too: a free knot is on the path (measured between samples).
+    marks = None if problem.inserted is None else problem.inserted[sl]
     tracks = tracked is None or bool(tracked.any())
     sub = dataclasses.replace(problem, t_s=problem.t_s[sl],
                               positions_world_m=problem.positions_world_m[sl],
                               orientations_xyzw=None if o is None else o[sl],
                               tracked=tracked if tracks else None, cyclic=False, start=None,
-                              inserted=None)
+                              inserted=marks)
     return sub, tracks
 
 

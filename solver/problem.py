@@ -39,6 +39,18 @@ class TrackingMode(str, Enum):
     WEIGHTED = "weighted"  # the seed's way: tracking error in the cost, times w3
 
 
+class Knots(str, Enum):
+    """Where the held accelerations may change besides the samples."""
+
+    OFF = "off"  # at the samples only
+    # Where a plan's accelerations flip sign interval after interval (chatter: with its
+    # positions held tightly at every sample, a double integrator's velocity error passes on
+    # with a factor -1 an interval), free knots at those intervals' midpoints, untracked, and
+    # the plan refined onto them from itself (Planner._calm): there the factor is about
+    # -0.17 a half interval. The answer has the knots too (``knot_samples``).
+    AUTO = "auto"
+
+
 class BetweenSamples(str, Enum):
     """Exact tracking between samples, within twice the tolerances, against the request's own
     interpolant (linear positions, slerp orientations)."""
@@ -135,8 +147,14 @@ class Tracking:
     # the fourteenth session) kept 2 of 29 straying robustness plans within twice the
     # tolerance; inserting samples, 17 of 30 (and the seed triangle: 7.7 -> 1.55 mm).
     between_samples: BetweenSamples = BetweenSamples.AUTO
+    knots: Knots = Knots.AUTO
 
     def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "knots", Knots(self.knots))
+        except ValueError:
+            raise ProblemError("tracking.knots",
+                               f"must be 'off' or 'auto', got {self.knots!r}") from None
         # True / False (the library's and the service's earlier boolean) mean on / off.
         value = self.between_samples
         if isinstance(value, bool):
@@ -284,8 +302,9 @@ class PlanningProblem:
     # clearance but no tracking.
     tracked: np.ndarray | None = None
     # (N+1,) which samples are not the request's own but inserted on its interpolant where a
-    # plan strayed between them (tracking.between_samples auto, solver/subdivide.py); None:
-    # none. Only a label: they are planned and tracked like the others.
+    # plan strayed between them (tracking.between_samples auto, solver/subdivide.py), or where
+    # it chattered (tracking.knots auto: free knots, untracked); None: none. Only a label: the
+    # tracked ones are planned and tracked like the others.
     inserted: np.ndarray | None = None
     max_solve_time_s: float = 60.0
     max_iterations: int = 1000
@@ -433,6 +452,18 @@ class PlanningProblem:
         """(N+1,) True at the samples inserted on the request's interpolant."""
         return (np.zeros(self.t_s.size, dtype=bool) if self.inserted is None
                 else np.asarray(self.inserted, dtype=bool))
+
+    @property
+    def knot_mask(self) -> np.ndarray:
+        """(N+1,) True at the free knots: samples inserted on the request's interpolant and
+        not tracked (tracking.knots auto)."""
+        return self.inserted_mask & ~self.tracked_mask
+
+    @property
+    def followed_mask(self) -> np.ndarray:
+        """(N+1,) True at the samples on the request's path: the tracked ones and the free
+        knots (on its interpolant too); between two of them the plan is measured against it."""
+        return self.tracked_mask | self.inserted_mask
 
     @property
     def n_intervals(self) -> int:

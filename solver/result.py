@@ -114,7 +114,8 @@ class WarmStart:
     # 4.7 s against 1.6 s), so such a plan seeds nothing and a re-plan goes cold.
     multipliers: bool = True
     # Where its plan inserted samples on the request's interpolant (tracking.between_samples
-    # auto): (M, 2) rows of the request's interval (index) and the fraction of it. A re-plan
+    # auto, tracking.knots auto): (M, 3) rows of the request's interval (index), the fraction
+    # of it, and 1 for a free knot (untracked), else 0. A re-plan
     # of a request with as many samples inserts them at the same places of its own intervals,
     # so that it has this plan's structure (its clock may differ: a later layer of a print).
     inserted_at: np.ndarray | None = None
@@ -135,9 +136,12 @@ class Strategy(str, Enum):
     LAST_RESORT_OPEN = "last_resort_open"  # a cyclic path planned open, then its loop closed
     # the path planned without the singularity term (weights.singularity 0)
     LAST_RESORT_NO_SINGULARITY = "last_resort_no_singularity"
-    # a plan that strayed between samples planned again from itself holding the midpoints
-    # too (tracking.between_samples auto)
+    # a plan that strayed between samples planned again from itself with samples inserted
+    # there (tracking.between_samples auto)
     BETWEEN_SAMPLES = "between_samples"
+    # a plan whose accelerations chattered planned again from itself with free knots at
+    # those intervals' midpoints (tracking.knots auto)
+    KNOTS = "knots"
     # a plan whose elbow came within the singularity margin where its start kept it clear,
     # planned again from that start with the margin as bounds there
     SINGULARITY_MARGINS = "singularity_margins"

@@ -106,8 +106,11 @@ def _padding(duration_s: float, step_s: float) -> np.ndarray:
 
 
 def scheduled(problem: PlanningProblem, schedule: Schedule) -> PlanningProblem:
-    """The problem the planner solves for ``problem`` run as ``schedule`` says."""
+    """The problem the planner solves for ``problem`` (a request's: nothing inserted) run as
+    ``schedule`` says."""
     schedule.check(problem)
+    # Its laps would carry inserted samples' tracked flags without their marks.
+    assert problem.inserted is None, "a schedule applies to a request's own samples"
     if schedule.is_plain:
         return problem
     t, p, o = _laps(problem, schedule.laps)

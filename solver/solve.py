@@ -12,7 +12,13 @@ build. The strategies, in the order they are tried (see :class:`~solver.result.S
 4. last resorts when every guess failed: the path without the singularity term,
    coarse-to-fine from every other sample for a shorter path, and for a cyclic one the open
    path's plan closed into a loop;
-5. ``between_samples`` (``tracking.between_samples`` auto, the default): where a plan strays
+5. ``singularity_margins``: a plan whose elbow came within its margin where its start kept it
+   clear, planned again from that start with the margin as bounds there;
+6. ``knots`` (``tracking.knots`` auto, the default): where a plan's held accelerations
+   chatter, free knots (untracked samples of the interpolant) at those intervals' midpoints
+   and the plan refined onto them from itself, kept if it chatters less, strays no further
+   between samples and passes no closer to a singularity;
+7. ``between_samples`` (``tracking.between_samples`` auto, the default): where a plan strays
    beyond twice the tolerance between samples, samples inserted on the request's interpolant
    and the plan refined onto them from itself, round after round, each kept unless it fails
    or passes closer to a singularity (the result's ``problem`` has the inserted samples).
@@ -53,6 +59,7 @@ from solver.explain import (
 from solver.guess import guess_strategies, initial_guess
 from solver.metrics import (
     DenseMetrics,
+    chattering_intervals,
     check_plan,
     compute_metrics,
     dense_metrics,
@@ -63,6 +70,7 @@ from solver.problem import (
     SINGULARITY_MARGIN,
     BetweenSamples,
     Boundary,
+    Knots,
     PlanningProblem,
     TrackingMode,
 )
@@ -76,7 +84,14 @@ from solver.result import (
     WarmStart,
     status_from_ipopt,
 )
-from solver.subdivide import inserted, inserted_as, inserted_at, parts_for, split_times
+from solver.subdivide import (
+    inserted,
+    inserted_as,
+    inserted_at,
+    midpoint_times,
+    parts_for,
+    split_times,
+)
 from solver.transcription import (
     BETWEEN_SAMPLES_TOLERANCE_FACTOR,
     StructureKey,
@@ -246,6 +261,11 @@ class Planner:
                     wrun.notes.append(
                         "a warm re-plan keeps the samples of the plan it starts from: none "
                         "inserted where it strays between them (plan cold to insert them)")
+                if (warm.success and _auto_knots(problem)
+                        and self._chatter(wrun.planned, warm)[0].any()):
+                    wrun.notes.append(
+                        "a warm re-plan keeps the samples of the plan it starts from: no free "
+                        "knots where its accelerations chatter (plan cold to add them)")
                 return wrun.finish(warm, warm_started=True)
             # A warm start from a plan too different to help: plan cold.
             warm_note = f"the warm start ended {warm.status.value}: planned cold"
@@ -259,7 +279,9 @@ class Planner:
         if warm_note:
             run.notes.append(warm_note)
         result = self._hold_margins(run, result)
-        run, result = self._hold_between(run, result)
+        first = result
+        run, result = self._calm(run, result)
+        run, result = self._hold_between(run, result, first)
         return run.finish(result)
 
     def _hold_margins(self, run: _Run, result: PlanResult) -> PlanResult:
@@ -300,22 +322,90 @@ class Planner:
         run.notes.append(f"{MARGINS_FAILED} {again.status.value}: the plan passes closer")
         return result
 
-    def _hold_between(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
+    def _calm(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
+        """``tracking.knots`` auto: where a returned plan's held accelerations chatter (one
+        joint's flips sign ``tuning.knots_min_flip_run`` times running), free knots at the
+        midpoints of those intervals (and ``tuning.knots_pad_intervals`` either side),
+        untracked, and the plan refined onto them from itself on a share of the budget
+        left. The run and result to return: that plan's if it succeeds, chatters less,
+        strays between samples not much further and passes no closer to a singularity, else
+        the ones given (the message says why)."""
+        tuning = self.tuning
+        if not (_auto_knots(run.problem) and run.dense and result.success):
+            return run, result
+        chatter, longest = self._chatter(run.planned, result)
+        if not chatter.any():
+            return run, result
+        times = _knot_times(run.planned, chatter, tuning.knots_pad_intervals)
+        limit = _sample_limit(run.problem, tuning)
+        time_s = run.budget.share_s(tuning.knots_budget_share)
+        skipped = ("its intervals are too short to split" if times.size == 0
+                   else f"the plan would have more than {limit} samples"
+                   if run.planned.t_s.size + times.size > limit
+                   else f"{time_s:.1f} s of the budget left"
+                   if time_s < tuning.between_samples_min_s else "")
+        if skipped:
+            run.notes.append(f"{KNOTS_SKIPPED} ({longest} flips running): {skipped}")
+            return run, result
+        hrun, again = self._onto_inserted(run, result, times, time_s, knots=True)
+        why = self._calm_refused(run, hrun, result, again, longest)
+        if why:
+            run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
+            run.notes.append(f"{KNOTS_FAILED} ({longest} flips running) {why}: the plan "
+                             "keeps its samples")
+            return run, result
+        hrun.notes.append(f"{KNOTS_ADOPTED} ({longest} flips running; {times.size} knots)")
+        return hrun, again
+
+    def _chatter(self, problem: PlanningProblem, result: PlanResult
+                 ) -> tuple[np.ndarray, int]:
+        """:func:`~solver.metrics.chattering_intervals` of ``result``, a plan of
+        ``problem``, at the tuning's run and floor."""
+        assert result.trajectory is not None
+        return chattering_intervals(result.trajectory.qddot_rad_s2,
+                                    self.tuning.knots_min_flip_run,
+                                    self.tuning.knots_floor_rad_s2, problem.cyclic)
+
+    def _calm_refused(self, run: _Run, hrun: _Run, result: PlanResult, again: PlanResult,
+                      longest: int) -> str:
+        """Why ``again`` (``hrun``'s), ``result`` (``run``'s) refined onto free knots, is not
+        the plan to return ("ended ...", "chattered as much ...", "strayed further ...",
+        "passed closer to ..."); "" when it is."""
+        if not again.success:
+            return f"ended {again.status.value}"
+        now = self._chatter(hrun.planned, again)[1]
+        if now >= longest:
+            return f"chattered as much ({now} flips running)"
+        was = run.dense_for(result).metrics
+        got = hrun.dense_for(again).metrics
+        tol = run.problem.tracking
+        worse = max((got.position_error_between_max_m - was.position_error_between_max_m)
+                    / tol.position_tolerance_m,
+                    (got.orientation_error_between_max_deg
+                     - was.orientation_error_between_max_deg) / tol.orientation_tolerance_deg)
+        if worse > KNOTS_STRAY_SLACK:
+            return (f"strayed further between samples "
+                    f"({got.position_error_between_max_m * 1e3:.2f} mm, was "
+                    f"{was.position_error_between_max_m * 1e3:.2f} mm)")
+        closer = _closer_to_singularities(run.problem, result, again)
+        return f"passed closer to {closer}" if closer else ""
+
+    def _hold_between(self, run: _Run, result: PlanResult, first: PlanResult
+                      ) -> tuple[_Run, PlanResult]:
         """``tracking.between_samples`` auto: where a returned plan strays beyond twice the
         tolerances between samples, samples inserted on the request's interpolant there
         (:func:`~solver.subdivide.inserted`) and the plan refined onto them from itself, on
         a share of what is left of the budget; round after round
         (``tuning.between_samples_rounds``) while it strays, up to
         ``tuning.between_samples_max_growth`` times the request's samples (and
-        ``between_samples_max_samples``). The run and
-        result to return: the last round's that succeeds and passes no closer to a
-        singularity than the request's plan did, else the ones before it."""
+        ``between_samples_max_samples``). The run and result to return: the last round's
+        that succeeds, passes no closer to a singularity than ``first`` (the plan of the
+        request's samples) did, and chatters no more than the free knots allow where it has
+        them, else the ones before it."""
         tuning = self.tuning
         if not _auto_between(run.problem):
             return run, result
-        first = result
-        limit = min(int(tuning.between_samples_max_growth * run.problem.t_s.size),
-                    tuning.between_samples_max_samples)
+        limit = _sample_limit(run.problem, tuning)
         for _ in range(tuning.between_samples_rounds):
             parts = _straying(run, result, tuning.between_samples_max_parts)
             if parts is None:
@@ -333,30 +423,45 @@ class Planner:
                 run.notes.append(f"{HELD_SKIPPED}: {time_s:.1f} s of the budget left")
                 break
             hrun, again = self._onto_inserted(run, result, times, time_s)
-            # Against the request's plan: rounds must not creep closer one by one.
-            closer = (_closer_to_singularities(run.problem, first, again) if again.success
-                      else "")
-            if not again.success or closer:
+            why = self._between_refused(run, first, again)
+            if why:
                 run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
-                run.notes.append(
-                    f"{HELD_REFUSED} {closer}" if closer
-                    else f"{HELD_FAILED} {again.status.value}: the plan holds its samples")
+                run.notes.append(why)
                 break
             hrun.notes.append(f"{HELD_ADOPTED} ({times.size} samples inserted)")
             run, result = hrun, again
         return run, result
 
-    def _onto_inserted(self, run: _Run, result: PlanResult, times: np.ndarray, time_s: float
-                       ) -> tuple[_Run, PlanResult]:
+    def _between_refused(self, run: _Run, first: PlanResult, again: PlanResult) -> str:
+        """The note why ``again``, a round of ``_hold_between``, is not adopted; "" when it
+        is. Against the request's plan ``first``: rounds must not creep closer to a
+        singularity one by one; where the plan has free knots, the samples inserted must not
+        bring its chatter back (they hold positions between the knots again)."""
+        if not again.success:
+            return f"{HELD_FAILED} {again.status.value}: the plan holds its samples"
+        closer = _closer_to_singularities(run.problem, first, again)
+        if closer:
+            return f"{HELD_REFUSED} {closer}"
+        if run.planned.knot_mask.any():
+            longest = self._chatter(run.planned, again)[1]
+            if longest >= self.tuning.knots_min_flip_run:
+                return (f"{HELD_FAILED} with its accelerations chattering ({longest} flips "
+                        "running): the plan holds its samples")
+        return ""
+
+    def _onto_inserted(self, run: _Run, result: PlanResult, times: np.ndarray, time_s: float,
+                       knots: bool = False) -> tuple[_Run, PlanResult]:
         """``run``'s plan ``result`` refined onto its samples and samples inserted at
-        ``times`` (s): resampled exactly (its held accelerations and arcs split), kept where
-        it meets every row and planned again round the new samples (:meth:`_repair`), else
+        ``times`` (s; free knots if ``knots``): resampled exactly (its held accelerations and
+        arcs split), kept where it meets every row and planned again round the new samples
+        (:meth:`_repair`; not for knots: the resampled plan may meet every row, and it is
+        the plan that must change), else
         refined whole within ``time_s``; the run of the new samples and its result. The run's
         problem is the request's with the samples (its weights: a plan made without the
         singularity term still owes it its margins), its ``planned`` the planned one's."""
-        hrun = _Run(inserted(run.problem, times), run.budget, True)
+        hrun = _Run(inserted(run.problem, times, knots), run.budget, True)
         if run.planned is not run.problem:
-            hrun.planned = inserted(run.planned, times)
+            hrun.planned = inserted(run.planned, times, knots)
         hrun.attempts, hrun.guess_time_s = run.attempts, run.guess_time_s
         hrun.notes = list(run.notes)
         sub = hrun.problem
@@ -376,10 +481,12 @@ class Planner:
         tr = built.tr
         start = _Start(tr.pack(guess.X, guess.U), guess.winding, guess.X[:, :tr.n], 0.0,
                        ik_error_m=guess.ik_error_m)
-        again = self._repair(hrun, built, start, margins=True) or self._solve(
-            hrun, built, start, Strategy.BETWEEN_SAMPLES,
-            min(sub.max_iterations, self.tuning.between_samples_max_iterations), time_s,
-            margins=True)
+        repaired = None if knots else self._repair(hrun, built, start, margins=True)
+        cap = (self.tuning.knots_max_iterations if knots
+               else self.tuning.between_samples_max_iterations)
+        again = repaired or self._solve(
+            hrun, built, start, Strategy.KNOTS if knots else Strategy.BETWEEN_SAMPLES,
+            min(sub.max_iterations, cap), time_s, margins=True)
         return hrun, again
 
     def _warm(self, run: _Run, key: StructureKey, ws: WarmStart) -> PlanResult:
@@ -732,6 +839,14 @@ HELD_REFUSED = "planning again with samples inserted where it strayed passed clo
 HELD_FAILED = "planning again with samples inserted where it strayed ended"
 HELD_SKIPPED = "no samples inserted where it strays between samples"
 
+# ... and what tracking.knots auto did with a plan whose accelerations chattered.
+KNOTS_ADOPTED = "planned again with free knots where its accelerations chattered"
+KNOTS_FAILED = "planning again with free knots where its accelerations chattered"
+KNOTS_SKIPPED = "no free knots where its accelerations chatter"
+# A plan with free knots may stray this much further between samples (in tolerances) than the
+# one without: their chatter was a wobble of its own.
+KNOTS_STRAY_SLACK = 0.25
+
 
 def _out_of_time(problem: PlanningProblem, result: PlanResult) -> PlanResult:
     """``result``, the first guess's failed plan, as a failure of the time budget: the budget
@@ -775,7 +890,11 @@ def _warm_problem(problem: PlanningProblem, warm_start: WarmStart) -> PlanningPr
     if warm_start.key == StructureKey.of(problem):
         return problem
     at = warm_start.inserted_at
-    if at is None or problem.inserted is not None or not _auto_between(problem):
+    if at is None or problem.inserted is not None:
+        return None
+    knot = at[:, 2] > 0.5 if at.shape[1] > 2 else np.zeros(at.shape[0], dtype=bool)
+    if ((~knot).any() and not _auto_between(problem)) or (
+            knot.any() and not _auto_knots(problem)):
         return None
     try:
         sub = inserted_as(problem, at)
@@ -788,6 +907,40 @@ def _auto_between(problem: PlanningProblem) -> bool:
     """Whether ``problem`` asks for tracking between samples ``auto`` (in exact mode)."""
     tol = problem.tracking
     return tol.between_samples is BetweenSamples.AUTO and tol.mode is TrackingMode.EXACT
+
+
+def _knot_times(problem: PlanningProblem, chatter: np.ndarray, pad: int) -> np.ndarray:
+    """The free knots' times (s) for ``problem``'s plan chattering in the intervals
+    ``chatter`` (N,): the midpoints of those and ``pad`` intervals either side (round the
+    wrap of a closed path), between samples on the path only (a knot's target is the
+    interpolant: in a run-up it would be the placeholder's), and not in halves of intervals
+    that have a knot already."""
+    N = problem.n_intervals
+    shifts = np.arange(-pad, pad + 1)
+    idx = np.arange(N)[:, None] + shifts[None, :]
+    if problem.cyclic:
+        near = chatter[idx % N].any(axis=1)
+    else:
+        inside = (idx >= 0) & (idx < N)
+        near = (chatter[np.clip(idx, 0, N - 1)] & inside).any(axis=1)
+    on_path, knot = problem.followed_mask, problem.knot_mask
+    return midpoint_times(problem, near & on_path[:-1] & on_path[1:]
+                          & ~(knot[:-1] | knot[1:]))
+
+
+def _sample_limit(problem: PlanningProblem, tuning: Tuning) -> int:
+    """How many samples a plan of ``problem`` may have with those it inserts:
+    ``tuning.between_samples_max_growth`` times the request's own (not counting any
+    inserted already), and never more than ``between_samples_max_samples`` (the NLP builds
+    are not charged to the budget, and the service sizes its timeouts on the request)."""
+    own = int(np.count_nonzero(~problem.inserted_mask))
+    return min(int(tuning.between_samples_max_growth * own), tuning.between_samples_max_samples)
+
+
+def _auto_knots(problem: PlanningProblem) -> bool:
+    """Whether ``problem`` asks for free knots where a plan chatters (in exact mode)."""
+    tol = problem.tracking
+    return tol.knots is Knots.AUTO and tol.mode is TrackingMode.EXACT
 
 
 def _straying(run: _Run, result: PlanResult,

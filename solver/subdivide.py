@@ -7,8 +7,10 @@ cannot follow the chords: of 186 robustness plans, 28 of the 51 whose samples li
 more apart strayed beyond twice the tolerance between them, 2 of the 135 on closer samples.
 A sample inserted on the interpolant is tracked like the request's own and gives the plan a
 knot more there, so :func:`inserted` makes the problem a plan of it follows at those instants
-too. Inserted samples lie exactly on the interpolant, so the interpolant of the new samples
-is the request's (its chords split, its slerps split at their own parameter).
+too; or it is a free knot (``knots``): untracked, only a knot more, where a plan's held
+accelerations chatter (tracking.knots, Planner._calm). Inserted samples lie exactly on the
+interpolant, so the interpolant of the new samples is the request's (its chords split, its
+slerps split at their own parameter).
 """
 
 from __future__ import annotations
@@ -32,11 +34,13 @@ def interpolant_targets(problem: PlanningProblem, t_s: np.ndarray
     return p, slerped_quats_xyzw(problem, t_s)
 
 
-def inserted(problem: PlanningProblem, t_insert_s: np.ndarray) -> PlanningProblem:
+def inserted(problem: PlanningProblem, t_insert_s: np.ndarray, knots: bool = False
+             ) -> PlanningProblem:
     """``problem`` with samples inserted at the times ``t_insert_s`` (s, each strictly inside
-    an interval, at least ``MIN_SAMPLE_SPACING_S`` from every other sample) on its interpolant;
-    an inserted sample is tracked where both samples either side are, and ``inserted`` marks
-    it (the ones ``problem`` marks stay marked). ``problem`` itself when there are none."""
+    an interval between samples on the path (tracked or free knots; not a run-up's), at least
+    ``MIN_SAMPLE_SPACING_S`` from every other sample) on its interpolant; an inserted sample
+    is tracked, or with ``knots`` a free knot (untracked); ``inserted`` marks it (the ones
+    ``problem`` marks stay marked). ``problem`` itself when there are none."""
     t_new = np.unique(np.asarray(t_insert_s, dtype=float))
     if t_new.size == 0:
         return problem
@@ -55,35 +59,53 @@ def inserted(problem: PlanningProblem, t_insert_s: np.ndarray) -> PlanningProble
         quats = np.concatenate([np.asarray(problem.orientations_xyzw, dtype=float),
                                 q_new])[order]
     k = np.searchsorted(t, t_new, side="right") - 1  # the interval each one splits
-    tracked = problem.tracked_mask
-    tracked_new = tracked[k] & tracked[k + 1]
+    on_path = problem.followed_mask
+    if not np.all(on_path[k] & on_path[k + 1]):
+        # Untracked, it would pass for a free knot whose target is a run-up's placeholder.
+        raise ValueError("samples may be inserted between samples on the path only")
+    tracked_new = np.full(k.size, not knots)
     marks = np.concatenate([problem.inserted_mask, np.ones(t_new.size, dtype=bool)])[order]
-    all_tracked = np.concatenate([tracked, tracked_new])[order]
+    all_tracked = np.concatenate([problem.tracked_mask, tracked_new])[order]
     return dataclasses.replace(
         problem, t_s=times, positions_world_m=positions, orientations_xyzw=quats,
         tracked=None if all_tracked.all() else all_tracked, inserted=marks)
 
 
 def inserted_at(problem: PlanningProblem) -> np.ndarray | None:
-    """(M, 2) where ``problem``'s inserted samples lie: each one's interval of the request's
-    own samples (index) and the fraction of it; None when it has none."""
+    """(M, 3) where ``problem``'s inserted samples lie: each one's interval of the request's
+    own samples (index), the fraction of it, and 1 for a free knot (else 0); None when it
+    has none."""
     if problem.inserted is None or not problem.inserted_mask.any():
         return None
-    t_req = problem.t_s[~problem.inserted_mask]
-    t_ins = problem.t_s[problem.inserted_mask]
+    marks = problem.inserted_mask
+    t_req, t_ins = problem.t_s[~marks], problem.t_s[marks]
     k = np.searchsorted(t_req, t_ins, side="right") - 1
-    return np.column_stack([k, (t_ins - t_req[k]) / (t_req[k + 1] - t_req[k])])
+    return np.column_stack([k, (t_ins - t_req[k]) / (t_req[k + 1] - t_req[k]),
+                            problem.knot_mask[marks]]).astype(float)
 
 
 def inserted_as(problem: PlanningProblem, at: np.ndarray) -> PlanningProblem:
     """``problem`` (a request's samples) with samples inserted where ``at`` (an
     :func:`inserted_at` of another plan) says: the same fractions of the same intervals,
-    whatever its clock. Raises ValueError where they do not fit (an interval it lacks)."""
+    free knots as knots, whatever its clock. Raises ValueError where they do not fit (an
+    interval it lacks)."""
     k = np.asarray(at[:, 0]).astype(int)
     if k.size and (k.min() < 0 or k.max() >= problem.n_intervals):
         raise ValueError("the inserted samples lie in intervals this path does not have")
     t = problem.t_s
-    return inserted(problem, t[k] + at[:, 1] * (t[k + 1] - t[k]))
+    times = t[k] + at[:, 1] * (t[k + 1] - t[k])
+    knot = at[:, 2] > 0.5 if at.shape[1] > 2 else np.zeros(k.size, dtype=bool)
+    # Knots first: an inserted sample then sees them as on the path, as where it was made.
+    return inserted(inserted(problem, times[knot], knots=True), times[~knot])
+
+
+def midpoint_times(problem: PlanningProblem, intervals: np.ndarray) -> np.ndarray:
+    """The midpoints (s) of the intervals ``intervals`` (N,) marks, but those whose halves
+    would be shorter than ``MIN_SAMPLE_SPACING_S``."""
+    t = problem.t_s
+    h = np.diff(t)
+    keep = np.asarray(intervals, dtype=bool) & (h >= 2.0 * MIN_SAMPLE_SPACING_S * (1 - 1e-6))
+    return t[:-1][keep] + 0.5 * h[keep]
 
 
 def split_times(problem: PlanningProblem, parts: np.ndarray) -> np.ndarray:

@@ -1384,15 +1384,16 @@ class Transcription:
             # request's piecewise-linear interpolant turns at a sample (the triangle's corners
             # plan at the samples' own tolerance nowhere near its 0.2 s samples).
             wide = BETWEEN_SAMPLES_TOLERANCE_FACTOR
-            lbg[self.g_mid_pos] = wide * lbg[self.g_pos[:-1]]
-            ubg[self.g_mid_pos] = wide * ubg[self.g_pos[:-1]]
+            box = wide * problem.tracking.position_tolerance_m / np.sqrt(3.0)
+            lbg[self.g_mid_pos], ubg[self.g_mid_pos] = -box, box
             if self.has_ori:
                 tol = 0.995 * wide * np.radians(problem.tracking.orientation_tolerance_deg)
                 lbg[self.g_mid_ori] = -INF
                 ubg[self.g_mid_ori] = (2.0 * (1.0 - np.cos(tol))
                                        if self.key.orientation is OrientationMode.FULL
                                        else 1.0 - np.cos(tol))
-            mid_free = free[:-1] | free[1:]
+            off_path = ~problem.followed_mask  # a free knot lies on the interpolant
+            mid_free = off_path[:-1] | off_path[1:]
             # Next to a corner the tool cannot round (solver.corners) the samples alone hold
             # the position; the orientation is held there as elsewhere.
             corner = mid_free | sharp_corners(problem).interval_mask(N)

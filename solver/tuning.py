@@ -62,6 +62,19 @@ class Tuning:
     # below this many seconds of it (its NLP build alone takes ~1.7 s at 12000 samples).
     between_samples_budget_share: float = 0.5
     between_samples_min_s: float = 1.0
+    # tracking.knots auto (Planner._calm): a plan chatters where one joint's held
+    # acceleration (above the floor, rad/s^2) flips sign this many times running; free
+    # knots then go at the midpoints of those intervals and this many either side, and the
+    # plan is refined onto them from itself with a bounded effort (the first plan is in
+    # hand). The seed triangle at 0.1 mm: a run of 33 (1 with 74 knots); of 186 robustness
+    # plans at 1 mm, 4 had runs of 3 or more (9, 6, 6, 3), the rest at most 2. Not 4: the
+    # triangle at 1 mm has runs of 4 at its corners, and with 11 knots there its samples
+    # inserted after came closer to the wrist (refused): 4.4 mm between samples, not 1.6.
+    knots_min_flip_run: int = 5
+    knots_floor_rad_s2: float = 0.1
+    knots_pad_intervals: int = 3
+    knots_max_iterations: int = 300
+    knots_budget_share: float = 0.5
     # The second plan holding the elbow off its singularity (solver.solve._hold_margins):
     # the seed triangle's takes 39 iterations; a bounded effort, the first plan is in hand.
     margins_max_iterations: int = 250

@@ -94,7 +94,7 @@ def test_plan_writes_the_plan_beside_the_request_by_default(request_file, capsys
     plan = json.loads(written.read_text())
     # the request's 34 samples and any the plan inserted between them
     assert plan["status"].startswith("solved")
-    assert len(plan["times"]) == 34 + len(plan["inserted_samples"])
+    assert len(plan["times"]) == 34 + len(plan["inserted_samples"]) + len(plan["knot_samples"])
     assert f"written to: {written}" in err
     assert "\r" not in err  # stderr is not a terminal here: no progress line
 

@@ -83,8 +83,9 @@ def test_result_to_body_holds_plain_lists_and_numbers(planned):
         return x is None or type(x) in (str, int, float, bool)
 
     assert plain(body)
-    # the request's samples, and those the plan inserted between them (their indices)
-    inserted = body["inserted_samples"]
+    # the request's samples, and those the plan inserted between them (their indices; free
+    # knots too)
+    inserted = body["inserted_samples"] + body["knot_samples"]
     assert len(body["times"]) == problem.t_s.size + len(inserted)
     assert all(isinstance(k, int) and 0 < k < len(body["times"]) - 1 for k in inserted)
     assert [t for k, t in enumerate(body["times"]) if k not in set(inserted)] == (
@@ -153,6 +154,8 @@ def test_a_plan_held_between_samples_warm_starts_the_next_request_through_plan_j
     body = json.loads(again.body)
     assert again.warm_started and "warm start ignored" not in body["message"]
     assert body["inserted_samples"] == first_body["inserted_samples"] != []
+    # without the singularity term its accelerations chatter: free knots too, found again
+    assert body["knot_samples"] == first_body["knot_samples"] != []
 
 
 @pytest.mark.parametrize(("extra", "run_out_samples"), [

@@ -348,8 +348,9 @@ def test_a_tighter_ramp_bound_keeps_the_ramped_base_within_it_and_its_ticks() ->
     # limits.base_ramp_error_m at a 0.1 mm tolerance: the driver's 50 Hz ticks add their own
     # a dt^2 / 8 (0.1 mm at 2 m/s^2) whatever the steps. Measured 0.102 mm at 0.1 mm; at the
     # default 1 mm the same path's base lags 0.25 mm. On the samples alone: samples inserted
-    # between them (tracking.between_samples auto) shorten the steps too.
-    tight = {"tracking": {"position_tolerance_m": 1e-4, "between_samples": "off"}}
+    # between them (tracking.between_samples auto) shorten the steps too, and so do free knots.
+    tight = {"tracking": {"position_tolerance_m": 1e-4, "between_samples": "off",
+                          "knots": "off"}}
     ticks_m = MIR_V_ACCEL_MAX_M_S2 * (1.0 / 50.0) ** 2 / 8.0
     lag_m = _infinity_replay(**tight, limits={"base_ramp_error_m": 1e-4}).base_lag_ramped_max_m
     assert lag_m <= 1e-4 + ticks_m

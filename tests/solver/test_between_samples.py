@@ -23,11 +23,11 @@ STEPS = 32  # instants an interval of the check
 
 
 def _seed(name: str, shift_m: float = 0.0, singularity: float = Weights().singularity,
-          between: str = "auto") -> PlanningProblem:
+          between: str = "auto", knots: str = "auto") -> PlanningProblem:
     t, p, o = SEED_TRAJECTORIES[name]()
     return PlanningProblem(t, p + np.array([0.0, 0.0, shift_m]), o, cyclic=True,
                            weights=Weights(singularity=singularity),
-                           tracking=Tracking(between_samples=between))
+                           tracking=Tracking(between_samples=between, knots=knots))
 
 
 def _errors_per_interval(problem: PlanningProblem, r: PlanResult
@@ -147,8 +147,10 @@ def test_auto_leaves_a_plan_within_twice_the_tolerance_between_samples_as_it_is(
 
 def test_auto_keeps_the_samples_plan_when_planning_again_fails() -> None:
     # Five iterations cannot take the triangle's plan onto the samples inserted: it stays.
+    # (Without the singularity term its accelerations chatter: knots off, to see the samples'
+    # plan alone.)
     short = Planner(tuning=dataclasses.replace(TUNING, between_samples_max_iterations=5))
-    r = short.plan(_seed("triangle", singularity=0.0))
+    r = short.plan(_seed("triangle", singularity=0.0, knots="off"))
     assert r.success
     last = r.attempts[-1]
     assert last.strategy is Strategy.BETWEEN_SAMPLES and not last.status.value.startswith("solved")
@@ -240,8 +242,8 @@ def test_auto_rounds_the_corners_of_a_square_with_samples_inserted_beside_them(
 def test_off_a_straying_plan_is_not_planned_again(planner: Planner) -> None:
     t, p, o = SEED_TRAJECTORIES["triangle"]()
     r = planner.plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0),
-                                     tracking=Tracking(between_samples="off")))
+                                     tracking=Tracking(between_samples="off", knots="off")))
     assert r.success
-    assert Strategy.BETWEEN_SAMPLES not in [a.strategy for a in r.attempts]
+    assert {Strategy.BETWEEN_SAMPLES, Strategy.KNOTS}.isdisjoint(a.strategy for a in r.attempts)
     kinds = [d.kind for d in r.diagnostics]
     assert "beyond_tolerance_between_samples" in kinds and "reference_corner" in kinds

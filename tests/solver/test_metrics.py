@@ -8,8 +8,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from evaluation.controller import acceleration_sign_flip_run
 from solver import PlanningProblem
-from solver.metrics import dense_metrics
+from solver.metrics import chattering_intervals, dense_metrics
 from solver.solve import Planner
 from solver.trajectories import ellipse
 
@@ -100,3 +101,27 @@ def test_target_slerp_equals_scipys_the_shorter_way_and_clipped_to_the_path():
     t_q = np.linspace(t[0] - 1.0, t[-1] + 1.0, 400)
     ref = Slerp(t, Rotation.from_quat(o))(np.clip(t_q, t[0], t[-1])).as_matrix()
     np.testing.assert_allclose(_slerped_targets(problem, t_q), ref, atol=1e-12)
+
+
+def test_chatter_is_the_intervals_of_long_runs_of_sign_flips_above_the_floor() -> None:
+    qdd = np.zeros((21, 2))
+    qdd[2:9, 0] = 0.5 * (-1.0) ** np.arange(7)  # 6 flips: intervals 2..8
+    qdd[12:15, 1] = [1.0, -1.0, 1.0]  # 2 flips: too short a run
+    qdd[16:20, 1] = [0.05, -0.05, 0.05, -0.05]  # below the floor
+    chatter, longest = chattering_intervals(qdd, 4, 0.1)
+    assert longest == 6 == acceleration_sign_flip_run(qdd)
+    np.testing.assert_array_equal(np.flatnonzero(chatter), np.arange(2, 9))
+    assert not chattering_intervals(qdd, 7, 0.1)[0].any()
+    assert chattering_intervals(qdd, 2, 0.1)[0][12:15].all()
+
+
+def test_a_closed_paths_chatter_runs_on_round_its_wrap() -> None:
+    qdd = np.zeros((21, 1))
+    qdd[[17, 18, 19, 0, 1, 2], 0] = [1.0, -1.0, 1.0, -1.0, 1.0, -1.0]
+    qdd[20] = qdd[0]
+    assert chattering_intervals(qdd, 4, 0.1)[1] == 2  # open: two runs of 2
+    chatter, longest = chattering_intervals(qdd, 4, 0.1, cyclic=True)
+    assert longest == 5
+    np.testing.assert_array_equal(np.flatnonzero(chatter), [0, 1, 2, 17, 18, 19])
+    every = np.array([[(-1.0) ** k] for k in range(21)])  # 20 intervals, all alternating
+    assert chattering_intervals(every, 4, 0.1, cyclic=True)[1] == 20

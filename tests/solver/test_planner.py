@@ -10,9 +10,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from evaluation.controller import acceleration_sign_flip_run
+from evaluation.controller import acceleration_sign_flip_run, replay_controllers
 from evaluation.generate import Case
 from evaluation.recheck import plan_violations
+from evaluation.report import plan_motion, sampled_reference
 from robots.model import load_robot
 from solver import (
     Boundary,
@@ -41,10 +42,13 @@ from solver.problem import (
 )
 from solver.result import Strategy
 from solver.solve import (
+    KNOTS_ADOPTED,
+    KNOTS_FAILED,
     MARGINS_ADOPTED,
     MARGINS_FAILED,
     SHOULDER_TOO,
     Planner,
+    _knot_times,
     _row_samples,
     _stretches,
 )
@@ -458,7 +462,7 @@ def test_a_path_the_singularity_term_stalls_is_planned_without_it_and_says_so(
     assert r.attempts[last].status.value.startswith("solved")
     assert all(not a.status.value.startswith("solved") for a in r.attempts[:last]
                if a.strategy is not Strategy.LAST_RESORT_NO_SINGULARITY)
-    assert set(strategies[last + 1:]) <= {Strategy.BETWEEN_SAMPLES}
+    assert set(strategies[last + 1:]) <= {Strategy.BETWEEN_SAMPLES, Strategy.KNOTS}
     assert plan_violations(problem, r) == []
     # Without the term the triangle's wrist comes down to its singularity, and says so.
     assert "near_wrist_singularity" in {d.kind for d in r.diagnostics}
@@ -624,9 +628,11 @@ def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> N
     # not along the sides). The jerk term's own effect, singularity term off: 31 flips
     # without it, 16 at jerk = 0.1 (measured at this commit; with the default singularity
     # weight 26 -> 19, and the wrist then gives up its margin).
-    # On the request's samples alone (tracking.between_samples off), to compare like with like.
+    # On the request's samples alone (tracking.between_samples off, no free knots: without
+    # the singularity term the runs reach 5), to compare like with like.
     t, p, o = SEED_TRAJECTORIES["triangle"]()
-    problem = PlanningProblem(t, p, o, cyclic=True, tracking=Tracking(between_samples="off"))
+    problem = PlanningProblem(t, p, o, cyclic=True,
+                              tracking=Tracking(between_samples="off", knots="off"))
     default = plan(problem)
     assert default.success
     assert acceleration_sign_flip_run(default.trajectory.qddot_rad_s2) <= 6
@@ -637,6 +643,66 @@ def test_the_triangle_does_not_chatter_and_the_jerk_term_calms_it_further() -> N
     assert acceleration_sign_flip_run(plain.trajectory.qddot_rad_s2) <= 6
     assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 6
     assert _flips(calm.trajectory.qddot_rad_s2) <= 0.65 * _flips(plain.trajectory.qddot_rad_s2)
+
+
+def test_the_triangle_at_the_seeds_tenth_of_a_millimetre_is_calmed_by_free_knots() -> None:
+    # At the thesis' 0.1 mm, its positions held at every 0.2 s sample, the triangle's held
+    # accelerations flip sign 33 intervals running (tracking.knots off); free knots at those
+    # intervals' midpoints damp it (measured: runs of 1, 74 knots, 7.9 -> 5.7 mm between
+    # samples, the corners' intervals the worst either way). The samples still hold, the
+    # controller's cubic through the returned points is the plan, and a warm re-plan finds
+    # the knots again.
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+    stiff_tracking = Tracking(position_tolerance_m=1e-4, between_samples="off", knots="off")
+    problem = PlanningProblem(t, p, o, cyclic=True, tracking=stiff_tracking)
+    stiff = plan(problem)
+    knotted = dataclasses.replace(problem, tracking=dataclasses.replace(stiff_tracking,
+                                                                        knots="auto"))
+    calm = plan(knotted)
+    assert stiff.success and calm.success, calm.message
+    assert acceleration_sign_flip_run(stiff.trajectory.qddot_rad_s2) >= 20
+    assert acceleration_sign_flip_run(calm.trajectory.qddot_rad_s2) <= 3
+    planned = calm.problem
+    assert planned.knot_mask.sum() >= 50 and KNOTS_ADOPTED in calm.message
+    assert plan_violations(problem, calm) == []
+    np.testing.assert_allclose(calm.t_s[~planned.inserted_mask], t)
+    assert max(calm.metrics.position_error_max_m) <= 1e-4 * (1 + 1e-6)
+    assert (calm.metrics.position_error_between_max_m
+            < 0.85 * stiff.metrics.position_error_between_max_m)
+    replay = replay_controllers(plan_motion(planned, calm), sampled_reference(planned))
+    assert replay.plan_vs_cubic_max_rad < 1e-9
+    warm = plan(knotted, warm_start=calm)
+    assert warm.success and warm.warm_started
+    np.testing.assert_array_equal(warm.problem.knot_mask, planned.knot_mask)
+
+
+def test_free_knots_that_do_not_solve_leave_the_samples_plan_and_say_so() -> None:
+    # Without the singularity term the triangle's accelerations flip sign 5 times running;
+    # two iterations cannot take its plan onto free knots: the plan of its samples stays.
+    t, p, o = SEED_TRAJECTORIES["triangle"]()
+    problem = PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0),
+                              tracking=Tracking(between_samples="off"))
+    r = Planner(tuning=dataclasses.replace(TUNING, knots_max_iterations=2)).plan(problem)
+    assert r.success and f"{KNOTS_FAILED} (" in r.message
+    assert "ended max_iterations: the plan keeps its samples" in r.message
+    assert r.attempts[-1].strategy is Strategy.KNOTS
+    assert r.problem is not None and not r.problem.knot_mask.any() and r.t_s.size == t.size
+    assert acceleration_sign_flip_run(r.trajectory.qddot_rad_s2) >= TUNING.knots_min_flip_run
+
+
+def test_knots_go_round_a_closed_paths_wrap_and_stay_inside_a_short_open_one() -> None:
+    t, p, o = triangle(n_samples=21)
+    closed = PlanningProblem(t, p, o, cyclic=True)
+    chatter = np.zeros(closed.n_intervals, dtype=bool)
+    chatter[[0, 19]] = True
+    mids = 0.5 * (t[:-1] + t[1:])
+    np.testing.assert_allclose(_knot_times(closed, chatter, 2),
+                               mids[[0, 1, 2, 17, 18, 19]], atol=1e-12)
+    short = PlanningProblem(t[:7], p[:7], o[:7])  # 6 intervals, fewer than 2 x pad + 1
+    chatter = np.array([False, False, True, False, False, False])
+    np.testing.assert_allclose(_knot_times(short, chatter, 3), 0.5 * (t[:6] + t[1:7]),
+                               atol=1e-12)
+    assert _knot_times(short, chatter, 1).size == 3
 
 
 def test_a_plan_crossing_the_elbow_singularity_its_guess_kept_clear_of_is_planned_again(

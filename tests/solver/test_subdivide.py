@@ -10,8 +10,16 @@ import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 from solver import PlanningProblem
+from solver.problem import MIN_SAMPLE_SPACING_S
 from solver.schedule import Schedule, scheduled
-from solver.subdivide import inserted, inserted_as, inserted_at, parts_for, split_times
+from solver.subdivide import (
+    inserted,
+    inserted_as,
+    inserted_at,
+    midpoint_times,
+    parts_for,
+    split_times,
+)
 from solver.trajectories import SEED_TRAJECTORIES
 
 
@@ -64,15 +72,20 @@ def test_a_path_without_orientations_gets_none_and_a_second_insertion_keeps_the_
                                   [False, True, True, False, False, True, False, False])
 
 
-def test_a_sample_inserted_beside_a_run_up_is_not_tracked() -> None:
+def test_a_sample_inserted_beside_a_run_up_is_refused_and_one_on_the_path_tracked() -> None:
+    # Untracked beside a run-up, it would pass for a free knot whose target is the run-up's
+    # placeholder (measured between samples against it).
     t = np.linspace(0.0, 4.0, 5)
     p = np.column_stack([0.8 + 0.1 * t, 0.2 + 0 * t, 0.9 + 0 * t])
     run = scheduled(PlanningProblem(t, p), Schedule(approach_s=2.0))
     assert not run.tracked_mask[0]
-    out = inserted(run, np.array([run.t_s[0] + 0.5, 0.5]))
-    k_run_up = int(np.searchsorted(out.t_s, run.t_s[0] + 0.5))
-    k_path = int(np.searchsorted(out.t_s, 0.5))
-    assert not out.tracked_mask[k_run_up] and out.tracked_mask[k_path]
+    with pytest.raises(ValueError, match="on the path only"):
+        inserted(run, np.array([run.t_s[0] + 0.5, 0.5]))
+    for knots in (False, True):
+        with pytest.raises(ValueError, match="on the path only"):
+            inserted(run, np.array([run.t_s[0] + 0.5]), knots=knots)
+    out = inserted(run, np.array([0.5]))
+    assert out.tracked_mask[int(np.searchsorted(out.t_s, 0.5))]
 
 
 @pytest.mark.parametrize("times", [[-1.0], [0.0], [1.0], [4.0], [1.0 + 1e-6]])
@@ -108,7 +121,8 @@ def test_inserted_samples_are_found_again_on_another_clock_at_the_same_fractions
     out = inserted(request, split_times(request, np.where(np.arange(request.n_intervals) % 7,
                                                           1, 3)))
     at = inserted_at(out)
-    assert at is not None and at.shape == (out.inserted_mask.sum(), 2)
+    assert at is not None and at.shape == (out.inserted_mask.sum(), 3)
+    assert not at[:, 2].any()  # tracked samples, no free knots
     later = dataclasses.replace(request, t_s=2.0 * request.t_s + 5.0)
     again = inserted_as(later, at)
     np.testing.assert_allclose(again.t_s, 2.0 * out.t_s + 5.0, atol=1e-9)
@@ -118,3 +132,34 @@ def test_inserted_samples_are_found_again_on_another_clock_at_the_same_fractions
                                 orientations_xyzw=request.orientations_xyzw[:10], cyclic=False)
     with pytest.raises(ValueError):
         inserted_as(short, at)
+
+
+def test_free_knots_lie_on_the_interpolant_untracked_and_samples_beside_them_are_tracked(
+        ) -> None:
+    request = _triangle()
+    every = np.ones(request.n_intervals, dtype=bool)
+    knotted = inserted(request, midpoint_times(request, every), knots=True)
+    knot = knotted.knot_mask
+    assert knot.sum() == request.n_intervals and np.array_equal(knot, knotted.inserted_mask)
+    assert not knotted.tracked_mask[knot].any() and knotted.followed_mask.all()
+    mid = 0.5 * (request.positions_world_m[:-1] + request.positions_world_m[1:])
+    np.testing.assert_allclose(knotted.positions_world_m[knot], mid, atol=1e-12)
+    # A sample inserted between a knot and a tracked sample is tracked, not a knot.
+    both = inserted(knotted, knotted.t_s[:1] + 0.25 * np.diff(knotted.t_s[:2]))
+    assert both.tracked_mask[1] and both.inserted_mask[1] and not both.knot_mask[1]
+    # Found again on another clock as knots and samples.
+    at = inserted_at(both)
+    assert at is not None and at[:, 2].sum() == request.n_intervals
+    later = inserted_as(dataclasses.replace(request, t_s=3.0 * request.t_s), at)
+    np.testing.assert_array_equal(later.knot_mask, both.knot_mask)
+    np.testing.assert_array_equal(later.tracked_mask, both.tracked_mask)
+    np.testing.assert_allclose(later.t_s, 3.0 * both.t_s, atol=1e-9)
+
+
+def test_midpoints_of_intervals_too_short_to_halve_are_left_out() -> None:
+    request = _triangle()
+    h = MIN_SAMPLE_SPACING_S
+    t = np.concatenate([[0.0, 1.5 * h], 1.5 * h + np.arange(1, request.t_s.size - 1) * 0.2])
+    short = dataclasses.replace(request, t_s=t)
+    got = midpoint_times(short, np.array([True, True] + [False] * (short.n_intervals - 2)))
+    np.testing.assert_allclose(got, [1.5 * h + 0.1])

@@ -401,9 +401,10 @@ def test_the_default_singularity_weight_keeps_the_triangles_wrist_off_its_singul
 ) -> None:
     # Without the singularity term (weight 0) the triangle's wrist comes down to
     # |sin q5| = 0.0003, under the margin at 17 samples; the default weight keeps it off (on
-    # the request's samples alone: samples inserted after the plan move the wrist too).
+    # the request's samples alone: samples inserted after the plan move the wrist too, and so
+    # do free knots where it chatters).
     t, p, o = triangle()
-    samples = Tracking(between_samples="off")
+    samples = Tracking(between_samples="off", knots="off")
     off = plan(PlanningProblem(t, p, o, cyclic=True, weights=Weights(singularity=0.0),
                                tracking=samples))
     r = plan(PlanningProblem(t, p, o, cyclic=True, tracking=samples))
