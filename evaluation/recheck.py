@@ -100,9 +100,15 @@ def _planned(problem: PlanningProblem, r: PlanResult) -> tuple[PlanningProblem, 
     quats = None
     if problem.orientations_xyzw is not None:
         quats = _slerp_xyzw(t, np.asarray(problem.orientations_xyzw, dtype=float), tp)
-        assert planned.orientations_xyzw is not None
-        dot = np.abs(np.sum(quats * np.asarray(planned.orientations_xyzw), axis=1))
-        gap = float(np.degrees(2.0 * np.arccos(np.clip(dot.min(), -1.0, 1.0))))
+        if planned.orientations_xyzw is None:
+            return problem, ["the plan's problem has no target orientations"]
+        theirs = np.asarray(planned.orientations_xyzw, dtype=float)
+        theirs = theirs / np.linalg.norm(theirs, axis=1, keepdims=True)
+        sign = np.where(np.sum(quats * theirs, axis=1) < 0.0, -1.0, 1.0)[:, None]
+        # The angle from the chord between the quaternions: arccos of their dot cannot tell
+        # 1e-6 deg from one rounding step below 1.
+        chord = np.linalg.norm(quats - sign * theirs, axis=1)
+        gap = float(np.degrees(4.0 * np.arcsin(np.clip(chord.max() / 2.0, 0.0, 1.0))))
         if gap > 1e-6:
             out.append(f"the plan's target orientations lie {gap:.3g} deg off the request's "
                        "slerps")

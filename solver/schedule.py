@@ -109,8 +109,8 @@ def scheduled(problem: PlanningProblem, schedule: Schedule) -> PlanningProblem:
     """The problem the planner solves for ``problem`` (a request's: nothing inserted) run as
     ``schedule`` says."""
     schedule.check(problem)
-    # Its laps would carry inserted samples' tracked flags without their marks.
-    assert problem.inserted is None, "a schedule applies to a request's own samples"
+    if problem.inserted is not None:  # its laps would carry their flags without their marks
+        raise ValueError("a schedule applies to a request's own samples, none inserted")
     if schedule.is_plain:
         return problem
     t, p, o = _laps(problem, schedule.laps)

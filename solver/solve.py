@@ -334,7 +334,8 @@ class Planner:
         if not (_auto_knots(run.problem) and run.dense and result.success):
             return run, result
         chatter, longest = self._chatter(run.planned, result)
-        if not chatter.any():
+        on_path = run.planned.followed_mask
+        if not (chatter & on_path[:-1] & on_path[1:]).any():  # a run-up's is no knot's
             return run, result
         times = _knot_times(run.planned, chatter, tuning.knots_pad_intervals)
         limit = _sample_limit(run.problem, tuning)
@@ -385,8 +386,10 @@ class Planner:
                      - was.orientation_error_between_max_deg) / tol.orientation_tolerance_deg)
         if worse > KNOTS_STRAY_SLACK:
             return (f"strayed further between samples "
-                    f"({got.position_error_between_max_m * 1e3:.2f} mm, was "
-                    f"{was.position_error_between_max_m * 1e3:.2f} mm)")
+                    f"({got.position_error_between_max_m * 1e3:.2f} mm and "
+                    f"{got.orientation_error_between_max_deg:.2f} deg, was "
+                    f"{was.position_error_between_max_m * 1e3:.2f} mm and "
+                    f"{was.orientation_error_between_max_deg:.2f} deg)")
         closer = _closer_to_singularities(run.problem, result, again)
         return f"passed closer to {closer}" if closer else ""
 
@@ -423,7 +426,7 @@ class Planner:
                 run.notes.append(f"{HELD_SKIPPED}: {time_s:.1f} s of the budget left")
                 break
             hrun, again = self._onto_inserted(run, result, times, time_s)
-            why = self._between_refused(run, first, again)
+            why = self._between_refused(run, first, result, again)
             if why:
                 run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
                 run.notes.append(why)
@@ -432,11 +435,13 @@ class Planner:
             run, result = hrun, again
         return run, result
 
-    def _between_refused(self, run: _Run, first: PlanResult, again: PlanResult) -> str:
-        """The note why ``again``, a round of ``_hold_between``, is not adopted; "" when it
-        is. Against the request's plan ``first``: rounds must not creep closer to a
-        singularity one by one; where the plan has free knots, the samples inserted must not
-        bring its chatter back (they hold positions between the knots again)."""
+    def _between_refused(self, run: _Run, first: PlanResult, result: PlanResult,
+                         again: PlanResult) -> str:
+        """The note why ``again``, a round of ``_hold_between`` from ``result``, is not
+        adopted; "" when it is. Against the request's plan ``first``: rounds must not creep
+        closer to a singularity one by one; where the plan has free knots, the samples
+        inserted must not bring its chatter back (they hold positions between the knots
+        again): a run of flips that chatters and is longer than ``result``'s."""
         if not again.success:
             return f"{HELD_FAILED} {again.status.value}: the plan holds its samples"
         closer = _closer_to_singularities(run.problem, first, again)
@@ -444,7 +449,8 @@ class Planner:
             return f"{HELD_REFUSED} {closer}"
         if run.planned.knot_mask.any():
             longest = self._chatter(run.planned, again)[1]
-            if longest >= self.tuning.knots_min_flip_run:
+            if longest >= max(self.tuning.knots_min_flip_run,
+                              self._chatter(run.planned, result)[1] + 1):
                 return (f"{HELD_FAILED} with its accelerations chattering ({longest} flips "
                         "running): the plan holds its samples")
         return ""

@@ -8,7 +8,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from evaluation.recheck import SINGULARITY_MARGIN, plan_violations, singularity_claim_violations
+from evaluation.recheck import (
+    SINGULARITY_MARGIN,
+    _planned,
+    plan_violations,
+    singularity_claim_violations,
+)
 from solver import PlanningProblem, PlanResult, plan
 from solver.result import Diagnostic
 from solver.trajectories import SEED_TRAJECTORIES
@@ -100,3 +105,36 @@ def test_the_recheck_finds_a_shoulder_singularity_the_plan_does_not_name() -> No
     advised = SimpleNamespace(metrics=metrics, diagnostics=[SimpleNamespace(
         kind="near_shoulder_singularity", t_s=[2.0], value=float(d.min()))])
     assert singularity_claim_violations(t_s, q, advised, "ur5e_mir100") == []
+
+
+def test_the_plans_inserted_samples_are_checked_against_the_requests_chords_and_slerps() -> None:
+    # Turning orientations (a random walk of rotations), samples and free knots inserted by the
+    # planner's own function: the re-check's targets are its own, and agree to rounding.
+    from scipy.spatial.transform import Rotation
+
+    from solver.subdivide import inserted
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 6.0, 13)
+    p = np.column_stack([0.8 + 0.1 * t, 0.2 + 0.05 * np.sin(t), 1.0 + 0 * t])
+    steps = Rotation.from_rotvec(rng.normal(0.0, 0.3, (t.size, 3)))
+    q = np.array([np.prod([steps[j] for j in range(k + 1)]).as_quat() for k in range(t.size)])
+    request = PlanningProblem(t, p, q)
+    planned = inserted(inserted(request, 0.5 * (t[:-1] + t[1:]), knots=True),
+                       t[:-1] + 0.2 * np.diff(t))
+    ours, problems = _planned(request, SimpleNamespace(problem=planned))
+    assert problems == [] and ours.t_s.size == planned.t_s.size
+    np.testing.assert_array_equal(ours.knot_mask, planned.knot_mask)
+    k = int(np.flatnonzero(planned.knot_mask)[2])
+    turned = planned.orientations_xyzw.copy()
+    turned[k] = (Rotation.from_rotvec([0.0, 0.0, np.radians(0.01)])
+                 * Rotation.from_quat(turned[k])).as_quat()
+    moved = planned.positions_world_m.copy()
+    moved[k, 2] += 1e-6
+    relabelled = planned.inserted_mask.copy()
+    relabelled[0] = True
+    for bad, says in ((dict(orientations_xyzw=turned), "orientations"),
+                      (dict(positions_world_m=moved), "chords"),
+                      (dict(inserted=relabelled), "marks")):
+        got = _planned(request, SimpleNamespace(problem=dataclasses.replace(planned, **bad)))[1]
+        assert len(got) == 1 and says in got[0], got
