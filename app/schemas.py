@@ -495,8 +495,8 @@ class AttemptInfo(BaseModel):
 
     strategy: str = Field(description="warm, coarse_to_fine, coarse_repair, follow, line, "
                           "park, follow_tool_yaw, last_resort_coarse, last_resort_open, "
-                          "last_resort_no_singularity, between_samples, knots or "
-                          "singularity_margins")
+                          "last_resort_no_singularity, last_resort_ramps, spread_steps, "
+                          "between_samples, knots or singularity_margins")
     status: str
     iterations: int
     seconds: float = Field(description="initial guess and solve (s)")

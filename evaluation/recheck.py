@@ -221,7 +221,43 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
                 np.abs(q[0] - np.array(problem.start.q_rad))) > 1e-9:
             out.append("fixed start joints not held")
     out.extend(singularity_claim_violations(t, q, r, problem.robot.name))
+    out.extend(ramp_claim_violations(problem, r))
     return out
+
+
+def ramp_claim_violations(problem: PlanningProblem, r: PlanResult) -> list[str]:
+    """Steps between ``r``'s successive held base commands beyond what the request's
+    ``limits.base_ramp_error_m`` e allows must be advised (a ``base_ramp_error`` diagnostic
+    naming them): a driver ramping at a lags a step du by du^2 / (2 a), so v steps above
+    sqrt(2 a e); a heading lag moves the tool by its distance from the base's origin L times
+    the lag, so omega steps above sqrt(2 alpha e / L), L the farthest the plan's tool gets
+    from that origin in the floor plane (no more than the planner's lever, the arm's reach
+    bound: a step flagged here is beyond the planner's bound too)."""
+    lim = problem.limits
+    assert lim is not None and r.q_rad is not None
+    e, t, cmd = float(lim.base_ramp_error_m), problem.t_s, r.base_cmd
+    if not math.isfinite(e) or t.size < 3:
+        return []
+    lever_m = max(float(np.linalg.norm(world_ee(problem.robot.name, q, b)[0][:2] - b[:2]))
+                  for q, b in zip(r.q_rad, r.base_pose_world, strict=True))
+    caps = np.array([math.sqrt(2.0 * lim.v_accel_max_m_s2 * e),
+                     math.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / max(lever_m, 1e-3))])
+    du = np.abs(np.diff(cmd[:-1], axis=0))
+    t_over = t[1:-1][(du > caps * (1.0 + 1e-5)).any(axis=1)]
+    if not t_over.size:
+        return []
+    advisory = next((d for d in r.diagnostics if d.kind == "base_ramp_error"), None)
+    if advisory is None:
+        return [f"base command steps beyond limits.base_ramp_error_m at {t_over.size} samples "
+                f"(from t = {t_over[0]:.3f} s; up to {du[:, 0].max():.3f} m/s, "
+                f"{du[:, 1].max():.3f} rad/s) and no base_ramp_error advisory"]
+    named = np.asarray(advisory.t_s, dtype=float)
+    listed = t_over if named.size < 50 else t_over[t_over <= named[-1] + 1e-9]
+    missing = listed[~np.isclose(listed[:, None], named[None, :], atol=1e-9).any(axis=1)]
+    if missing.size:
+        return [f"base_ramp_error leaves out {missing.size} samples whose base command steps "
+                f"exceed limits.base_ramp_error_m (the first at t = {missing[0]:.3f} s)"]
+    return []
 
 
 # The service's contract (README): a plan whose wrist (|sin q5|) or elbow (|sin q3|) comes

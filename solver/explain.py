@@ -18,7 +18,11 @@ from solver.problem import (
     TrackingMode,
 )
 from solver.result import Diagnostic
-from solver.transcription import BETWEEN_SAMPLES_TOLERANCE_FACTOR
+from solver.transcription import (
+    BETWEEN_SAMPLES_TOLERANCE_FACTOR,
+    command_step_bounds,
+    ramp_lever_m,
+)
 
 
 def unreachable_targets(problem: PlanningProblem) -> Diagnostic | None:
@@ -74,7 +78,35 @@ def binding_limits(problem: PlanningProblem, qd: np.ndarray, qdd: np.ndarray,
     check("binding_limit", "base backward speed", np.minimum(fwd, 0.0), lim.v_backward_max_m_s,
           t[:-1])
     check("binding_limit", "base turn rate", cmd[:-1, 1], lim.omega_max_rad_s, t[:-1])
+    step = command_step_bounds(problem)
+    pressed = ramp_bound_steps(problem, cmd, 0.99)
+    for c, what in enumerate(("base speed", "base turn rate")):
+        if pressed[:, c].any():
+            ts = t[1:-1][pressed[:, c]]
+            du = np.abs(np.diff(cmd[:-1, c]))
+            out.append(Diagnostic(
+                "binding_limit", f"{what} steps at the bound limits.base_ramp_error_m sets on "
+                f"them ({step[c]:.3g}) at t = {ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} samples)",
+                [float(x) for x in ts[:50]], float(du.max()), float(step[c])))
     return out
+
+
+def ramp_bound_steps(problem: PlanningProblem, base_cmd: np.ndarray, fraction: float = 1.0
+                     ) -> np.ndarray:
+    """(N-1, 2) bool: the steps between successive held base commands (``base_cmd`` (N+1, 2),
+    v m/s and omega rad/s; step k at sample k + 1) at ``fraction`` of the bound
+    ``limits.base_ramp_error_m`` puts on them (:func:`command_step_bounds`) or beyond, where
+    that bound is tighter than the acceleration limit over the shorter interval beside."""
+    lim = problem.limits
+    assert lim is not None
+    h = np.diff(problem.t_s)
+    if h.size < 2:
+        return np.zeros((0, 2), dtype=bool)
+    step = command_step_bounds(problem)
+    accel_cap = np.minimum(h[:-1], h[1:])[:, None] * np.array(
+        [lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
+    du = np.abs(np.diff(base_cmd[:-1], axis=0))
+    return (step[None, :] < accel_cap) & (du >= fraction * step[None, :])
 
 
 def failure_hints(problem: PlanningProblem, ik_err: np.ndarray | None) -> list[Diagnostic]:
@@ -180,15 +212,18 @@ def _stamps(t_s: np.ndarray) -> str:
     return ", ".join(f"{x:.3f}" for x in t_s[:5]) + (" ..." if t_s.size > 5 else "")
 
 
-def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMetrics
-                    ) -> list[Diagnostic]:
+def plan_advisories(problem: PlanningProblem, q_rad: np.ndarray, dense: DenseMetrics,
+                    base_cmd: np.ndarray | None = None) -> list[Diagnostic]:
     """What a returned plan tells its user beyond its success: the samples where it passes
     near the wrist or elbow singularity (|sin q5|, |sin q3| below SINGULARITY_MARGIN; ``q_rad``
     (N+1, n) at the samples) or the shoulder's (the wrist within SHOULDER_MARGIN_M of joint
-    1's axis in the arm's plane) and the instants between samples where the tool strays beyond
-    the tolerance (from the plan's dense evaluation, ``dense``)."""
+    1's axis in the arm's plane), where its base commands (``base_cmd`` (N+1, 2)) step beyond
+    what ``limits.base_ramp_error_m`` allows, and the instants between samples where the
+    tool strays beyond the tolerance (from the plan's dense evaluation, ``dense``)."""
     out = _singularity_advisories(problem.t_s, q_rad)
     out += _shoulder_advisories(problem, q_rad)
+    if base_cmd is not None:
+        out += _ramp_advisory(problem, base_cmd)
     tol = problem.tracking
     if tol.mode is TrackingMode.EXACT and dense.between_ratio_by_interval is not None:
         out += _corner_advisory(problem, dense.between_ratio_by_interval)
@@ -219,6 +254,35 @@ def _corner_advisory(problem: PlanningProblem, ratio_by_interval: np.ndarray
     return [_corner_diagnostic(problem, c, (
         "there the plan holds the samples, not twice the tolerance between them (sample the "
         "corners more finely or slow down there)"))]
+
+
+def _ramp_advisory(problem: PlanningProblem, base_cmd: np.ndarray) -> list[Diagnostic]:
+    """The samples where the base's command steps exceed the bound of
+    ``limits.base_ramp_error_m`` (a plan made without it, Planner._last_resorts), and how far
+    a driver ramping at its limits strays there on the answer's stream, whose ramps centre
+    on the samples (solver/base_commands.py): dv^2 / (8 a) along the heading, and the tool
+    up to the lever times dw^2 / (8 alpha) across."""
+    lim = problem.limits
+    assert lim is not None
+    step = command_step_bounds(problem)
+    du = np.abs(np.diff(base_cmd[:-1], axis=0))
+    over = (du > step[None, :] * (1.0 + 1e-6)).any(axis=1)
+    if not over.any():
+        return []
+    ts = problem.t_s[1:-1][over]
+    stray_m = (du[:, 0] ** 2 / (8.0 * lim.v_accel_max_m_s2)
+               + ramp_lever_m(problem) * du[:, 1] ** 2 / (8.0 * lim.omega_accel_max_rad_s2))
+    return [Diagnostic(
+        "base_ramp_error",
+        f"the base's commands step by up to {du[:, 0].max():.3f} m/s and "
+        f"{du[:, 1].max():.3f} rad/s at {ts.size} samples, the first at t = {ts[0]:.3f} s and "
+        f"the last at {ts[-1]:.3f} s, beyond the {step[0]:.3f} m/s and {step[1]:.3f} rad/s "
+        f"that keep a driver ramping at {lim.v_accel_max_m_s2:g} m/s^2 and "
+        f"{lim.omega_accel_max_rad_s2:g} rad/s^2 within limits.base_ramp_error_m "
+        f"({lim.base_ramp_error_m * 1e3:g} mm): on the answer's 50 Hz stream the tool strays "
+        f"up to about {stray_m.max() * 1e3:.1f} mm from the plan there (samples closer in "
+        "time, or a slower path there, let the base change its commands in smaller steps)",
+        [float(x) for x in ts[:50]], float(stray_m.max()), float(lim.base_ramp_error_m))]
 
 
 def _shoulder_advisories(problem: PlanningProblem, q_rad: np.ndarray) -> list[Diagnostic]:

@@ -136,6 +136,11 @@ class Strategy(str, Enum):
     LAST_RESORT_OPEN = "last_resort_open"  # a cyclic path planned open, then its loop closed
     # the path planned without the singularity term (weights.singularity 0)
     LAST_RESORT_NO_SINGULARITY = "last_resort_no_singularity"
+    # the path planned with the base's command steps free of limits.base_ramp_error_m's bound
+    # (its acceleration limits kept), where the failed plan pressed against it
+    LAST_RESORT_RAMPS = "last_resort_ramps"
+    # that plan planned again from itself with free knots beside its steps, the bound held
+    SPREAD_STEPS = "spread_steps"
     # a plan that strayed between samples planned again from itself with samples inserted
     # there (tracking.between_samples auto)
     BETWEEN_SAMPLES = "between_samples"

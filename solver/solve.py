@@ -54,6 +54,7 @@ from solver.explain import (
     binding_limits,
     failure_hints,
     plan_advisories,
+    ramp_bound_steps,
     unreachable_targets,
 )
 from solver.guess import guess_strategies, initial_guess
@@ -96,6 +97,7 @@ from solver.transcription import (
     BETWEEN_SAMPLES_TOLERANCE_FACTOR,
     StructureKey,
     Transcription,
+    command_step_bounds,
     elbow_enters_margin,
     shoulder_enters_margin,
 )
@@ -280,6 +282,7 @@ class Planner:
             run.notes.append(warm_note)
         result = self._hold_margins(run, result)
         first = result
+        run, result = self._spread_steps(run, result)
         run, result = self._calm(run, result)
         run, result = self._hold_between(run, result, first)
         return run.finish(result)
@@ -321,6 +324,64 @@ class Planner:
             return again
         run.notes.append(f"{MARGINS_FAILED} {again.status.value}: the plan passes closer")
         return result
+
+    def _spread_steps(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
+        """A plan of the ramps resort (:meth:`_with_free_ramps`: its base command steps
+        beyond the request's bound) refined onto free knots beside those steps with the
+        bound held: each interval beside a step du split into ceil(du / bound) parts (at
+        most ``tuning.ramps_max_parts``, none shorter than the bound over the acceleration
+        limit), the plan resampled exactly and solved from itself, so that the base makes its
+        large change of command in steps the ramping driver follows. The run and result to
+        return: that plan's if it succeeds (its problem the request's with the knots), else
+        the ones given (whose advisory says where the steps exceed the bound)."""
+        tuning, problem = self.tuning, run.problem
+        lim = problem.limits
+        assert lim is not None
+        if not (result.success and run.dense and run.planned is not run.problem
+                and run.planned.limits != lim and np.isfinite(lim.base_ramp_error_m)):
+            return run, result
+        traj = result.trajectory
+        assert traj is not None
+        step = command_step_bounds(problem)
+        ratio = (np.abs(np.diff(traj.base_cmd[:-1], axis=0)) / step).max(axis=1)  # (N-1,)
+        if not (ratio > 1.0 + 1e-6).any():
+            return run, result
+        h = np.diff(run.planned.t_s)
+        beside = np.ones(h.size)
+        beside[:-1] = np.maximum(beside[:-1], ratio)  # step k ends interval k ...
+        beside[1:] = np.maximum(beside[1:], ratio)  # ... and starts interval k + 1
+        # and as many on the intervals either side: the base begins its change sooner and
+        # ends it later (on the two beside each step alone case 052's solve was infeasible)
+        near = np.arange(h.size)[:, None] + np.arange(-tuning.ramps_pad_intervals,
+                                                      tuning.ramps_pad_intervals + 1)
+        beside = beside[np.clip(near, 0, h.size - 1)].max(axis=1)
+        accel = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
+        finest = np.floor(h * np.min(accel / step)).astype(int)  # h / parts >= bound / a
+        parts = np.clip(np.minimum(np.ceil(beside - 1e-6).astype(int), finest), 1,
+                        tuning.ramps_max_parts)
+        on_path = run.planned.followed_mask
+        parts[~(on_path[:-1] & on_path[1:])] = 1
+        times = split_times(run.planned, parts)
+        own = int(np.count_nonzero(~problem.inserted_mask))
+        limit = min(int(tuning.ramps_max_growth * own), tuning.between_samples_max_samples)
+        time_s = run.budget.share_s(tuning.knots_budget_share)
+        skipped = ("its intervals are too short to split" if times.size == 0
+                   else f"the plan would have more than {limit} samples"
+                   if run.planned.t_s.size + times.size > limit
+                   else f"{time_s:.1f} s of the budget left"
+                   if time_s < tuning.between_samples_min_s else "")
+        if skipped:
+            run.notes.append(f"{SPREAD_SKIPPED}: {skipped}")
+            return run, result
+        hrun, again = self._onto_inserted(run, result, times, time_s, knots=True,
+                                          strategy=Strategy.SPREAD_STEPS)
+        if not again.success:
+            run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
+            run.notes.append(f"{SPREAD_FAILED} {again.status.value}: the plan keeps its steps")
+            return run, result
+        hrun.planned = hrun.problem  # the request's bound holds again
+        hrun.notes.append(f"{SPREAD_ADOPTED} ({times.size} knots)")
+        return hrun, again
 
     def _calm(self, run: _Run, result: PlanResult) -> tuple[_Run, PlanResult]:
         """``tracking.knots`` auto: where a returned plan's held accelerations chatter (one
@@ -456,7 +517,8 @@ class Planner:
         return ""
 
     def _onto_inserted(self, run: _Run, result: PlanResult, times: np.ndarray, time_s: float,
-                       knots: bool = False) -> tuple[_Run, PlanResult]:
+                       knots: bool = False, strategy: Strategy | None = None
+                       ) -> tuple[_Run, PlanResult]:
         """``run``'s plan ``result`` refined onto its samples and samples inserted at
         ``times`` (s; free knots if ``knots``): resampled exactly (its held accelerations and
         arcs split), kept where it meets every row and planned again round the new samples
@@ -488,11 +550,12 @@ class Planner:
         start = _Start(tr.pack(guess.X, guess.U), guess.winding, guess.X[:, :tr.n], 0.0,
                        ik_error_m=guess.ik_error_m)
         repaired = None if knots else self._repair(hrun, built, start, margins=True)
-        cap = (self.tuning.knots_max_iterations if knots
-               else self.tuning.between_samples_max_iterations)
-        again = repaired or self._solve(
-            hrun, built, start, Strategy.KNOTS if knots else Strategy.BETWEEN_SAMPLES,
-            min(sub.max_iterations, cap), time_s, margins=True)
+        strategy = strategy or (Strategy.KNOTS if knots else Strategy.BETWEEN_SAMPLES)
+        cap = {Strategy.KNOTS: self.tuning.knots_max_iterations,
+               Strategy.SPREAD_STEPS: self.tuning.ramps_max_iterations}.get(
+                   strategy, self.tuning.between_samples_max_iterations)
+        again = repaired or self._solve(hrun, built, start, strategy,
+                                        min(sub.max_iterations, cap), time_s, margins=True)
         return hrun, again
 
     def _warm(self, run: _Run, key: StructureKey, ws: WarmStart) -> PlanResult:
@@ -556,18 +619,21 @@ class Planner:
 
     def _last_resorts(self, run: _Run, key: StructureKey, final: PlanResult,
                       short_path: bool) -> PlanResult:
-        """The path without the singularity term, coarse-to-fine from every other sample (a
-        shorter path), then the open path closed into a loop (a cyclic path), while the
-        guesses' plan fails and time is left."""
+        """The path without the singularity term, with the base's command steps free of
+        the ramp bound (where the failed plan pressed against it), coarse-to-fine from every
+        other sample (a shorter path), then the open path closed into a loop (a cyclic
+        path), while the guesses' plan fails and time is left."""
         problem, budget = run.problem, run.budget
-        for strategy in (Strategy.LAST_RESORT_NO_SINGULARITY, Strategy.LAST_RESORT_COARSE,
-                         Strategy.LAST_RESORT_OPEN):
+        for strategy in (Strategy.LAST_RESORT_NO_SINGULARITY, Strategy.LAST_RESORT_RAMPS,
+                         Strategy.LAST_RESORT_COARSE, Strategy.LAST_RESORT_OPEN):
             if (final.success or final.status is Status.TIME_LIMIT
                     or budget.spent_s() >= self.tuning.cold_stop_share * budget.limit_s):
                 break
             last: PlanResult | None = None
             if strategy is Strategy.LAST_RESORT_NO_SINGULARITY:
                 last = self._without_singularity_term(run)
+            elif strategy is Strategy.LAST_RESORT_RAMPS:
+                last = self._with_free_ramps(run, final)
             elif strategy is Strategy.LAST_RESORT_COARSE and short_path:
                 idx = coarse_indices(problem, self.tuning.last_resort)
                 last = self._coarse_to_fine(run, key, idx, strategy)
@@ -598,6 +664,38 @@ class Planner:
         if not sub.success:
             return None
         run.notes.append("planned without the singularity term (weights.singularity 0)")
+        run.planned = sub_problem
+        return sub
+
+    def _with_free_ramps(self, run: _Run, failed: PlanResult) -> PlanResult | None:
+        """The path planned with the base's command steps free of the bound
+        ``limits.base_ramp_error_m`` puts on them (the acceleration limits kept), on a share
+        of what is left, when the ``failed`` plan's last iterate pressed against that bound.
+
+        The bound (:func:`~solver.transcription.command_step_bounds`, 0.063 m/s and 0.06
+        rad/s a step on the MiR at 1 mm) holds whatever the interval, so on sparse samples it
+        caps the base's acceleration far below the driver's: a fixed start across the path
+        on 0.59 s samples (robustness case 052) has about 0.1 m/s^2 to turn the base and
+        fails from every guess, while its plan with free steps takes 2 m/s^2 there. Such a
+        plan is better than none: its ``base_ramp_error`` advisory says where its steps
+        exceed the bound and how far the ramping driver strays there. Its problem is the
+        planned one (``run.planned``); the request's bound stays the one it is measured by."""
+        problem, budget = run.problem, run.budget
+        lim = problem.limits
+        assert lim is not None
+        traj = failed.trajectory
+        if (not np.isfinite(lim.base_ramp_error_m) or traj is None
+                or not ramp_bound_steps(problem, traj.base_cmd, 0.99).any()):
+            return None
+        sub_problem = dataclasses.replace(
+            problem, limits=dataclasses.replace(lim, base_ramp_error_m=float("inf")),
+            max_solve_time_s=budget.share_s(self.tuning.coarse_budget_share))
+        sub = self._sub_plan(run, sub_problem, Strategy.LAST_RESORT_RAMPS, resorts=False)
+        if not sub.success:
+            return None
+        run.notes.append(f"planned with the base's command steps free of "
+                         f"limits.base_ramp_error_m ({lim.base_ramp_error_m * 1e3:g} mm; "
+                         "every plan within it failed): see base_ramp_error")
         run.planned = sub_problem
         return sub
 
@@ -844,6 +942,12 @@ HELD_ADOPTED = "planned again with samples inserted where it strayed between sam
 HELD_REFUSED = "planning again with samples inserted where it strayed passed closer to"
 HELD_FAILED = "planning again with samples inserted where it strayed ended"
 HELD_SKIPPED = "no samples inserted where it strays between samples"
+
+# ... and what became of a plan of the ramps resort spread onto free knots.
+SPREAD_ADOPTED = ("planned again with free knots beside its base command steps, within "
+                  "limits.base_ramp_error_m")
+SPREAD_FAILED = "planning again with free knots beside its base command steps ended"
+SPREAD_SKIPPED = "no free knots beside its base command steps"
 
 # ... and what tracking.knots auto did with a plan whose accelerations chattered.
 KNOTS_ADOPTED = "planned again with free knots where its accelerations chattered"
@@ -1144,7 +1248,7 @@ def _with_dense_metrics(problem: PlanningProblem, traj: Trajectory) -> _Dense:
                                       d.orientation_error_between_max_deg),
                                   clearance_min_m=d.clearance_min_m,
                                   clearance_pair=d.clearance_pair, clearance_t_s=d.clearance_t_s)
-    advised = plan_advisories(problem, traj.q_rad, d)
+    advised = plan_advisories(problem, traj.q_rad, d, traj.base_cmd)
     return _Dense(traj, dataclasses.replace(traj, metrics=metrics), tuple(advised), d)
 
 

@@ -170,9 +170,14 @@ def command_step_bounds(problem: PlanningProblem) -> np.ndarray:
     lim = problem.limits
     assert lim is not None
     e = lim.base_ramp_error_m
-    reach = problem.robot.reach_bound_m() + float(np.hypot(*problem.robot.spec.mount_xyz_m[:2]))
     return np.array([np.sqrt(2.0 * lim.v_accel_max_m_s2 * e),
-                     np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / reach)])
+                     np.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / ramp_lever_m(problem))])
+
+
+def ramp_lever_m(problem: PlanningProblem) -> float:
+    """The farthest the tool can be from the base's origin (m, in the floor plane at most the
+    arm's reach plus its mount's offset): a heading lag of d rad moves it by up to this x d."""
+    return problem.robot.reach_bound_m() + float(np.hypot(*problem.robot.spec.mount_xyz_m[:2]))
 
 
 # The joints a second plan holds off their singularity by bounds (solver.solve's

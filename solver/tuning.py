@@ -75,6 +75,18 @@ class Tuning:
     knots_pad_intervals: int = 3
     knots_max_iterations: int = 300
     knots_budget_share: float = 0.5
+    # A plan of the ramps resort (its base command steps free of limits.base_ramp_error_m's
+    # bound) refined onto free knots beside its steps with the bound held
+    # (Planner._spread_steps): each interval within this many of a step du split into
+    # ceil(du / bound) parts, at most this many, up to this many times the request's
+    # samples. Robustness case 052 (0.59 s samples, steps up to 13x the bound): 325 knots,
+    # 101 iterations, 54.3 mm between samples against the free steps' 128.6 mm (on every
+    # interval: 1080 knots, 118 iterations, 54.6 mm; on the two beside each step alone its
+    # solve was infeasible).
+    ramps_pad_intervals: int = 3
+    ramps_max_parts: int = 16
+    ramps_max_growth: float = 16.0
+    ramps_max_iterations: int = 300
     # The second plan holding the elbow off its singularity (solver.solve._hold_margins):
     # the seed triangle's takes 39 iterations; a bounded effort, the first plan is in hand.
     margins_max_iterations: int = 250

@@ -138,3 +138,24 @@ def test_the_plans_inserted_samples_are_checked_against_the_requests_chords_and_
                       (dict(inserted=relabelled), "marks")):
         got = _planned(request, SimpleNamespace(problem=dataclasses.replace(planned, **bad)))[1]
         assert len(got) == 1 and says in got[0], got
+
+
+def _ramp_bound(problem: PlanningProblem, error_m: float) -> PlanningProblem:
+    return dataclasses.replace(problem, limits=dataclasses.replace(
+        problem.limits, base_ramp_error_m=error_m))
+
+
+def test_base_command_steps_beyond_the_ramp_bound_without_their_advisory_fail_the_recheck(
+        ellipse) -> None:
+    problem, r = ellipse
+    assert not [v for v in plan_violations(problem, r) if "base_ramp_error" in v]
+    # 1 um: sqrt(2 x 2 m/s^2 x 1e-6 m) = 2 mm/s a step, which the plan's steps exceed
+    tight = _ramp_bound(problem, 1e-6)
+    (missing,) = [v for v in plan_violations(tight, r) if "base_ramp_error" in v]
+    assert missing.startswith("base command steps beyond limits.base_ramp_error_m")
+    du = np.abs(np.diff(r.base_cmd[:-1], axis=0))
+    over = problem.t_s[1:-1][(du[:, 0] > 2e-3) | (du[:, 1] > 1e-2)]
+    partial = Diagnostic("base_ramp_error", "steps", [float(over[0])], 0.0, 1e-6)
+    (left_out,) = [v for v in plan_violations(tight, _with_advisory(r, partial))
+                   if "base_ramp_error" in v]
+    assert left_out.startswith("base_ramp_error leaves out")

@@ -11,13 +11,16 @@ from solver import PlanningProblem
 from solver.explain import (
     SHOULDER_MARGIN_M,
     SINGULARITY_MARGIN,
+    binding_limits,
     failure_hints,
     plan_advisories,
+    ramp_bound_steps,
 )
 from solver.metrics import DenseMetrics
 from solver.problem import Tracking, TrackingMode
 from solver.solve import plan
 from solver.trajectories import SEED_TRAJECTORIES
+from solver.transcription import command_step_bounds
 
 
 def _seed(name: str, between: bool) -> PlanningProblem:
@@ -111,3 +114,48 @@ def test_a_wrist_over_the_shoulder_axis_is_advised_with_its_time_stamps() -> Non
     assert shoulder.kind == "near_shoulder_singularity" and shoulder.limit == SHOULDER_MARGIN_M
     assert shoulder.t_s == pytest.approx(problem.t_s[20:24].tolist())
     assert shoulder.value < 0.01 and f"{problem.t_s[20]:.3f}" in shoulder.message
+
+
+def _held_commands(problem: PlanningProblem) -> np.ndarray:
+    """(N+1, 2) base commands (v, omega) held at 0.2 m/s / 0.1 rad/s: no step anywhere."""
+    return np.tile([0.2, 0.1], (problem.t_s.size, 1))
+
+
+def test_base_command_steps_beyond_the_ramp_bound_are_advised_with_the_drivers_stray() -> None:
+    problem = _seed("ellipse", False)  # 0.2 s samples: the bound, not 0.2 s x 2 m/s^2, binds
+    q = np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (problem.t_s.size, 1))
+    cmd = _held_commands(problem)
+    step_v, step_w = command_step_bounds(problem)
+    cmd[30:, 0] += 0.99 * step_v  # within the bound: nothing to advise
+    assert plan_advisories(problem, q, _dense(), cmd) == []
+    cmd[40:, 0] += 0.2  # 0.2 m/s at once at sample 40, and a turn-rate step at 50
+    cmd[50:, 1] += 2.0 * step_w
+    (ramp,) = plan_advisories(problem, q, _dense(), cmd)
+    assert ramp.kind == "base_ramp_error"
+    assert ramp.t_s == pytest.approx(problem.t_s[[40, 50]].tolist())
+    # a driver ramping at 2 m/s^2 strays 0.2^2 / (8 x 2) = 2.5 mm on the centred stream
+    assert ramp.value == pytest.approx(0.2 ** 2 / 16.0, rel=1e-9)
+    assert ramp.limit == problem.limits.base_ramp_error_m
+    assert "2.5 mm" in ramp.message and f"{problem.t_s[40]:.3f}" in ramp.message
+    free = dataclasses.replace(problem, limits=dataclasses.replace(
+        problem.limits, base_ramp_error_m=float("inf")))
+    assert plan_advisories(free, q, _dense(), cmd) == []
+
+
+def test_a_failure_pressing_the_ramp_bound_names_it_where_it_binds_only() -> None:
+    problem = _seed("ellipse", False)
+    cmd = _held_commands(problem)
+    step_v, _ = command_step_bounds(problem)
+    cmd[20:, 0] += step_v  # at the bound
+    cmd[60:, 0] += 0.5 * step_v  # half of it
+    pressed = ramp_bound_steps(problem, cmd, 0.99)
+    assert np.flatnonzero(pressed[:, 0]).tolist() == [19] and not pressed[:, 1].any()
+    qd = np.zeros((problem.t_s.size, 6))
+    (binding,) = [d for d in binding_limits(problem, qd, qd, cmd)
+                  if "base_ramp_error_m" in d.message]
+    assert binding.t_s == pytest.approx([problem.t_s[20]])
+    assert binding.limit == pytest.approx(step_v)
+    # Where the intervals are so short that the acceleration limit is the tighter bound,
+    # the ramp bound does not bind (2 ms x 2 m/s^2 = 0.004 m/s < 0.063).
+    dense = dataclasses.replace(problem, t_s=problem.t_s * 0.01)
+    assert not ramp_bound_steps(dense, cmd, 0.99).any()

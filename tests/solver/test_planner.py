@@ -53,7 +53,7 @@ from solver.solve import (
     _stretches,
 )
 from solver.trajectories import SEED_TRAJECTORIES, ellipse, horizontal_circle, line, triangle
-from solver.transcription import StructureKey, Transcription
+from solver.transcription import StructureKey, Transcription, command_step_bounds
 from solver.tuning import TUNING, Repair
 
 
@@ -466,6 +466,51 @@ def test_a_path_the_singularity_term_stalls_is_planned_without_it_and_says_so(
     assert plan_violations(problem, r) == []
     # Without the term the triangle's wrist comes down to its singularity, and says so.
     assert "near_wrist_singularity" in {d.kind for d in r.diagnostics}
+
+
+@pytest.mark.parametrize("spread", [True, False], ids=["spread", "not-spread"])
+def test_a_path_the_ramp_bound_stalls_is_planned_free_then_spread_onto_knots_within_it(
+        monkeypatch, spread: bool) -> None:
+    # Robustness case 052 (a fixed start across a floor polygon on 0.59 s samples) fails from
+    # every guess under the bound of 0.063 m/s a step (about 0.1 m/s^2 there), plans with
+    # free steps (up to 0.8 m/s) and then, from that plan, within the bound on 325 free knots
+    # beside its steps. The stall is made here: the triangle's base held to 0.02 m/s a step
+    # (0.1 mm), every solve under that bound gets 3 iterations (the spread too, or not).
+    solve_once = Planner._solve
+
+    def stalled(self, run, built, start, strategy, max_iterations=None, time_s=None, **kw):
+        if math.isfinite(run.problem.limits.base_ramp_error_m) and not (
+                spread and strategy is Strategy.SPREAD_STEPS):
+            max_iterations = 3
+        return solve_once(self, run, built, start, strategy, max_iterations, time_s, **kw)
+
+    monkeypatch.setattr(Planner, "_solve", stalled)
+    t, p, o = triangle()
+    seed = PlanningProblem(t, p, o, cyclic=True)
+    problem = dataclasses.replace(seed, limits=dataclasses.replace(
+        seed.limits, base_ramp_error_m=1e-4))
+    r = Planner().plan(problem)
+    assert r.success, r.message
+    assert "free of limits.base_ramp_error_m (0.1 mm" in r.message
+    ramps = [a for a in r.attempts if a.strategy is Strategy.LAST_RESORT_RAMPS]
+    assert ramps and ramps[-1].status.value.startswith("solved")
+    assert all(not a.status.value.startswith("solved") for a in r.attempts
+               if a.strategy not in (Strategy.LAST_RESORT_RAMPS, Strategy.SPREAD_STEPS,
+                                     Strategy.BETWEEN_SAMPLES, Strategy.KNOTS))
+    # The re-check's own account: every step beyond the request's bound is advised.
+    assert plan_violations(problem, r) == []
+    assert r.problem.limits.base_ramp_error_m == 1e-4  # measured by the request's bound
+    steps = np.abs(np.diff(r.base_cmd[:-1], axis=0)).max(axis=0)
+    advised = [d for d in r.diagnostics if d.kind == "base_ramp_error"]
+    if spread:
+        assert "within limits.base_ramp_error_m" in r.message
+        assert r.problem.knot_mask.sum() > 50 and not advised
+        assert np.all(steps <= command_step_bounds(problem) * (1 + 1e-6))
+    else:
+        assert "beside its base command steps ended" in r.message
+        assert not r.problem.knot_mask.any()
+        (advisory,) = advised
+        assert advisory.limit == 1e-4 and advisory.value > advisory.limit
 
 
 def test_a_cyclic_path_whose_guesses_all_fail_is_closed_from_an_open_plan_at_last() -> None:
