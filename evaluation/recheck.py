@@ -232,7 +232,8 @@ def ramp_claim_violations(problem: PlanningProblem, r: PlanResult) -> list[str]:
     sqrt(2 a e); a heading lag moves the tool by its distance from the base's origin L times
     the lag, so omega steps above sqrt(2 alpha e / L), L the farthest the plan's tool gets
     from that origin in the floor plane (no more than the planner's lever, the arm's reach
-    bound: a step flagged here is beyond the planner's bound too)."""
+    bound: a step flagged here is beyond the planner's bound too). A closed path's last
+    command steps to its first at the last sample (the row after it is the first command)."""
     lim = problem.limits
     assert lim is not None and r.q_rad is not None
     e, t, cmd = float(lim.base_ramp_error_m), problem.t_s, r.base_cmd
@@ -242,8 +243,11 @@ def ramp_claim_violations(problem: PlanningProblem, r: PlanResult) -> list[str]:
                   for q, b in zip(r.q_rad, r.base_pose_world, strict=True))
     caps = np.array([math.sqrt(2.0 * lim.v_accel_max_m_s2 * e),
                      math.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / max(lever_m, 1e-3))])
-    du = np.abs(np.diff(cmd[:-1], axis=0))
-    t_over = t[1:-1][(du > caps * (1.0 + 1e-5)).any(axis=1)]
+    if problem.cyclic:
+        du, t_step = np.abs(np.diff(cmd, axis=0)), t[1:]
+    else:
+        du, t_step = np.abs(np.diff(cmd[:-1], axis=0)), t[1:-1]
+    t_over = t_step[(du > caps * (1.0 + 1e-5)).any(axis=1)]
     if not t_over.size:
         return []
     advisory = next((d for d in r.diagnostics if d.kind == "base_ramp_error"), None)

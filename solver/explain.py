@@ -79,33 +79,44 @@ def binding_limits(problem: PlanningProblem, qd: np.ndarray, qdd: np.ndarray,
           t[:-1])
     check("binding_limit", "base turn rate", cmd[:-1, 1], lim.omega_max_rad_s, t[:-1])
     step = command_step_bounds(problem)
+    du, at, _ = command_steps(problem, cmd)
     pressed = ramp_bound_steps(problem, cmd, 0.99)
     for c, what in enumerate(("base speed", "base turn rate")):
         if pressed[:, c].any():
-            ts = t[1:-1][pressed[:, c]]
-            du = np.abs(np.diff(cmd[:-1, c]))
+            ts = t[at[pressed[:, c]]]
             out.append(Diagnostic(
                 "binding_limit", f"{what} steps at the bound limits.base_ramp_error_m sets on "
                 f"them ({step[c]:.3g}) at t = {ts[0]:.3f} .. {ts[-1]:.3f} s ({ts.size} samples)",
-                [float(x) for x in ts[:50]], float(du.max()), float(step[c])))
+                [float(x) for x in ts[:50]], float(du[pressed[:, c], c].max()),
+                float(step[c])))
     return out
+
+
+def command_steps(problem: PlanningProblem, base_cmd: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The steps between successive held base commands ``base_cmd`` (N+1, 2: v m/s, omega
+    rad/s; the row after the last sample a closed path's first command): (M, 2) their sizes,
+    (M,) the sample each is at, (M,) the shorter interval (s) beside each. M = N - 1 on an
+    open path; N on a closed one, whose last step (the last command to the first, at sample
+    N) wraps round onto interval 0."""
+    h = np.diff(problem.t_s)
+    if problem.cyclic:
+        return (np.abs(np.diff(base_cmd, axis=0)), np.arange(1, h.size + 1),
+                np.minimum(h, np.roll(h, -1)))
+    return (np.abs(np.diff(base_cmd[:-1], axis=0)), np.arange(1, h.size),
+            np.minimum(h[:-1], h[1:]))
 
 
 def ramp_bound_steps(problem: PlanningProblem, base_cmd: np.ndarray, fraction: float = 1.0
                      ) -> np.ndarray:
-    """(N-1, 2) bool: the steps between successive held base commands (``base_cmd`` (N+1, 2),
-    v m/s and omega rad/s; step k at sample k + 1) at ``fraction`` of the bound
+    """(M, 2) bool over :func:`command_steps`: the steps at ``fraction`` of the bound
     ``limits.base_ramp_error_m`` puts on them (:func:`command_step_bounds`) or beyond, where
     that bound is tighter than the acceleration limit over the shorter interval beside."""
     lim = problem.limits
     assert lim is not None
-    h = np.diff(problem.t_s)
-    if h.size < 2:
-        return np.zeros((0, 2), dtype=bool)
+    du, _, h_side = command_steps(problem, base_cmd)
     step = command_step_bounds(problem)
-    accel_cap = np.minimum(h[:-1], h[1:])[:, None] * np.array(
-        [lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
-    du = np.abs(np.diff(base_cmd[:-1], axis=0))
+    accel_cap = h_side[:, None] * np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
     return (step[None, :] < accel_cap) & (du >= fraction * step[None, :])
 
 
@@ -265,23 +276,25 @@ def _ramp_advisory(problem: PlanningProblem, base_cmd: np.ndarray) -> list[Diagn
     lim = problem.limits
     assert lim is not None
     step = command_step_bounds(problem)
-    du = np.abs(np.diff(base_cmd[:-1], axis=0))
+    du, at, _ = command_steps(problem, base_cmd)
     over = (du > step[None, :] * (1.0 + 1e-6)).any(axis=1)
     if not over.any():
         return []
-    ts = problem.t_s[1:-1][over]
+    ts = problem.t_s[at[over]]
     stray_m = (du[:, 0] ** 2 / (8.0 * lim.v_accel_max_m_s2)
                + ramp_lever_m(problem) * du[:, 1] ** 2 / (8.0 * lim.omega_accel_max_rad_s2))
     return [Diagnostic(
         "base_ramp_error",
         f"the base's commands step by up to {du[:, 0].max():.3f} m/s and "
         f"{du[:, 1].max():.3f} rad/s at {ts.size} samples, the first at t = {ts[0]:.3f} s and "
-        f"the last at {ts[-1]:.3f} s, beyond the {step[0]:.3f} m/s and {step[1]:.3f} rad/s "
-        f"that keep a driver ramping at {lim.v_accel_max_m_s2:g} m/s^2 and "
-        f"{lim.omega_accel_max_rad_s2:g} rad/s^2 within limits.base_ramp_error_m "
-        f"({lim.base_ramp_error_m * 1e3:g} mm): on the answer's 50 Hz stream the tool strays "
-        f"up to about {stray_m.max() * 1e3:.1f} mm from the plan there (samples closer in "
-        "time, or a slower path there, let the base change its commands in smaller steps)",
+        f"the last at {ts[-1]:.3f} s, beyond the {step[0]:.3f} m/s and {step[1]:.3f} rad/s a "
+        f"step that limits.base_ramp_error_m ({lim.base_ramp_error_m * 1e3:g} mm) allows (a "
+        f"driver ramping at {lim.v_accel_max_m_s2:g} m/s^2 lags a step dv by dv^2 / "
+        f"{2 * lim.v_accel_max_m_s2:g}, at {lim.omega_accel_max_rad_s2:g} rad/s^2 likewise "
+        "in heading): on the answer's 50 Hz stream, whose ramps centre on the samples, the "
+        f"tool strays up to about {stray_m.max() * 1e3:.1f} mm from the plan there (samples "
+        "closer in time, or a slower path there, let the base change its commands in smaller "
+        "steps)",
         [float(x) for x in ts[:50]], float(stray_m.max()), float(lim.base_ramp_error_m))]
 
 

@@ -52,6 +52,7 @@ from solver.coarse import coarse_indices, from_coarse_plan
 from solver.compiled import StageCompiler, default_compiler
 from solver.explain import (
     binding_limits,
+    command_steps,
     failure_hints,
     plan_advisories,
     ramp_bound_steps,
@@ -337,24 +338,30 @@ class Planner:
         tuning, problem = self.tuning, run.problem
         lim = problem.limits
         assert lim is not None
-        if not (result.success and run.dense and run.planned is not run.problem
-                and run.planned.limits != lim and np.isfinite(lim.base_ramp_error_m)):
+        if not (result.success and run.dense and _steps_free(run)):
             return run, result
         traj = result.trajectory
         assert traj is not None
+        du, at, _ = command_steps(run.planned, traj.base_cmd)
         step = command_step_bounds(problem)
-        ratio = (np.abs(np.diff(traj.base_cmd[:-1], axis=0)) / step).max(axis=1)  # (N-1,)
+        ratio = (du / step).max(axis=1)
         if not (ratio > 1.0 + 1e-6).any():
+            run.planned = problem  # its steps keep the request's bound after all
+            return run, result
+        if not _auto_knots(problem):
+            run.notes.append(f"{SPREAD_SKIPPED}: tracking.knots is off")
             return run, result
         h = np.diff(run.planned.t_s)
-        beside = np.ones(h.size)
-        beside[:-1] = np.maximum(beside[:-1], ratio)  # step k ends interval k ...
-        beside[1:] = np.maximum(beside[1:], ratio)  # ... and starts interval k + 1
+        N = h.size
+        beside = np.ones(N)
+        np.maximum.at(beside, at - 1, ratio)  # step k at sample k + 1 ends interval k ...
+        np.maximum.at(beside, at % N, ratio)  # ... and starts the next (a closed path's wraps)
         # and as many on the intervals either side: the base begins its change sooner and
         # ends it later (on the two beside each step alone case 052's solve was infeasible)
-        near = np.arange(h.size)[:, None] + np.arange(-tuning.ramps_pad_intervals,
-                                                      tuning.ramps_pad_intervals + 1)
-        beside = beside[np.clip(near, 0, h.size - 1)].max(axis=1)
+        near = np.arange(N)[:, None] + np.arange(-tuning.ramps_pad_intervals,
+                                                 tuning.ramps_pad_intervals + 1)
+        near = near % N if problem.cyclic else np.clip(near, 0, N - 1)
+        beside = beside[near].max(axis=1)
         accel = np.array([lim.v_accel_max_m_s2, lim.omega_accel_max_rad_s2])
         finest = np.floor(h * np.min(accel / step)).astype(int)  # h / parts >= bound / a
         parts = np.clip(np.minimum(np.ceil(beside - 1e-6).astype(int), finest), 1,
@@ -377,7 +384,8 @@ class Planner:
                                           strategy=Strategy.SPREAD_STEPS)
         if not again.success:
             run.attempts, run.guess_time_s = hrun.attempts, hrun.guess_time_s
-            run.notes.append(f"{SPREAD_FAILED} {again.status.value}: the plan keeps its steps")
+            run.notes.append(f"{SPREAD_FAILED} {again.status.value}: the plan keeps its steps "
+                             "(see base_ramp_error)")
             return run, result
         hrun.planned = hrun.problem  # the request's bound holds again
         hrun.notes.append(f"{SPREAD_ADOPTED} ({times.size} knots)")
@@ -401,7 +409,8 @@ class Planner:
         times = _knot_times(run.planned, chatter, tuning.knots_pad_intervals)
         limit = _sample_limit(run.problem, tuning)
         time_s = run.budget.share_s(tuning.knots_budget_share)
-        skipped = ("its intervals are too short to split" if times.size == 0
+        skipped = (STEPS_FREE if _steps_free(run)
+                   else "its intervals are too short to split" if times.size == 0
                    else f"the plan would have more than {limit} samples"
                    if run.planned.t_s.size + times.size > limit
                    else f"{time_s:.1f} s of the budget left"
@@ -473,6 +482,9 @@ class Planner:
         for _ in range(tuning.between_samples_rounds):
             parts = _straying(run, result, tuning.between_samples_max_parts)
             if parts is None:
+                break
+            if _steps_free(run):
+                run.notes.append(f"{HELD_SKIPPED}: {STEPS_FREE}")
                 break
             times = split_times(run.planned, parts)
             if run.planned.t_s.size + times.size > limit:  # then only the midpoints
@@ -694,8 +706,8 @@ class Planner:
         if not sub.success:
             return None
         run.notes.append(f"planned with the base's command steps free of "
-                         f"limits.base_ramp_error_m ({lim.base_ramp_error_m * 1e3:g} mm; "
-                         "every plan within it failed): see base_ramp_error")
+                         f"limits.base_ramp_error_m ({lim.base_ramp_error_m * 1e3:g} mm; the "
+                         "initial guesses' plans within it failed)")
         run.planned = sub_problem
         return sub
 
@@ -948,6 +960,9 @@ SPREAD_ADOPTED = ("planned again with free knots beside its base command steps, 
                   "limits.base_ramp_error_m")
 SPREAD_FAILED = "planning again with free knots beside its base command steps ended"
 SPREAD_SKIPPED = "no free knots beside its base command steps"
+# Why a plan whose base command steps stay free of the bound gets no second plan: its solves
+# hold the request's bound, which its steps break.
+STEPS_FREE = "its base command steps are free of limits.base_ramp_error_m"
 
 # ... and what tracking.knots auto did with a plan whose accelerations chattered.
 KNOTS_ADOPTED = "planned again with free knots where its accelerations chattered"
@@ -1045,6 +1060,14 @@ def _sample_limit(problem: PlanningProblem, tuning: Tuning) -> int:
     are not charged to the budget, and the service sizes its timeouts on the request)."""
     own = int(np.count_nonzero(~problem.inserted_mask))
     return min(int(tuning.between_samples_max_growth * own), tuning.between_samples_max_samples)
+
+
+def _steps_free(run: _Run) -> bool:
+    """Whether ``run``'s plan was made with the base's command steps free of the request's
+    ``limits.base_ramp_error_m`` (Planner._with_free_ramps) and not brought within it since."""
+    lim, planned = run.problem.limits, run.planned.limits
+    assert lim is not None and planned is not None
+    return planned.base_ramp_error_m != lim.base_ramp_error_m
 
 
 def _auto_knots(problem: PlanningProblem) -> bool:

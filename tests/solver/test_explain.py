@@ -121,18 +121,25 @@ def _held_commands(problem: PlanningProblem) -> np.ndarray:
     return np.tile([0.2, 0.1], (problem.t_s.size, 1))
 
 
+def _closed(cmd: np.ndarray) -> np.ndarray:
+    """``cmd`` as a closed path's: the row after its last sample is its first command."""
+    cmd[-1] = cmd[0]
+    return cmd
+
+
 def test_base_command_steps_beyond_the_ramp_bound_are_advised_with_the_drivers_stray() -> None:
     problem = _seed("ellipse", False)  # 0.2 s samples: the bound, not 0.2 s x 2 m/s^2, binds
     q = np.tile([0.0, -1.0, 1.2, 0.0, 1.2, 0.0], (problem.t_s.size, 1))
     cmd = _held_commands(problem)
     step_v, step_w = command_step_bounds(problem)
-    cmd[30:, 0] += 0.99 * step_v  # within the bound: nothing to advise
-    assert plan_advisories(problem, q, _dense(), cmd) == []
-    cmd[40:, 0] += 0.2  # 0.2 m/s at once at sample 40, and a turn-rate step at 50
-    cmd[50:, 1] += 2.0 * step_w
-    (ramp,) = plan_advisories(problem, q, _dense(), cmd)
+    cmd[30:, 0] += 0.99 * step_v  # within the bound, the closed path's wrap too
+    assert plan_advisories(problem, q, _dense(), _closed(cmd)) == []
+    cmd = _held_commands(problem)
+    cmd[40:60, 0] += 0.2  # 0.2 m/s at once at sample 40 and back at 60, a turn-rate step at
+    cmd[50:, 1] += 2.0 * step_w  # 50 and back at the wrap (sample N, the last command's end)
+    (ramp,) = plan_advisories(problem, q, _dense(), _closed(cmd))
     assert ramp.kind == "base_ramp_error"
-    assert ramp.t_s == pytest.approx(problem.t_s[[40, 50]].tolist())
+    assert ramp.t_s == pytest.approx(problem.t_s[[40, 50, 60, -1]].tolist())
     # a driver ramping at 2 m/s^2 strays 0.2^2 / (8 x 2) = 2.5 mm on the centred stream
     assert ramp.value == pytest.approx(0.2 ** 2 / 16.0, rel=1e-9)
     assert ramp.limit == problem.limits.base_ramp_error_m
@@ -147,14 +154,15 @@ def test_a_failure_pressing_the_ramp_bound_names_it_where_it_binds_only() -> Non
     cmd = _held_commands(problem)
     step_v, _ = command_step_bounds(problem)
     cmd[20:, 0] += step_v  # at the bound
-    cmd[60:, 0] += 0.5 * step_v  # half of it
-    pressed = ramp_bound_steps(problem, cmd, 0.99)
-    assert np.flatnonzero(pressed[:, 0]).tolist() == [19] and not pressed[:, 1].any()
+    cmd[60:, 0] += 0.5 * step_v  # half of it; back by 1.5 times it at the wrap
+    pressed = ramp_bound_steps(problem, _closed(cmd), 0.99)
+    N = problem.n_intervals
+    assert np.flatnonzero(pressed[:, 0]).tolist() == [19, N - 1] and not pressed[:, 1].any()
     qd = np.zeros((problem.t_s.size, 6))
     (binding,) = [d for d in binding_limits(problem, qd, qd, cmd)
                   if "base_ramp_error_m" in d.message]
-    assert binding.t_s == pytest.approx([problem.t_s[20]])
-    assert binding.limit == pytest.approx(step_v)
+    assert binding.t_s == pytest.approx(problem.t_s[[20, N]].tolist())
+    assert binding.limit == pytest.approx(step_v) and binding.value == pytest.approx(1.5 * step_v)
     # Where the intervals are so short that the acceleration limit is the tighter bound,
     # the ramp bound does not bind (2 ms x 2 m/s^2 = 0.004 m/s < 0.063).
     dense = dataclasses.replace(problem, t_s=problem.t_s * 0.01)

@@ -509,6 +509,9 @@ def test_a_path_the_ramp_bound_stalls_is_planned_free_then_spread_onto_knots_wit
     else:
         assert "beside its base command steps ended" in r.message
         assert not r.problem.knot_mask.any()
+        # No second plan under the bound its steps break: none inserts samples or knots.
+        assert "free of limits.base_ramp_error_m" in r.message.split("ended")[-1]
+        assert not {Strategy.BETWEEN_SAMPLES, Strategy.KNOTS} & {a.strategy for a in r.attempts}
         (advisory,) = advised
         assert advisory.limit == 1e-4 and advisory.value > advisory.limit
 
