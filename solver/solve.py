@@ -369,14 +369,9 @@ class Planner:
         on_path = run.planned.followed_mask
         parts[~(on_path[:-1] & on_path[1:])] = 1
         times = split_times(run.planned, parts)
-        own = int(np.count_nonzero(~problem.inserted_mask))
-        limit = min(int(tuning.ramps_max_growth * own), tuning.between_samples_max_samples)
+        limit = _sample_limit(problem, tuning, tuning.ramps_max_growth)
         time_s = run.budget.share_s(tuning.knots_budget_share)
-        skipped = ("its intervals are too short to split" if times.size == 0
-                   else f"the plan would have more than {limit} samples"
-                   if run.planned.t_s.size + times.size > limit
-                   else f"{time_s:.1f} s of the budget left"
-                   if time_s < tuning.between_samples_min_s else "")
+        skipped = _split_skipped(run, times, limit, time_s, tuning.between_samples_min_s)
         if skipped:
             run.notes.append(f"{SPREAD_SKIPPED}: {skipped}")
             return run, result
@@ -409,12 +404,8 @@ class Planner:
         times = _knot_times(run.planned, chatter, tuning.knots_pad_intervals)
         limit = _sample_limit(run.problem, tuning)
         time_s = run.budget.share_s(tuning.knots_budget_share)
-        skipped = (STEPS_FREE if _steps_free(run)
-                   else "its intervals are too short to split" if times.size == 0
-                   else f"the plan would have more than {limit} samples"
-                   if run.planned.t_s.size + times.size > limit
-                   else f"{time_s:.1f} s of the budget left"
-                   if time_s < tuning.between_samples_min_s else "")
+        skipped = STEPS_FREE if _steps_free(run) else _split_skipped(
+            run, times, limit, time_s, tuning.between_samples_min_s)
         if skipped:
             run.notes.append(f"{KNOTS_SKIPPED} ({longest} flips running): {skipped}")
             return run, result
@@ -688,9 +679,10 @@ class Planner:
         rad/s a step on the MiR at 1 mm) holds whatever the interval, so on sparse samples it
         caps the base's acceleration far below the driver's: a fixed start across the path
         on 0.59 s samples (robustness case 052) has about 0.1 m/s^2 to turn the base and
-        fails from every guess, while its plan with free steps takes 2 m/s^2 there. Such a
-        plan is better than none: its ``base_ramp_error`` advisory says where its steps
-        exceed the bound and how far the ramping driver strays there. Its problem is the
+        fails from every guess, while its plan with free steps takes 2 m/s^2 there.
+        :meth:`_spread_steps` then brings it within the bound on free knots where it can;
+        else its ``base_ramp_error`` advisory says where its steps exceed the bound and how
+        far the ramping driver strays there (better than no plan). Its problem is the
         planned one (``run.planned``); the request's bound stays the one it is measured by."""
         problem, budget = run.problem, run.budget
         lim = problem.limits
@@ -1053,13 +1045,27 @@ def _knot_times(problem: PlanningProblem, chatter: np.ndarray, pad: int) -> np.n
                           & ~(knot[:-1] | knot[1:]))
 
 
-def _sample_limit(problem: PlanningProblem, tuning: Tuning) -> int:
-    """How many samples a plan of ``problem`` may have with those it inserts:
-    ``tuning.between_samples_max_growth`` times the request's own (not counting any
-    inserted already), and never more than ``between_samples_max_samples`` (the NLP builds
-    are not charged to the budget, and the service sizes its timeouts on the request)."""
+def _sample_limit(problem: PlanningProblem, tuning: Tuning, growth: float | None = None
+                  ) -> int:
+    """How many samples a plan of ``problem`` may have with those it inserts: ``growth``
+    (default ``tuning.between_samples_max_growth``) times the request's own (not counting
+    any inserted already), and never more than ``between_samples_max_samples`` (the NLP
+    builds are not charged to the budget, and the service sizes its timeouts on the
+    request)."""
     own = int(np.count_nonzero(~problem.inserted_mask))
-    return min(int(tuning.between_samples_max_growth * own), tuning.between_samples_max_samples)
+    growth = tuning.between_samples_max_growth if growth is None else growth
+    return min(int(growth * own), tuning.between_samples_max_samples)
+
+
+def _split_skipped(run: _Run, times: np.ndarray, limit: int, time_s: float, min_s: float
+                   ) -> str:
+    """Why ``run``'s plan is not refined onto samples inserted at ``times`` (s; "" when it
+    is): none to insert, more than ``limit`` samples with them, or ``time_s`` of the budget
+    to do it in, under ``min_s``."""
+    return ("its intervals are too short to split" if times.size == 0
+            else f"the plan would have more than {limit} samples"
+            if run.planned.t_s.size + times.size > limit
+            else f"{time_s:.1f} s of the budget left" if time_s < min_s else "")
 
 
 def _steps_free(run: _Run) -> bool:
