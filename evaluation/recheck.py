@@ -152,12 +152,13 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
     ori_tol = problem.tracking.orientation_tolerance_deg if ori_tol_deg is None else ori_tol_deg
     R_des = (_quat_xyzw_to_matrix(problem.orientations_xyzw)
              if problem.orientations_xyzw is not None else None)
-    worst_p, worst_o = 0.0, 0.0
+    worst_p, worst_o, lever_m = 0.0, 0.0, 0.0
     tracked = problem.tracked_mask
     for k in range(t.size):
+        p, R = world_ee(problem.robot.name, q[k], base[k])
+        lever_m = max(lever_m, float(np.linalg.norm(p[:2] - base[k, :2])))
         if not tracked[k]:
             continue  # a run-up's or run-out's sample: nothing to follow there
-        p, R = world_ee(problem.robot.name, q[k], base[k])
         worst_p = max(worst_p, float(np.linalg.norm(p - problem.positions_world_m[k])))
         if R_des is not None and problem.orientation is OrientationMode.FULL:
             c = (np.trace(R_des[k].T @ R) - 1) / 2
@@ -221,26 +222,26 @@ def plan_violations(problem: PlanningProblem, r: PlanResult, pos_tol: float | No
                 np.abs(q[0] - np.array(problem.start.q_rad))) > 1e-9:
             out.append("fixed start joints not held")
     out.extend(singularity_claim_violations(t, q, r, problem.robot.name))
-    out.extend(ramp_claim_violations(problem, r))
+    out.extend(ramp_claim_violations(problem, r, lever_m))
     return out
 
 
-def ramp_claim_violations(problem: PlanningProblem, r: PlanResult) -> list[str]:
+def ramp_claim_violations(problem: PlanningProblem, r: PlanResult, lever_m: float
+                          ) -> list[str]:
     """Steps between ``r``'s successive held base commands beyond what the request's
     ``limits.base_ramp_error_m`` e allows must be advised (a ``base_ramp_error`` diagnostic
     naming them): a driver ramping at a lags a step du by du^2 / (2 a), so v steps above
     sqrt(2 a e); a heading lag moves the tool by its distance from the base's origin L times
-    the lag, so omega steps above sqrt(2 alpha e / L), L the farthest the plan's tool gets
-    from that origin in the floor plane (no more than the planner's lever, the arm's reach
-    bound: a step flagged here is beyond the planner's bound too). A closed path's last
+    the lag, so omega steps above sqrt(2 alpha e / L), L = ``lever_m`` the farthest the
+    plan's tool gets from that origin in the floor plane at its samples (no more than the
+    planner's lever, the arm's reach bound: a step flagged here is beyond the planner's
+    bound too). A closed path's last
     command steps to its first at the last sample (the row after it is the first command)."""
     lim = problem.limits
     assert lim is not None and r.q_rad is not None
     e, t, cmd = float(lim.base_ramp_error_m), problem.t_s, r.base_cmd
     if not math.isfinite(e) or t.size < 3:
         return []
-    lever_m = max(float(np.linalg.norm(world_ee(problem.robot.name, q, b)[0][:2] - b[:2]))
-                  for q, b in zip(r.q_rad, r.base_pose_world, strict=True))
     caps = np.array([math.sqrt(2.0 * lim.v_accel_max_m_s2 * e),
                      math.sqrt(2.0 * lim.omega_accel_max_rad_s2 * e / max(lever_m, 1e-3))])
     if problem.cyclic:
